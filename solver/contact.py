@@ -1,0 +1,135 @@
+"""The contact march (Eqs. 19-23 with errata items 11 and 13).
+
+With the Green's function and the contact force both linear within a step, the beam
+displacement under the wheel is
+
+    w_n = w^IC_n - sum_m C[n, m] Q_{n-m},
+
+C[n, 0] = dt G[n, 1]/6, C[n, m] = dt (2/3 G[n, m] + 1/6 (G[n, m-1] + G[n, m+1])) and
+C[n, n] = dt (G[n, n]/3 + G[n, n-1]/6) (product-linear quadrature, exact for linear
+g and Q), G[n, m] = g(v t_n, v t_{n-m}, m dt). The minus sign: the load -Q delta/EI
+pushes down while g answers an upward unit impulse. The wheel (Eq. 21, integrated
+exactly for linear Q) is u_n = u*_n + dt^2/(6 M) Q_n. The Hertz law with contact loss
+(Eq. 3), (Q/C_H)^{2/3} = (w - u) H(w - u), becomes per step
+
+    z + beta C_H z^{3/2} = R0,   Q_n = C_H z^{3/2},   beta = C[n, 0] + dt^2/(6 M),
+
+for the penetration z >= 0, with R0 the penetration if Q_n were 0. For R0 <= 0 the
+wheel is off the rail and Q_n = 0; for R0 > 0 the left side is increasing and convex
+in z, so Newton's method from an upper bound converges monotonically. Re-contact is
+the same step with R0 > 0 again. SI units: Q [N], w, u [m], t [s].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kernels import march_kernel
+
+NEWTON_RTOL = 1e-13
+NEWTON_MAXITER = 60
+
+
+def march_coefficients(G: np.ndarray, dt: float) -> np.ndarray:
+    """C[n, m] (m = 0..M+1) of the product-linear quadrature from G[n, m] (m = 0..M)."""
+    nt, M1 = G.shape
+    Gp = np.zeros((nt, M1 + 2))
+    Gp[:, 1 : M1 + 1] = G  # Gp[:, m + 1] = G[:, m]; zero beyond the lag cut
+    m = np.arange(M1 + 1)
+    n = np.arange(nt)[:, None]
+    C = dt * (
+        2.0 / 3.0 * Gp[:, 1:] + (Gp[:, :-1] + np.pad(Gp[:, 2:], ((0, 0), (0, 1)))) / 6.0
+    )
+    C[:, 0] = dt * G[:, 1] / 6.0 if M1 > 1 else 0.0
+    # first step's weights at m = n (the start of the history, tau = 0)
+    end = n[:, 0]
+    inside = end <= M1
+    idx = end[inside]
+    C[inside, idx] = dt * (Gp[inside, idx + 1] / 3.0 + Gp[inside, idx] / 6.0)
+    C[m[None, :] > n] = 0.0
+    return C
+
+
+def convolve(C: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """sum_m C[n, m] Q[n - m] for every n (the beam's response to a known Q)."""
+    nt, M2 = C.shape
+    out = np.zeros(nt)
+    for m in range(min(M2, nt)):
+        out[m:] += C[m:, m] * Q[: nt - m]
+    return out
+
+
+@dataclass
+class MarchResult:
+    Q: np.ndarray  # contact force [N]
+    w: np.ndarray  # beam displacement under the wheel [m]
+    u: np.ndarray  # wheel displacement [m]
+    u_dot: np.ndarray  # wheel velocity [m/s]
+    newton_iterations: int
+
+
+def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:
+    """Solve Eq. (23) step by step for the contact force (compiled kernel)."""
+    Q, w, u, ud, its = march_kernel(
+        np.ascontiguousarray(C, dtype=float),
+        np.ascontiguousarray(w_ic, dtype=float),
+        float(dt),
+        float(M),
+        float(Q0),
+        float(C_H),
+        float(u0),
+        float(u0_dot),
+        NEWTON_RTOL,
+        NEWTON_MAXITER,
+    )
+    return MarchResult(Q=Q, w=w, u=u, u_dot=ud, newton_iterations=int(its))
+
+
+def march_python(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:
+    """Solve Eq. (23) step by step for the contact force (see module docstring).
+
+    Plain-Python twin of `march`, kept as its test oracle.
+    """
+    nt, M2 = C.shape
+    Q = np.zeros(nt)
+    w = np.zeros(nt)
+    u = np.zeros(nt)
+    ud = np.zeros(nt)
+    Q[0] = Q0
+    u[0], ud[0] = u0, u0_dot
+    w[0] = w_ic[0]
+    # Q history stored reversed so that Q[n-1], Q[n-2], ... are contiguous
+    rev = np.zeros(nt + M2)
+    top = nt + M2 - 1
+    rev[top] = Q0
+    kmass = dt * dt / (6.0 * M)
+    its = 0
+    for n in range(1, nt):
+        mm = min(n, M2 - 1)
+        start = top - n + 1
+        hist = float(np.dot(C[n, 1 : mm + 1], rev[start : start + mm]))
+        w_pred = w_ic[n] - hist
+        u_pred = u[n - 1] + dt * ud[n - 1] + dt * dt / M * (Q[n - 1] / 3.0 - Q0 / 2.0)
+        R0 = w_pred - u_pred
+        beta = C[n, 0] + kmass
+        q = 0.0
+        if R0 > 0.0:
+            bc = beta * C_H
+            z = min(R0, (R0 / bc) ** (2.0 / 3.0))
+            for _ in range(NEWTON_MAXITER):
+                sq = z**0.5
+                f = z + bc * z * sq - R0
+                dz = f / (1.0 + 1.5 * bc * sq)
+                z -= dz
+                its += 1
+                if abs(dz) <= NEWTON_RTOL * z:
+                    break
+            q = C_H * z**1.5
+        Q[n] = q
+        rev[top - n] = q
+        w[n] = w_pred - C[n, 0] * q
+        u[n] = u_pred + kmass * q
+        ud[n] = ud[n - 1] + dt / M * ((Q[n - 1] + q) / 2.0 - Q0)
+    return MarchResult(Q=Q, w=w, u=u, u_dot=ud, newton_iterations=its)

@@ -1,0 +1,77 @@
+"""The full displacement field w(x, t) on the grid at chosen times (as in Fig. 4).
+
+w = w^ML + w^IC + w^L (Eq. 19). The moving-load part uses the same discretisation as
+the march: sources at xi_j = v t_j with linear weights on the nodes, the
+product-linear quadrature weights q_j of the known contact force, and the sine
+inversion of Eq. (28). Since the factors q_j e^{sigma lag} sin(omega lag) are real,
+the sum over sources moves inside the solve,
+
+    sum_j Im g-hat(x, xi_j) a_j = Im A^{-1} (sum_j a_j e_j),
+
+so each frequency and snapshot costs one banded solve instead of one per source.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+
+from .initial import IC_CHUNK, InitialResponse, interpolation, moving_on_response
+from .inversion import FrequencyGrid, chunks
+from .operator import SymmetricBandLU
+
+
+def quadrature_weights(Q, dt):
+    """q_j with int_0^{t_n} g Q dtau ~ sum_j g_j q_j (product-linear rule) [N s]."""
+    Q = np.asarray(Q, dtype=float)
+    q = 4.0 * Q
+    q[1:] += Q[:-1]
+    q[:-1] += Q[1:]
+    q[0] = 2 * Q[0] + (Q[1] if Q.size > 1 else 0.0)
+    q[-1] = 2 * Q[-1] + (Q[-2] if Q.size > 1 else 0.0)
+    return q * dt / 6.0
+
+
+def displacement_field(result, times, load="oscillator"):
+    """(x_nodes, t_used, w[len(times), N+1]) for a finished run (see Result.field)."""
+    st = result._state
+    op, dt, v, L, EI = st["op"], st["dt"], st["v"], st["L"], st["EI"]
+    nt = result.t.size - 1
+    if load not in ("oscillator", "constant"):
+        raise ValueError("`load` must be 'oscillator' or 'constant'")
+    Q = result.Q if load == "oscillator" else np.full(nt + 1, st["Q0"])
+    times = np.asarray(times, dtype=float)
+    if np.any(times < 0) or not np.all(np.isfinite(times)):
+        raise ValueError("field `times` must be finite and >= 0 s")
+    steps = np.rint(times / dt).astype(int)
+    t_used = steps * dt
+    t_max = max(float(t_used.max()), result.t[-1])
+    grid = st["igrid"]
+    ic = st["ic"]
+    if t_max > grid.period / 2.2:
+        grid = FrequencyGrid.for_span(result.summary["f_max"], t_max, 2.5, grid.sigma)
+        ic = InitialResponse(op, grid, st["ef"], ic.a)
+    i0, wt = interpolation(result.x, op.h, op.n)
+    cols = np.arange(nt + 1)
+    src = sparse.csr_matrix(
+        (
+            np.concatenate([1 - wt, wt]) / (EI * op.h),
+            (np.concatenate([i0, i0 + 1]), np.concatenate([cols, cols])),
+        ),
+        shape=(op.n, nt + 1),
+    )
+    out = np.empty((times.size, op.n))
+    ml = np.zeros((times.size, op.n))
+    for sl in chunks(grid.n, IC_CHUNK):
+        lu = SymmetricBandLU(*op.diagonals(grid.s[sl]))
+        for k, n in enumerate(steps):
+            last = min(n, nt)
+            q = quadrature_weights(Q[: last + 1], dt)
+            lags = t_used[k] - result.t[: last + 1]
+            kern = grid.kernel(lags, sl)  # (F, J)
+            rhs = src[:, : last + 1] @ (kern * q).T  # (N+1, F)
+            ml[k] -= lu.solve(rhs.astype(complex)).imag.sum(axis=1)
+    for k, tk in enumerate(t_used):
+        w_l = moving_on_response(op, grid, v, L, st["Q0"] / EI, tk)
+        out[k] = ml[k] + ic.on_grid(tk) + w_l
+    return np.arange(op.n) * op.h, t_used, out

@@ -1,0 +1,130 @@
+"""Response to the initial conditions, w^IC (Eq. 24), and to the load moving on in the
+right domain, w^L (Eq. 25).
+
+At t = 0 the computational domain carries the eigenfield ahead of the load (Eq. 11)
+and the left domain the part behind it (Eq. 10, through D1 of Eq. 32). The Laplace
+spectrum of w^IC decays only like w0/s, so the analytic term
+
+    w0/(s + a) + (w0_dot + a w0)/(s + a)^2  <->  e^{-a t} (w0 + (w0_dot + a w0) t)
+
+is removed node by node before the truncated sine inversion and added back exactly in
+the time domain. It has the same value and rate at t = 0 as w^IC, so the remainder
+starts as O(t^2) and its spectrum decays like 1/s^3: the truncation at f_max then
+costs nothing near t = 0, where the sine inversion would otherwise force w^IC = 0
+(errata, "Initial-condition spectrum"). Scaled units as in `operator`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .boundary import initial_condition_term, moving_load_term
+from .dispersion import Eigenfield
+from .inversion import FrequencyGrid, chunks
+from .operator import BeamOperator, SymmetricBandLU
+
+# Frequencies per batched solve of the single-right-hand-side problems.
+IC_CHUNK = 512
+
+
+def interpolation(x, h, n_nodes):
+    """(i0, weight) so that f(x) ~ (1 - weight) f[i0] + weight f[i0 + 1] (linear)."""
+    u = np.clip(np.asarray(x, dtype=float) / h, 0.0, n_nodes - 1)
+    i0 = np.minimum(np.floor(u).astype(int), n_nodes - 2)
+    return i0, u - i0
+
+
+def nodal_slope(f, h):
+    """d f/dx on the nodes: central inside, one-sided first order at the ends."""
+    out = np.empty_like(f)
+    out[1:-1] = (f[2:] - f[:-2]) / (2 * h)
+    out[0] = (f[1] - f[0]) / h
+    out[-1] = (f[-1] - f[-2]) / h
+    return out
+
+
+class InitialResponse:
+    """w^IC on the grid for all frequencies of `grid`, evaluated where needed.
+
+    field: eigenfield of the left domain (scaled Q0); a [1/s]: rate of the removed
+    analytic term.
+    """
+
+    def __init__(
+        self,
+        op: BeamOperator,
+        grid: FrequencyGrid,
+        field: Eigenfield,
+        a: float,
+        progress=None,
+    ):
+        self.op, self.grid, self.field, self.a = op, grid, field, float(a)
+        x = np.arange(op.n) * op.h
+        self.x = x
+        self.w0 = field.w(x, 0.0)
+        self.w0_dot = field.w_dot(x, 0.0)
+        cl, kl = op.left
+        self.remainder = np.empty((op.n, grid.n), dtype=complex)  # r-hat on nodes
+        for sl in chunks(grid.n, IC_CHUNK):
+            s = grid.s[sl]
+            lu = SymmetricBandLU(*op.diagonals(s))
+            rhs = np.multiply.outer(self.w0, op.rho * s) + (op.c * self.w0)[:, None]
+            rhs += (op.rho * self.w0_dot)[:, None]
+            rhs *= op.row_weight[:, None]
+            kl_s, _ = op.wavenumbers(s)
+            d1 = initial_condition_term(s, kl_s, field, op.rho, cl, kl)
+            rhs += op.boundary_rhs(s, d_left=d1)
+            w_hat = lu.solve(rhs)
+            self.remainder[:, sl] = w_hat - self._analytic(s)
+            if progress is not None:
+                progress("initial", sl.stop / grid.n)
+
+    def _analytic(self, s):
+        sa = s + self.a
+        return np.multiply.outer(self.w0, 1 / sa) + np.multiply.outer(
+            self.w0_dot + self.a * self.w0, 1 / sa**2
+        )
+
+    def _analytic_time(self, w0, w0_dot, t):
+        return np.exp(-self.a * t) * (w0 + (w0_dot + self.a * w0) * t)
+
+    def along_path(self, x, t):
+        """(w^IC, dw^IC/dx) at the points (x_j [m], t_j [s]) (1-D arrays)."""
+        op = self.op
+        i0, wt = interpolation(x, op.h, op.n)
+        out = []
+        for nodal, w0, w0d in (
+            (self.remainder, self.w0, self.w0_dot),
+            (None, nodal_slope(self.w0, op.h), nodal_slope(self.w0_dot, op.h)),
+        ):
+            if nodal is None:
+                nodal = nodal_slope(self.remainder, op.h)
+            rem = (1 - wt)[:, None] * nodal[i0].imag + wt[:, None] * nodal[i0 + 1].imag
+            kern = self.grid.kernel(t)  # (F, J)
+            r = np.einsum("jf,fj->j", rem, kern)
+            w0p = (1 - wt) * w0[i0] + wt * w0[i0 + 1]
+            w0dp = (1 - wt) * w0d[i0] + wt * w0d[i0 + 1]
+            out.append(r + self._analytic_time(w0p, w0dp, t))
+        return out[0], out[1]
+
+    def on_grid(self, t: float):
+        """w^IC(x_n, t) on all nodes at one time t [s]."""
+        kern = self.grid.kernel(np.array([t]))[:, 0]
+        return self.remainder.imag @ kern + self._analytic_time(self.w0, self.w0_dot, t)
+
+
+def moving_on_response(op: BeamOperator, grid: FrequencyGrid, v, L, Q0s, t):
+    """w^L(x_n, t) on all nodes (Eq. 25 with the forcing of Eq. 34); Q0s = Q0/EI.
+
+    Zero for t <= L/v, as w^L ~ H(v t - L).
+    """
+    if t <= L / v:
+        return np.zeros(op.n)
+    acc = np.zeros(op.n)
+    for sl in chunks(grid.n, IC_CHUNK):
+        s = grid.s[sl]
+        lu = SymmetricBandLU(*op.diagonals(s))
+        _, kr = op.wavenumbers(s)
+        rhs = op.boundary_rhs(s, d_right=moving_load_term(s, kr, v, L, Q0s))
+        acc += lu.solve(rhs).imag @ grid.kernel(np.array([t]), sl)[:, 0]
+    return acc

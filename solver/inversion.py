@@ -1,0 +1,74 @@
+"""Imaginary-part inverse Laplace transform (Eq. 28) and its frequency grids.
+
+For a causal f(t) with Laplace transform F(s), s = sigma + i omega,
+
+    f(t) = -(2/pi) e^{sigma t} int_0^inf Im F(sigma + i omega) sin(omega t) d omega,
+
+which is exactly zero at t = 0 even when the integral is truncated at omega_max. The
+integral is evaluated with the trapezoid rule on omega_f = f d_omega, f = 0..n_f; it
+rebuilds the odd, (2 pi/d_omega)-periodic extension of f(t) e^{-sigma t}, so
+2 pi/d_omega must exceed twice the longest time over which f is not negligible
+(errata, "Frequency step").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FrequencyGrid:
+    """omega_f = f d_omega, f = 0..n (rad/s) with trapezoid weights, and s_f."""
+
+    d_omega: float
+    n: int
+    sigma: float
+
+    @classmethod
+    def for_span(cls, f_max: float, t_span: float, period_factor: float, sigma: float):
+        """Grid up to f_max [Hz] whose period 2 pi/d_omega is period_factor * t_span."""
+        period = period_factor * t_span
+        d_omega = 2 * np.pi / period
+        n = max(int(np.ceil(2 * np.pi * f_max / d_omega)), 8)
+        return cls(d_omega=2 * np.pi * f_max / n, n=n, sigma=float(sigma))
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Angular frequencies [rad/s], f = 1..n (the f = 0 term has sin(0) = 0)."""
+        return self.d_omega * np.arange(1, self.n + 1)
+
+    @property
+    def s(self) -> np.ndarray:
+        return self.sigma + 1j * self.omega
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Trapezoid weights times -(2/pi) for f = 1..n."""
+        w = np.full(self.n, self.d_omega)
+        w[-1] *= 0.5
+        return -(2.0 / np.pi) * w
+
+    @property
+    def period(self) -> float:
+        return 2 * np.pi / self.d_omega
+
+    def kernel(self, t, sl=slice(None)) -> np.ndarray:
+        """K[f, j] = weight_f e^{sigma t_j} sin(omega_f t_j), frequencies in sl."""
+        t = np.asarray(t, dtype=float)
+        om = self.omega[sl]
+        return (self.weights[sl][:, None] * np.exp(self.sigma * t)[None, :]) * np.sin(
+            np.multiply.outer(om, t)
+        )
+
+
+def invert(F_imag, grid: FrequencyGrid, t) -> np.ndarray:
+    """f(t_j) from Im F(s_f) given as (..., n) for every t_j: returns (..., len(t))."""
+    return F_imag @ grid.kernel(t)
+
+
+def chunks(n: int, size: int):
+    """Consecutive slices covering range(n) in pieces of at most `size`."""
+    for a in range(0, n, size):
+        yield slice(a, min(a + size, n))

@@ -1,0 +1,139 @@
+"""Compiled inner loops (numba) of the Green's function and the contact march.
+
+These loops are sequential recurrences (the Takahashi recursion of the inverse band,
+the step-by-step Hertz solve) that numpy cannot vectorise without Python-level loops
+over ~10^5-10^6 short operations; numba compiles them once (cached on disk) and runs
+them 10-50 times faster. Each kernel has a plain numpy/scipy twin used as test oracle
+(`operator.SymmetricBandLU.inverse_band`, `green.green_path_reference`,
+`contact.march_python`).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+if "NUMBA_CACHE_DIR" not in os.environ:  # the install dir may be read-only
+    os.environ["NUMBA_CACHE_DIR"] = os.path.join(
+        tempfile.gettempdir(),
+        f"transzone-numba-{os.getuid() if hasattr(os, 'getuid') else 0}",
+    )
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+@numba.njit(cache=True, parallel=True)
+def band_inverse_imag(l1, l2, u0, W, out):
+    """Im Z[p + d, p], d = -2..W, of Z = A^{-1} for A = L D L^T (see
+    `SymmetricBandLU.inverse_band`), for every frequency f (last axis).
+
+    l1, l2: (n + 2, F) sub-diagonals of L (zero-padded); u0: (n, F) pivots;
+    out: (W + 3, n, F) float64, filled with out[d + 2, p, f] = Im Z_f[p + d, p].
+    """
+    n, F = u0.shape
+    for f in numba.prange(F):
+        lo = np.zeros((3, W + 1), dtype=np.complex128)
+        for p in range(n - 1, -1, -1):
+            cur = p % 3
+            nx1 = (p + 1) % 3
+            nx2 = (p + 2) % 3
+            a = l1[p + 1, f]
+            b = l2[p + 2, f]
+            lo[cur, 1] = -(a * lo[nx1, 0] + b * lo[nx1, 1])
+            for d in range(2, W + 1):
+                lo[cur, d] = -(a * lo[nx1, d - 1] + b * lo[nx2, d - 2])
+            lo[cur, 0] = 1.0 / u0[p, f] - a * lo[cur, 1] - b * lo[cur, 2]
+            for d in range(W + 1):
+                out[d + 2, p, f] = lo[cur, d].imag
+            if p + 1 < n:
+                out[1, p + 1, f] = lo[cur, 1].imag
+            if p + 2 < n:
+                out[0, p + 2, f] = lo[cur, 2].imag
+    return out
+
+
+@numba.njit(cache=True)
+def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale, h):
+    """G[n, m], Gx[n, m] by bilinear interpolation of the lag tables T[j, m, b].
+
+    T[j, m, b] = sum_f kernel[f, m] Im Z_f[b + D[m] + j - 2, b]; corners of
+    (x, xi) = (n delta, (n - m) delta) in node units; slope by central differences
+    in x (one-sided on the end nodes).
+    """
+    G = np.zeros((n_steps + 1, n_lags + 1))
+    Gx = np.zeros((n_steps + 1, n_lags + 1))
+    last = n_nodes - 1
+    for n in range(n_steps + 1):
+        x = min(n * delta, last * 1.0)
+        a0 = min(int(np.floor(x)), last - 1)
+        al = x - a0
+        for m in range(min(n, n_lags) + 1):
+            xi = min(max((n - m) * delta, 0.0), last * 1.0)
+            b0 = min(int(np.floor(xi)), last - 1)
+            be = xi - b0
+            g = 0.0
+            gx = 0.0
+            for c in range(4):
+                a = a0 + (c & 1)
+                b = b0 + (c >> 1)
+                wa = al if (c & 1) else 1.0 - al
+                wb = be if (c >> 1) else 1.0 - be
+                w = wa * wb
+                j = a - b - D[m] + 2
+                j = min(max(j, 1), 4)
+                val = T[j, m, b]
+                if a == 0:
+                    der = (T[j + 1, m, b] - val) / h
+                elif a == last:
+                    der = (val - T[j - 1, m, b]) / h
+                else:
+                    der = (T[j + 1, m, b] - T[j - 1, m, b]) / (2 * h)
+                g += w * val
+                gx += w * der
+            G[n, m] = scale * g
+            Gx[n, m] = scale * gx
+    return G, Gx
+
+
+@numba.njit(cache=True)
+def march_kernel(C, w_ic, dt, M, Q0, C_H, u0, u0_dot, rtol, maxiter):
+    """Step-by-step Hertz solve of `contact.march` (same arithmetic, compiled)."""
+    nt, M2 = C.shape
+    Q = np.zeros(nt)
+    w = np.zeros(nt)
+    u = np.zeros(nt)
+    ud = np.zeros(nt)
+    Q[0] = Q0
+    u[0] = u0
+    ud[0] = u0_dot
+    w[0] = w_ic[0]
+    kmass = dt * dt / (6.0 * M)
+    its = 0
+    for n in range(1, nt):
+        mm = min(n, M2 - 1)
+        hist = 0.0
+        for m in range(1, mm + 1):
+            hist += C[n, m] * Q[n - m]
+        w_pred = w_ic[n] - hist
+        u_pred = u[n - 1] + dt * ud[n - 1] + dt * dt / M * (Q[n - 1] / 3.0 - Q0 / 2.0)
+        R0 = w_pred - u_pred
+        beta = C[n, 0] + kmass
+        q = 0.0
+        if R0 > 0.0:
+            bc = beta * C_H
+            z = min(R0, (R0 / bc) ** (2.0 / 3.0))
+            for _ in range(maxiter):
+                sq = z**0.5
+                f = z + bc * z * sq - R0
+                dz = f / (1.0 + 1.5 * bc * sq)
+                z -= dz
+                its += 1
+                if abs(dz) <= rtol * z:
+                    break
+            q = C_H * z**1.5
+        Q[n] = q
+        w[n] = w_pred - C[n, 0] * q
+        u[n] = u_pred + kmass * q
+        ud[n] = ud[n - 1] + dt / M * ((Q[n - 1] + q) / 2.0 - Q0)
+    return Q, w, u, ud, its

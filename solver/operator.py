@@ -1,0 +1,196 @@
+"""Finite-difference beam operator with exact non-reflective ends, batched over s.
+
+The computational domain [0, L] has nodes x_n = n h, n = 0..N. Row n of the operator
+is the O(h^2) central-difference form of Eq. (14),
+
+    w'''' + (rho s^2 + c_n s + k_n) w = f,
+
+with the ghost nodes of the end stencils eliminated through the semi-infinite domains'
+dynamic stiffness (`boundary.ghost_rows`) and the end rows halved (half cells,
+Eq. 27). The matrix is complex symmetric and pentadiagonal. It is stored as five
+diagonals of shape (N+1, F), one column per Laplace variable s_f, so that the banded
+factorisation runs once for all frequencies (numpy vectorises over F; scipy's
+solve_banded handles one matrix per call).
+
+Scaled units (by EI): rho [s^2/m^4], c [s/m^4], k [1/m^4].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .boundary import ghost_rows, stiffness_left
+from .dispersion import wavenumber
+
+
+class BeamOperator:
+    """Dynamic-stiffness matrices A(s) of the computational domain."""
+
+    def __init__(self, h, rho, c_nodes, k_nodes, c_left, k_left, c_right, k_right):
+        self.h = float(h)
+        self.rho = float(rho)
+        self.c = np.asarray(c_nodes, dtype=float)
+        self.k = np.asarray(k_nodes, dtype=float)
+        self.n = self.c.size  # N + 1 nodes
+        if self.n < 6:
+            raise ValueError("the computational domain needs at least 6 nodes")
+        self.left = (float(c_left), float(k_left))
+        self.right = (float(c_right), float(k_right))
+        w = np.ones(self.n)
+        w[0] = w[-1] = 0.5
+        self.row_weight = w  # half cells at the ends
+
+    def wavenumbers(self, s):
+        """(k_l, k_r): fourth-root wavenumbers of the two semi-infinite domains."""
+        cl, kl = self.left
+        cr, kr = self.right
+        return wavenumber(s, self.rho, cl, kl), wavenumber(s, self.rho, cr, kr)
+
+    def diagonals(self, s):
+        """Diagonals (offsets 2, 1, 0), each (N+1, F), of A(s) for s of shape (F,)."""
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        h4 = self.h**4
+        n, F = self.n, s.size
+        lam = self.rho * s * s + np.multiply.outer(self.c, s) + self.k[:, None]
+        d0 = (6.0 / h4 + lam).astype(complex)
+        d1 = np.full((n, F), -4.0 / h4, dtype=complex)  # d1[i] = A[i, i+1]
+        d2 = np.full((n, F), 1.0 / h4, dtype=complex)  # d2[i] = A[i, i+2]
+        d1[-1] = 0.0
+        d2[-2:] = 0.0
+        kl, kr = self.wavenumbers(s)
+        for end, kh in ((0, kl), (1, kr)):
+            (a00, a01, a10, a11), _ = ghost_rows(stiffness_left(kh), self.h)
+            i0, i1 = (0, 1) if end == 0 else (n - 1, n - 2)
+            d0[i0] = a00 / h4 + 0.5 * lam[i0]
+            d0[i1] = a11 / h4 + lam[i1]
+            # off-diagonal between the two boundary rows (a01 == a10 by symmetry)
+            if end == 0:
+                d1[0] = a01 / h4
+            else:
+                d1[n - 2] = a01 / h4
+        self._check_symmetric(s)
+        # symmetric: sub-diagonals equal the super-diagonals shifted
+        return d2, d1, d0
+
+    def _check_symmetric(self, s):
+        kl, _ = self.wavenumbers(s[:1])
+        (a00, a01, a10, a11), _ = ghost_rows(stiffness_left(kl), self.h)
+        assert np.allclose(a01, a10, rtol=1e-10, atol=0.0), (
+            "boundary rows not symmetric"
+        )
+
+    def boundary_rhs(self, s, d_left=None, d_right=None):
+        """Right-hand-side vectors (N+1, F) of boundary terms D (left) and D~ (right).
+
+        d_left = (D_shear, D_moment) enters as in Eq. (30): (w''', w'') = K (w, w') - D.
+        d_right = (V, M) as in Eq. (31); mirrored (x -> L - x) it acts like
+        D~ = (-V, M) on the left form.
+        """
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        out = np.zeros((self.n, s.size), dtype=complex)
+        kl, kr = self.wavenumbers(s)
+        if d_left is not None:
+            _, ((r0s, r0m), (r1s, r1m)) = ghost_rows(stiffness_left(kl), self.h)
+            out[0] += r0s * d_left[0] + r0m * d_left[1]
+            out[1] += r1s * d_left[0] + r1m * d_left[1]
+        if d_right is not None:
+            _, ((r0s, r0m), (r1s, r1m)) = ghost_rows(stiffness_left(kr), self.h)
+            dsh, dmo = -np.asarray(d_right[0]), np.asarray(d_right[1])
+            out[-1] += r0s * dsh + r0m * dmo
+            out[-2] += r1s * dsh + r1m * dmo
+        return out
+
+    def dense(self, s):
+        """Dense A(s) for one s (tests and the reference implementation)."""
+        d2, d1, d0 = (a[:, 0] for a in self.diagonals(np.array([s])))
+        return (
+            np.diag(d0)
+            + np.diag(d1[:-1], 1)
+            + np.diag(d1[:-1], -1)
+            + np.diag(d2[:-2], 2)
+            + np.diag(d2[:-2], -2)
+        )
+
+
+class SymmetricBandLU:
+    """LDL^T-type factorisation A = L U (no pivoting) of complex-symmetric
+    pentadiagonal matrices, batched over the last axis (frequencies).
+
+    L is unit lower triangular with sub-diagonals l1, l2; U = D L^T with D = u0.
+    No pivoting is safe here: A(s) = K + (rho s^2 + c s + k) with Im(c s) != 0 keeps
+    the pivots away from zero; `pivot_ratio` reports the smallest |u0|/|A_ii|.
+    """
+
+    def __init__(self, d2, d1, d0):
+        n, F = d0.shape
+        u0 = np.empty((n, F), dtype=complex)
+        l1 = np.zeros((n + 2, F), dtype=complex)  # l1[i] = L[i, i-1]
+        l2 = np.zeros((n + 2, F), dtype=complex)  # l2[i] = L[i, i-2]
+        u1 = np.zeros((n + 1, F), dtype=complex)  # U[i, i+1]
+        u2 = d2  # U[i, i+2] = A[i, i+2]
+        for i in range(n):
+            acc = d0[i].copy()
+            if i >= 2:
+                l2[i] = d2[i - 2] / u0[i - 2]
+                acc -= l2[i] * d2[i - 2]
+            if i >= 1:
+                t = d1[i - 1] - (l2[i] * u1[i - 2] if i >= 2 else 0.0)
+                l1[i] = t / u0[i - 1]
+                acc -= l1[i] * u1[i - 1]
+            u0[i] = acc
+            u1[i] = d1[i] - l1[i] * u2[i - 1] if i >= 1 else d1[i]
+        self.n, self.F = n, F
+        self.u0, self.u1, self.u2, self.l1, self.l2 = u0, u1, u2, l1, l2
+        self.pivot_ratio = float(np.min(np.abs(u0) / np.abs(d0)))
+
+    def solve(self, b):
+        """Solve A x = b for b of shape (N+1, F) (one right-hand side per frequency)."""
+        n = self.n
+        y = np.empty_like(b, dtype=complex)
+        l1, l2, u0, u1, u2 = self.l1, self.l2, self.u0, self.u1, self.u2
+        y[0] = b[0]
+        y[1] = b[1] - l1[1] * y[0]
+        for i in range(2, n):
+            y[i] = b[i] - l1[i] * y[i - 1] - l2[i] * y[i - 2]
+        x = np.empty_like(y)
+        x[n - 1] = y[n - 1] / u0[n - 1]
+        x[n - 2] = (y[n - 2] - u1[n - 2] * x[n - 1]) / u0[n - 2]
+        for i in range(n - 3, -1, -1):
+            x[i] = (y[i] - u1[i] * x[i + 1] - u2[i] * x[i + 2]) / u0[i]
+        return x
+
+    def inverse_band(self, width, out=None):
+        """Lower band Z[p + d, p], d = -2..width, of Z = A^{-1} (Takahashi recursion).
+
+        For symmetric A = L D L^T, Z L = U^{-1} gives, column by column from the right,
+            Z[p+d, p] = -(l1[p+1] Z[p+d, p+1] + l2[p+2] Z[p+d, p+2]),  d >= 1,
+            Z[p, p] = 1/u0[p] - l1[p+1] Z[p+1, p] - l2[p+2] Z[p+2, p],
+        which only involves entries nearer the diagonal, so a band of any width is
+        exact without the rest of the inverse. The recursion runs in the decaying
+        direction of the rows of A^{-1}, hence it is stable.
+
+        Returns E of shape (width + 3, N+1, F): E[d + 2, p] = Z[p + d, p] (zero where
+        p + d is outside 0..N); the two upper offsets use the symmetry Z = Z^T.
+        """
+        n, F = self.n, self.F
+        W = int(width)
+        lo = np.zeros((n + 2, W + 1, F), dtype=complex)  # lo[p, d] = Z[p+d, p]
+        l1, l2, u0 = self.l1, self.l2, self.u0
+        inv_u0 = 1.0 / u0
+        tmp = np.empty((W, F), dtype=complex)
+        for p in range(n - 1, -1, -1):
+            a, b = l1[p + 1], l2[p + 2]
+            # Z[p+d, p+1] for d = 1..W is lo[p+1, d-1]
+            np.multiply(lo[p + 1, :W], a, out=tmp)
+            # Z[p+d, p+2]: d = 1 -> Z[p+1, p+2] = lo[p+1, 1]; d >= 2 -> lo[p+2, d-2]
+            tmp[0] += b * lo[p + 1, 1] if W >= 1 else 0.0
+            tmp[1:] += b * lo[p + 2, : W - 1]
+            np.negative(tmp, out=lo[p, 1:])
+            lo[p, 0] = inv_u0[p] - a * lo[p, 1] - b * lo[p, 2]
+        if out is None:
+            out = np.zeros((W + 3, n, F), dtype=complex)
+        out[2:] = lo[:n].transpose(1, 0, 2)
+        # upper offsets: Z[p-1, p] = Z[p, p-1] = lo[p-1, 1]; Z[p-2, p] = lo[p-2, 2]
+        out[1, 1:] = lo[: n - 1, 1]
+        out[0, 2:] = lo[: n - 2, 2]
+        return out

@@ -1,0 +1,229 @@
+"""Frozen, validated parameter objects with the paper's Table 1 as defaults.
+
+All quantities are in SI units and *not* scaled by EI (the solver scales internally,
+as in the paper: rho = rho_bar / EI, k = k_bar / EI, c = c_bar / EI). Sign convention
+of the whole package: the beam displacement w and the wheel displacement u are
+positive upward; the dead load Q0 and the contact force Q push the beam down.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
+
+
+class ParameterError(ValueError):
+    """A parameter is outside its valid range; the message names it."""
+
+
+def _check(name: str, value, lo: float, hi: float, unit: str, *, lo_open=False):
+    """Raise ParameterError unless lo <(=) value <= hi (finite)."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"`{name}` must be a number, got {value!r}.") from None
+    ok = math.isfinite(x) and (x > lo if lo_open else x >= lo) and x <= hi
+    if not ok:
+        left = "(" if lo_open else "["
+        rng = f"{left}{lo:g}, {hi:g}]"
+        u = f" {unit}" if unit else ""
+        raise ParameterError(
+            f"`{name}` = {value!r}{u} is outside its valid range {rng}{u}."
+        )
+
+
+def _canonical(obj) -> dict:
+    """Sorted field dict with floats as repr-stable Python floats (cache keys)."""
+    out = {}
+    for f in sorted(fields(obj), key=lambda f: f.name):
+        v = getattr(obj, f.name)
+        if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(
+            v, bool
+        ):
+            v = float(v)
+        elif isinstance(v, tuple):
+            v = [list(map(float, a)) for a in v]
+        out[f.name] = v
+    return out
+
+
+@dataclass(frozen=True)
+class Track:
+    """Beam and soft-side foundation (Table 1).
+
+    EI [N m^2], rho [kg/m] mass per unit length, k_soft [N/m^2] foundation stiffness of
+    the soft side, zeta [-] foundation damping ratio: c(x) = 2 zeta sqrt(rho k(x))
+    (Eq. 36).
+    """
+
+    EI: float = 6.42e6
+    rho: float = 268.33
+    k_soft: float = 83.33e6
+    zeta: float = 0.25
+
+    def __post_init__(self):
+        _check("EI", self.EI, 0.0, 1e12, "N m^2", lo_open=True)
+        _check("rho", self.rho, 0.0, 1e6, "kg/m", lo_open=True)
+        _check("k_soft", self.k_soft, 0.0, 1e12, "N/m^2", lo_open=True)
+        _check("zeta", self.zeta, 0.0, 0.95, "", lo_open=True)
+
+    def damping(self, k):
+        """Foundation damping c = 2 zeta sqrt(rho k) [N s/m^2] (Eq. 36)."""
+        return 2.0 * self.zeta * np.sqrt(self.rho * np.asarray(k, dtype=float))
+
+    def canonical(self) -> dict:
+        return _canonical(self)
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Foundation-stiffness transition.
+
+    p [-] stiffness ratio stiff/soft (stiff side = p * Track.k_soft); lt [m] length of
+    the sine-squared transition of Eq. (35), 0 for an abrupt jump; direction
+    'soft-to-stiff' or 'stiff-to-soft' (the wheel always moves in +x); x_tc [m] centre
+    of the transition, None to place it automatically where the initial eigenfield has
+    decayed (see Numerics.eigenfield_tol).
+
+    profile: optional user-given stiffness profile as (x [m], k [N/m^2]) samples,
+    piecewise linear in between and constant beyond the first and last samples. It
+    replaces Eq. (35) (p, lt and direction are then derived from it and ignored).
+    """
+
+    p: float = 5.0
+    lt: float = 0.1
+    direction: str = "soft-to-stiff"
+    x_tc: float | None = None
+    profile: tuple | None = None
+
+    def __post_init__(self):
+        if self.profile is None:
+            _check("p", self.p, 1.0, 100.0, "")
+            _check("lt", self.lt, 0.0, 100.0, "m")
+            if self.direction not in DIRECTIONS:
+                raise ParameterError(
+                    f"`direction` = {self.direction!r} must be one of {DIRECTIONS}."
+                )
+        else:
+            try:
+                xs, ks = (np.asarray(a, dtype=float) for a in self.profile)
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    "`profile` must be a pair (x [m], k [N/m^2]) of equal-length "
+                    "arrays."
+                ) from None
+            if xs.ndim != 1 or xs.shape != ks.shape or xs.size < 2:
+                raise ParameterError(
+                    "`profile` must be two 1-D arrays (x, k) of equal length >= 2."
+                )
+            if not (np.all(np.isfinite(xs)) and np.all(np.diff(xs) > 0)):
+                raise ParameterError(
+                    "`profile` x samples must be finite and increasing."
+                )
+            if not (np.all(np.isfinite(ks)) and np.all(ks > 0)):
+                raise ParameterError(
+                    "`profile` k samples must be finite and > 0 N/m^2."
+                )
+            if xs[0] < 0:
+                raise ParameterError("`profile` x samples must be >= 0 m.")
+            object.__setattr__(self, "profile", (tuple(xs), tuple(ks)))
+        if self.x_tc is not None:
+            _check("x_tc", self.x_tc, 0.0, 1e4, "m", lo_open=True)
+            if self.profile is None and self.x_tc - self.lt / 2 <= 0:
+                raise ParameterError(
+                    f"`x_tc` = {self.x_tc!r} m must exceed lt/2 = {self.lt / 2:g} m so "
+                    "that the transition lies inside the computational domain."
+                )
+
+    def canonical(self) -> dict:
+        return _canonical(self)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Loaded one-mass oscillator (Table 1) and its speed.
+
+    v_ratio [-] speed as a fraction of c_ph,min of the *soft* domain; M [kg] wheel mass;
+    Q0 [N] dead load (pushes down); C_H [N/m^1.5] Hertz constant, Q = C_H d^1.5 for a
+    penetration d = w - u >= 0 (Eq. 3).
+    """
+
+    v_ratio: float = 0.9
+    M: float = 750.0
+    Q0: float = 80e3
+    C_H: float = 1.1864e11
+
+    def __post_init__(self):
+        _check("v_ratio", self.v_ratio, 0.0, 3.0, "", lo_open=True)
+        _check("M", self.M, 0.0, 1e5, "kg", lo_open=True)
+        _check("Q0", self.Q0, 0.0, 1e7, "N", lo_open=True)
+        _check("C_H", self.C_H, 0.0, 1e14, "N/m^1.5", lo_open=True)
+
+    def canonical(self) -> dict:
+        return _canonical(self)
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Discretisation and tolerances.
+
+    dx [m] grid step; f_max [Hz] truncation frequency of the inverse Laplace integral
+    (the time step is dt = 1/(2 f_max)); length [m] computational length L, None for
+    automatic; df [Hz] frequency step of the Green's function, None for automatic
+    (2 pi/d_omega = `period_factor` times the lag span kept); sigma [1/s] real part of
+    the Laplace variable; lag_tol [-] relative size of |g| along the path below which
+    time lags are cut; eigenfield_tol [-] relative size of the initial eigenfield at the
+    start of the transition when x_tc is automatic; settle_tol [-] allowed |Q/Q0 - 1|
+    over the last stretch before L when L is automatic; substeps [-] time steps per
+    Nyquist step 1/(2 f_max): the paper uses 1; 2 halves the error of the
+    linear-in-step quadrature of the Green's function (validation, docs/method.md).
+    """
+
+    dx: float = 0.05
+    f_max: float = 8000.0
+    length: float | None = None
+    df: float | None = None
+    sigma: float = 2.0
+    lag_tol: float = 1e-4
+    eigenfield_tol: float = 1e-3
+    settle_tol: float = 2e-3
+    period_factor: float = 2.5
+    substeps: int = 2
+
+    def __post_init__(self):
+        _check("dx", self.dx, 1e-3, 1.0, "m")
+        _check("f_max", self.f_max, 100.0, 1e5, "Hz")
+        if self.length is not None:
+            _check("length", self.length, 1.0, 1e4, "m")
+            if self.length / self.dx > 2e5:
+                raise ParameterError("`length`/`dx` must not exceed 2e5 grid cells.")
+        if self.df is not None:
+            _check("df", self.df, 0.01, 1000.0, "Hz")
+        _check("sigma", self.sigma, 0.0, 1e3, "1/s", lo_open=True)
+        _check("lag_tol", self.lag_tol, 1e-12, 0.1, "")
+        _check("eigenfield_tol", self.eigenfield_tol, 1e-12, 0.1, "")
+        _check("settle_tol", self.settle_tol, 1e-8, 0.5, "")
+        _check("period_factor", self.period_factor, 2.0, 100.0, "")
+        if not (
+            isinstance(self.substeps, (int, np.integer)) and 1 <= self.substeps <= 8
+        ):
+            raise ParameterError(
+                f"`substeps` = {self.substeps!r} must be an integer in [1, 8]."
+            )
+
+    @property
+    def dt(self) -> float:
+        """Time step [s]: the Nyquist step 1/(2 f_max) divided by `substeps`."""
+        return 0.5 / (self.f_max * self.substeps)
+
+    def canonical(self) -> dict:
+        return _canonical(self)
+
+
+def as_dict(*objs) -> dict:
+    """Plain-dict view of several parameter objects, for reports."""
+    return {type(o).__name__: asdict(o) for o in objs}

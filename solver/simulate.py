@@ -1,0 +1,449 @@
+"""One run of the model: `simulate(track, transition, vehicle, numerics)`.
+
+The driver places the domain (x_tc, L), builds the operator, the Green's function
+along the path and the initial-condition response, marches the contact force for the
+oscillator and evaluates the moving constant load from the same Green's function,
+then checks the result (NaN, divergence, settling, resolution) and reports it in
+`Result.status` and `Result.message`.
+
+Sign convention: w (beam) and u (wheel) positive upward; Q >= 0 pushes the beam down.
+Power input P = -Q dw/dt (rate of work done on the beam, positive in steady state).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .contact import convolve, march, march_coefficients
+from .dispersion import c_ph_min, cutoff_frequency, eigenfield
+from .energy import (
+    contact_loss_intervals,
+    energy_difference,
+    power_input,
+    spectrum,
+)
+from .foundation import grid_foundation, make_foundation
+from .green import PathGeometry, green_path, lag_cut
+from .initial import InitialResponse, interpolation, moving_on_response
+from .inversion import FrequencyGrid
+from .operator import BeamOperator
+from .params import Numerics, ParameterError, Track, Transition, Vehicle
+
+SOLVER_VERSION = "0.1.0"
+
+# Automatic domain: the eigenfield must decay over this many of its own lengths at
+# least; the first computational length behind the transition, and its growth.
+TAIL_MIN = 10.0  # m behind the transition for the first try
+TAIL_GROWTH = 1.6
+MAX_EXTENSIONS = 3
+SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
+# Resolution check: share of |spectrum(Q - Q0)| in the top band of frequencies.
+RESOLVE_BAND = 0.8  # band [RESOLVE_BAND f_max, f_max]
+RESOLVE_TOL = 1e-2
+DIVERGE_Q = 1e3  # |Q| above this many Q0 is divergence
+
+
+@dataclass
+class Result:
+    """Time histories at the contact point and the run's summary.
+
+    Arrays (length n_steps + 1, SI): t [s], x = v t [m], Q [N], w, u [m],
+    w_dot, u_dot [m/s] (w_dot: partial time derivative at fixed x), P, P_const [W],
+    w_const, w_dot_const (the moving constant load Q0 on the same track).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    Q: np.ndarray
+    w: np.ndarray
+    u: np.ndarray
+    w_dot: np.ndarray
+    u_dot: np.ndarray
+    P: np.ndarray
+    P_const: np.ndarray
+    w_const: np.ndarray
+    w_dot_const: np.ndarray
+    summary: dict
+    status: str
+    message: str
+    _state: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def success(self) -> bool:
+        return self.status == "ok"
+
+    def power_spectrum(self):
+        """(f [Hz], |Delta P~| [W s]) of P - P_const (Eq. 41)."""
+        return spectrum(self.P - self.P_const, self.summary["dt"])
+
+    def field(self, times, load: str = "oscillator"):
+        """w(x, t) [m] on the grid at the given times (rounded to the time grid).
+
+        Returns (x [m], t_used [s], w of shape (len(t), N+1)). `load` is
+        'oscillator' (the computed Q) or 'constant' (Q0). After the wheel has left
+        the domain (t > L/v) the load continues in the right domain with Q0 (w^L).
+        """
+        from .field import displacement_field
+
+        return displacement_field(self, np.atleast_1d(times), load)
+
+    def columns(self, load: str = "oscillator") -> dict:
+        """The CSV columns t, x, Q, w, u, w_dot, u_dot, P, P_const."""
+        if load == "constant":
+            q = np.full_like(self.t, self.summary["Q0"])
+            nan = np.full_like(self.t, np.nan)
+            w, u, wd, ud, p = self.w_const, nan, self.w_dot_const, nan, self.P_const
+        else:
+            q, w, u, wd, ud, p = self.Q, self.w, self.u, self.w_dot, self.u_dot, self.P
+        return {
+            "t": self.t,
+            "x": self.x,
+            "Q": q,
+            "w": w,
+            "u": u,
+            "w_dot": wd,
+            "u_dot": ud,
+            "P": p,
+            "P_const": self.P_const,
+        }
+
+
+def soft_stiffness(track: Track, transition: Transition) -> float:
+    """Foundation stiffness [N/m^2] of the soft domain (reference for v_ratio)."""
+    if transition.profile is not None:
+        ks = transition.profile[1]
+        return float(min(ks[0], ks[-1]))
+    return track.k_soft
+
+
+def speed(track: Track, transition: Transition, vehicle: Vehicle) -> float:
+    """v [m/s] = v_ratio * c_ph,min of the soft domain."""
+    return vehicle.v_ratio * c_ph_min(
+        track.EI, track.rho, soft_stiffness(track, transition)
+    )
+
+
+def _side_stiffness(track, transition):
+    if transition.profile is not None:
+        ks = transition.profile[1]
+        return float(ks[0]), float(ks[-1])
+    soft, stiff = track.k_soft, track.k_soft * transition.p
+    return (soft, stiff) if transition.direction == "soft-to-stiff" else (stiff, soft)
+
+
+def eigenfield_length(track, k_left, v, Q0, tol) -> float:
+    """Distance ahead of the load [m] where the eigenfield (and its velocity) fall
+    below tol times their values at the load."""
+    EI = track.EI
+    ef = eigenfield(v, track.rho / EI, track.damping(k_left) / EI, k_left / EI, Q0 / EI)
+    decay = -ef.k[[0, 3]].imag  # ahead: k1, k4 have Im < 0
+    amp = np.abs(ef.amp[[0, 3]])
+    ref = abs(ef.w(0.0))
+    dist = 0.0
+    for weight in (np.ones(2), np.abs(ef.k[[0, 3]]) * v):
+        ref_w = ref if weight[0] == 1 else max(abs(ef.w_dot(0.0)), 1e-300)
+        # the slowest decaying term dominates far ahead
+        z = np.log(np.maximum(weight * amp, 1e-300) * 2 / (tol * ref_w)) / decay
+        dist = max(dist, float(np.max(z)))
+    return dist
+
+
+def _check(result_arrays, Q0, f_max, dt, settle_tol):
+    """(status, message) from the histories."""
+    Q = result_arrays["Q"]
+    for name, arr in result_arrays.items():
+        if not np.all(np.isfinite(arr)):
+            return "diverged", f"non-finite values in {name}: the march diverged"
+    if np.max(np.abs(Q)) > DIVERGE_Q * Q0:
+        return "diverged", f"|Q| exceeds {DIVERGE_Q:g} Q0: the march diverged"
+    n = len(Q)
+    k = max(int(SETTLE_STRETCH * n), 4)
+    dev_end = np.max(np.abs(Q[-k:] / Q0 - 1.0))
+    dev_prev = np.max(np.abs(Q[-2 * k : -k] / Q0 - 1.0))
+    f, amp = spectrum(Q - Q0, dt)
+    band = f >= RESOLVE_BAND * f_max
+    share = float(np.max(amp[band]) / max(np.max(amp), 1e-300))
+    if dev_end > settle_tol:
+        if dev_end > 1.5 * dev_prev and dev_end > 0.05:
+            return "unstable", (
+                f"the contact force grows towards the end of the domain "
+                f"(|Q/Q0 - 1| = {dev_end:.3g} over the last {SETTLE_STRETCH:.0%}): "
+                "unstable or super-critical motion"
+            )
+        return "unsettled", (
+            f"the contact force has not settled before x = L: |Q/Q0 - 1| = "
+            f"{dev_end:.3g} > settle_tol = {settle_tol:g} over the last "
+            f"{SETTLE_STRETCH:.0%} of the run; increase `length`"
+        )
+    if share > RESOLVE_TOL:
+        return "unresolved", (
+            f"the contact-force spectrum at {RESOLVE_BAND:.0%}-100 % of f_max is "
+            f"{share:.2g} of its peak (> {RESOLVE_TOL:g}): raise f_max"
+        )
+    return "ok", "the run completed and the contact force settled"
+
+
+def simulate(
+    track: Track | None = None,
+    transition: Transition | None = None,
+    vehicle: Vehicle | None = None,
+    numerics: Numerics | None = None,
+    *,
+    progress=None,
+) -> Result:
+    """Run the case and return a Result (never raises for a physical failure: the
+    status says 'ok', 'unsettled', 'unstable', 'unresolved' or 'diverged').
+
+    progress(stage, fraction) is called during the long stages ('green', 'initial',
+    'march'). Invalid parameters raise ParameterError when the objects are built.
+    """
+    track = Track() if track is None else track
+    transition = Transition() if transition is None else transition
+    vehicle = Vehicle() if vehicle is None else vehicle
+    numerics = Numerics() if numerics is None else numerics
+    for obj, cls in (
+        (track, Track),
+        (transition, Transition),
+        (vehicle, Vehicle),
+        (numerics, Numerics),
+    ):
+        if not isinstance(obj, cls):
+            raise ParameterError(f"expected a {cls.__name__}, got {type(obj).__name__}")
+    t_start = time.perf_counter()
+    v = speed(track, transition, vehicle)
+    k_left, k_right = _side_stiffness(track, transition)
+    auto_x = transition.profile is None and transition.x_tc is None
+    x_tc = transition.x_tc
+    if auto_x:
+        x_start = eigenfield_length(
+            track, k_left, v, vehicle.Q0, numerics.eigenfield_tol
+        )
+        x_tc = x_start + transition.lt / 2
+    if transition.profile is not None:
+        x_tc = float(transition.profile[0][0])
+        x_end = float(transition.profile[0][-1])
+    else:
+        x_end = x_tc + transition.lt / 2
+    auto_l = numerics.length is None
+    length = numerics.length if not auto_l else x_end + TAIL_MIN
+    if length <= x_end:
+        raise ParameterError(
+            f"`length` = {length:g} m must exceed the end of the transition "
+            f"({x_end:g} m)."
+        )
+    tries = 0
+    while True:
+        res = _run(track, transition, vehicle, numerics, v, x_tc, length, progress)
+        tries += 1
+        if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
+            break
+        length = x_end + (length - x_end) * TAIL_GROWTH
+    res.summary["elapsed_s"] = time.perf_counter() - t_start
+    res.summary["length_extensions"] = tries - 1
+    res.summary["x_tc_auto"] = auto_x
+    res.summary["length_auto"] = auto_l
+    return res
+
+
+def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Result:
+    EI = track.EI
+    dx = numerics.dx
+    N = int(np.ceil(length / dx - 1e-9))
+    h = dx
+    L = N * h
+    x_nodes = np.arange(N + 1) * h
+    found = make_foundation(track, transition, x_tc)
+    k_nodes, c_nodes = grid_foundation(track, found, x_nodes, h)
+    kl, kr = found.k_left, found.k_right
+    cl, cr = float(track.damping(kl)), float(track.damping(kr))
+    rho = track.rho / EI
+    op = BeamOperator(
+        h, rho, c_nodes / EI, k_nodes / EI, cl / EI, kl / EI, cr / EI, kr / EI
+    )
+
+    dt = numerics.dt
+    nt = int(np.floor(L / (v * dt) + 1e-9))
+    t = np.arange(nt + 1) * dt
+    x = v * t
+    soft_k = min(kl, kr)
+    M = lag_cut(
+        rho,
+        track.damping(soft_k) / EI,
+        soft_k / EI,
+        v,
+        dt,
+        numerics.f_max,
+        numerics.sigma,
+        numerics.lag_tol,
+    )
+    M = max(2, min(M, nt))
+    geom = PathGeometry(h=h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=N + 1)
+    if numerics.df is None:
+        ggrid = FrequencyGrid.for_span(
+            numerics.f_max, M * dt, numerics.period_factor, numerics.sigma
+        )
+    else:
+        n = int(np.ceil(numerics.f_max / numerics.df))
+        ggrid = FrequencyGrid(2 * np.pi * numerics.f_max / n, n, numerics.sigma)
+    t0 = time.perf_counter()
+    G, Gx = green_path(op, ggrid, geom, EI, progress)
+    t_green = time.perf_counter() - t0
+
+    Q0, M_w, C_H = vehicle.Q0, vehicle.M, vehicle.C_H
+    ef = eigenfield(v, rho, cl / EI, kl / EI, Q0 / EI)
+    t0 = time.perf_counter()
+    igrid = FrequencyGrid.for_span(
+        numerics.f_max, t[-1], numerics.period_factor, numerics.sigma
+    )
+    a_rate = 2 * np.pi * cutoff_frequency(track.rho, kl)
+    ic = InitialResponse(op, igrid, ef, a_rate, progress)
+    w_ic, w_ic_x = ic.along_path(x, t)
+    t_ic = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    C = march_coefficients(G, dt)
+    Cx = march_coefficients(Gx, dt)
+    ones = np.full(nt + 1, Q0)
+    w_c = w_ic - convolve(C, ones)
+    w_c_x = w_ic_x - convolve(Cx, ones)
+    w_dot_c = np.gradient(w_c, dt) - v * w_c_x
+
+    u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + ef.w(0.0)
+    mr = march(C, w_ic, dt, M_w, Q0, C_H, u0)
+    w_x = w_ic_x - convolve(Cx, mr.Q)
+    w_dot = np.gradient(mr.w, dt) - v * w_x
+    t_march = time.perf_counter() - t0
+    if progress is not None:
+        progress("march", 1.0)
+
+    P = power_input(mr.Q, w_dot)
+    P_c = power_input(Q0, w_dot_c)
+    arrays = dict(
+        Q=mr.Q,
+        w=mr.w,
+        u=mr.u,
+        w_dot=w_dot,
+        u_dot=mr.u_dot,
+        P=P,
+        P_const=P_c,
+        w_const=w_c,
+    )
+    status, message = _check(arrays, Q0, numerics.f_max, dt, numerics.settle_tol)
+    loss = contact_loss_intervals(t, mr.Q)
+    c_soft = c_ph_min(EI, track.rho, soft_k)
+    summary = {
+        "solver_version": SOLVER_VERSION,
+        "c_ph_min": c_soft,
+        "c_ph_min_left": c_ph_min(EI, track.rho, kl),
+        "c_ph_min_right": c_ph_min(EI, track.rho, kr),
+        "f_cutoff_left": cutoff_frequency(track.rho, kl),
+        "f_cutoff_right": cutoff_frequency(track.rho, kr),
+        "v": v,
+        "v_ratio": vehicle.v_ratio,
+        "x_tc": x_tc,
+        "length": L,
+        "dt": dt,
+        "dx": h,
+        "f_max": numerics.f_max,
+        "n_steps": nt,
+        "n_lags": M,
+        "lag_s": M * dt,
+        "n_freq_green": ggrid.n,
+        "n_freq_initial": igrid.n,
+        "Q0": Q0,
+        "q_max_ratio": float(np.max(mr.Q) / Q0),
+        "q_min_ratio": float(np.min(mr.Q) / Q0),
+        "contact_loss": loss,
+        "contact_loss_duration": float(sum(b - a for a, b in loss)),
+        "energy_difference": energy_difference(P, P_c, dt),
+        "status": status,
+        "message": message,
+        "timing": {"green_s": t_green, "initial_s": t_ic, "march_s": t_march},
+    }
+    state = dict(
+        op=op,
+        igrid=igrid,
+        ic=ic,
+        v=v,
+        L=L,
+        EI=EI,
+        Q0=Q0,
+        k_nodes=k_nodes,
+        c_nodes=c_nodes,
+        x_nodes=x_nodes,
+        ef=ef,
+        C=C,
+        w_ic=w_ic,
+        dt=dt,
+        M=M_w,
+        C_H=C_H,
+        u0=u0,
+        w_ic_x=w_ic_x,
+        Cx=Cx,
+        interp=interpolation,
+    )
+    return Result(
+        t=t,
+        x=x,
+        Q=mr.Q,
+        w=mr.w,
+        u=mr.u,
+        w_dot=w_dot,
+        u_dot=mr.u_dot,
+        P=P,
+        P_const=P_c,
+        w_const=w_c,
+        w_dot_const=w_dot_c,
+        summary=summary,
+        status=status,
+        message=message,
+        _state=state,
+    )
+
+
+def with_mass(result: Result, M: float) -> Result:
+    """Re-run only the march for another wheel mass M [kg] on the same track."""
+    st = result._state
+    vehicle_M = float(M)
+    if not (vehicle_M > 0 and np.isfinite(vehicle_M)):
+        raise ParameterError(f"`M` = {M!r} kg must be positive.")
+    dt, v = st["dt"], st["v"]
+    mr = march(st["C"], st["w_ic"], dt, vehicle_M, st["Q0"], st["C_H"], st["u0"])
+    w_x = st["w_ic_x"] - convolve(st["Cx"], mr.Q)
+    w_dot = np.gradient(mr.w, dt) - v * w_x
+    P = power_input(mr.Q, w_dot)
+    arrays = dict(Q=mr.Q, w=mr.w, u=mr.u, w_dot=w_dot, u_dot=mr.u_dot, P=P)
+    status, message = _check(
+        arrays, st["Q0"], result.summary["f_max"], dt, Numerics().settle_tol
+    )
+    loss = contact_loss_intervals(result.t, mr.Q)
+    summary = dict(result.summary)
+    summary.update(
+        q_max_ratio=float(np.max(mr.Q) / st["Q0"]),
+        q_min_ratio=float(np.min(mr.Q) / st["Q0"]),
+        contact_loss=loss,
+        contact_loss_duration=float(sum(b - a for a, b in loss)),
+        energy_difference=energy_difference(P, result.P_const, dt),
+        status=status,
+        message=message,
+    )
+    st = dict(st, M=vehicle_M)
+    return replace(
+        result,
+        Q=mr.Q,
+        w=mr.w,
+        u=mr.u,
+        w_dot=w_dot,
+        u_dot=mr.u_dot,
+        P=P,
+        summary=summary,
+        status=status,
+        message=message,
+        _state=st,
+    )
+
+
+__all__ = ["Result", "simulate", "speed", "with_mass", "moving_on_response"]
