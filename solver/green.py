@@ -2,10 +2,12 @@
 
 The march needs G[n, m] = g(x = v t_n, xi = v t_{n-m}, t = m dt), the displacement at
 the wheel's position at t_n due to a unit upward impulse delta(x - xi)/EI applied
-m steps earlier (scaled source of Eq. 27, so g is in m per N s), and its slope
-Gx = dg/dx at the observation point. Positions between nodes are reached by bilinear
-interpolation of g-hat in (x, xi) at every frequency, with the exact lag m dt in
-the sine factor of Eq. (28).
+m steps earlier (scaled source of Eq. 27, so g is in m per N s), and its rate
+Gt = dg/dt at fixed x (for the beam velocity of Eq. 40), from the same spectra:
+d/dt [e^{sigma t} sin(omega t)] = e^{sigma t} (sigma sin + omega cos), plus the
+exact short-time singular part (`SingularRate`). Positions between nodes are
+reached by bilinear interpolation of g-hat in (x, xi) at every frequency, with
+the exact lag m dt in the sine factor of Eq. (28).
 
 Production path (`green_path`): per chunk of frequencies, one batched pentadiagonal
 factorisation, the exact lower band of the inverse (`SymmetricBandLU.inverse_band`,
@@ -16,6 +18,7 @@ then the sine integral in loops; it is the test oracle.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,12 +30,14 @@ from .kernels import band_inverse_imag, gather_path
 from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched factorisation: bounds the band buffers to ~100-200 MB.
-CHUNK_BYTES = 120e6
+CHUNK_BYTES = 200e6
 # Lag-cut estimate: lags subsampled every LAG_STRIDE steps, frequencies up to
 # LAG_F_MAX (the tail of |g| along the path is dominated by low frequencies).
-LAG_STRIDE = 4
-LAG_F_MAX = 2000.0
-LAG_T_MAX = 0.3  # s, longest lag considered
+LAG_STRIDE = 8
+# Stage timings [s] of the last green_path call (for the benchmark script).
+LAST_TIMING: dict = {}
+LAG_F_MAX = 1000.0
+LAG_T_MAX = 0.25  # s, longest lag considered
 
 
 @dataclass(frozen=True)
@@ -53,8 +58,8 @@ class PathGeometry:
 
     @property
     def width(self) -> int:
-        """Band offsets needed: max floor(m delta) + 4 (corners and slope stencil)."""
-        return int(np.floor(self.n_lags * self.delta)) + 4
+        """Band offsets needed: max floor(m delta) + 2 (the bilinear corners)."""
+        return int(np.floor(self.n_lags * self.delta)) + 2
 
     def corners(self):
         """Index arrays for the (n, m) table: source node b, offset d, weight, row a."""
@@ -97,10 +102,14 @@ def lag_cut(rho, c, k, v, dt, f_max, sigma, tol) -> int:
 
 
 def _offset_plan(geom: PathGeometry):
-    """For each band row e: the (j, m) with floor(m delta) + j == e, j = 0..5."""
+    """For each band row e: the (j, m) with floor(m delta) + 1 + j == e, j = 0..3.
+
+    Row e of the band holds the offset d = e - 2 (E[e, b] = Z[b + d, b]); the four
+    bilinear corners of lag m use d = floor(m delta) - 1 + j.
+    """
     D = np.floor(np.arange(geom.n_lags + 1) * geom.delta).astype(np.int64)
-    js, ms = np.meshgrid(np.arange(6), np.arange(geom.n_lags + 1), indexing="ij")
-    e = (D[None, :] + js).ravel()
+    js, ms = np.meshgrid(np.arange(4), np.arange(geom.n_lags + 1), indexing="ij")
+    e = (D[None, :] + 1 + js).ravel()
     order = np.argsort(e, kind="stable")
     e, js, ms = e[order], js.ravel()[order], ms.ravel()[order]
     cuts = np.nonzero(np.diff(e))[0] + 1
@@ -113,38 +122,82 @@ def _offset_plan(geom: PathGeometry):
     return D, plan
 
 
+def sine_kernels(grid: FrequencyGrid, lags, sl=slice(None)):
+    """Kernels of g and dg/dt for the frequencies in sl: (K_g, K_t), each (F, J)."""
+    Kg = grid.kernel(lags, sl)
+    om = grid.omega[sl][:, None]
+    lags = np.asarray(lags, dtype=float)
+    Kc = (grid.weights[sl][:, None] * np.exp(grid.sigma * lags)[None, :]) * np.cos(
+        om * lags[None, :]
+    )
+    return Kg, grid.sigma * Kg + om * Kc
+
+
 def green_path(
     op: BeamOperator, grid: FrequencyGrid, geom: PathGeometry, EI: float, progress=None
 ):
-    """Production G[n, m], Gx[n, m] (m per N s, and per N s m) for the march.
+    """Production G[n, m], Gt[n, m] (m per N s, and m/s per N s) for the march.
 
     Per chunk of frequencies: one batched LDL^T factorisation, the imaginary part of
     the inverse band (compiled Takahashi recursion), and for every band row one
-    matrix product with the sine kernel of the lags that use it. progress(stage,
+    matrix product with the sine kernels of the lags that use it. progress(stage,
     fraction), if given, is called after every chunk.
     """
     W = max(geom.width, 2)
     nb = op.n
     per_freq = 8 * (W + 3) * nb + 16 * 12 * nb
-    size = int(max(8, min(grid.n, CHUNK_BYTES // per_freq)))
+    size = int(max(32, min(grid.n, CHUNK_BYTES // per_freq)))
+    n_chunks = -(-grid.n // size)
+    size = -(-grid.n // n_chunks)  # equal chunks: one reusable band buffer
+    timing = {"factor": 0.0, "band": 0.0, "sine": 0.0}
     D, plan = _offset_plan(geom)
-    T = np.zeros((6, geom.n_lags + 1, nb))
+    # lag tables in plan order: rows [start_e, stop_e) belong to band row e
+    sizes = np.array([len(ms) for _, _, ms in plan])
+    stops = np.cumsum(sizes)
+    starts = stops - sizes
+    Tg = np.zeros((int(stops[-1]), nb))
+    Tt = np.zeros_like(Tg)
     lags = np.arange(geom.n_lags + 1) * geom.dt
+    buffers = {}
     done = 0
     for sl in chunks(grid.n, size):
         s = grid.s[sl]
+        t0 = time.perf_counter()
         lu = SymmetricBandLU(*op.diagonals(s))
-        ImE = np.zeros((W + 3, nb, s.size))
+        timing["factor"] += time.perf_counter() - t0
+        if s.size not in buffers:
+            buffers[s.size] = np.zeros((W + 3, nb, s.size))
+        ImE = buffers[s.size]
+        t0 = time.perf_counter()
         band_inverse_imag(lu.l1, lu.l2, lu.u0, W, ImE)
-        kern = grid.kernel(lags, sl)
-        for e, js, ms in plan:
-            T[js, ms, :] += (ImE[e] @ kern[:, ms]).T
+        t1 = time.perf_counter()
+        Kg, Kt = sine_kernels(grid, lags, sl)
+        KgT, KtT = Kg.T.copy(), Kt.T.copy()  # (M + 1, F)
+        for (e, _, ms), a0, a1 in zip(plan, starts, stops, strict=True):
+            band_row = ImE[e].T  # (F, N + 1)
+            Tg[a0:a1] += KgT[ms] @ band_row
+            Tt[a0:a1] += KtT[ms] @ band_row
+        timing["band"] += t1 - t0
+        timing["sine"] += time.perf_counter() - t1
         done += s.size
         if progress is not None:
             progress("green", done / grid.n)
-    return gather_path(
-        T, D, geom.delta, geom.n_steps, geom.n_lags, nb, 1.0 / (EI * op.h), op.h
-    )
+    js = np.concatenate([j for _, j, _ in plan])
+    ms = np.concatenate([m for _, _, m in plan])
+    t0 = time.perf_counter()
+    out = []
+    for Tp in (Tg, Tt):
+        T = np.zeros((4, geom.n_lags + 1, nb))
+        T[js, ms, :] = Tp
+        out.append(
+            gather_path(
+                T, D, geom.delta, geom.n_steps, geom.n_lags, nb, 1.0 / (EI * op.h)
+            )
+        )
+    timing["gather"] = time.perf_counter() - t0
+    LAST_TIMING.clear()
+    LAST_TIMING.update(timing)
+    return out[0], out[1]
 
 
 def green_path_reference(
@@ -152,15 +205,14 @@ def green_path_reference(
 ):
     """Plain Eqs. (26)-(28): a scipy banded solve per source node and frequency.
 
-    Returns the same (G, Gx) as `green_path`; slow, used as the test oracle and by
+    Returns the same (G, Gt) as `green_path`; slow, used as the test oracle and by
     the benchmark.
     """
     nb, h = op.n, op.h
     a, b, w, m = geom.corners()
-    last = nb - 1
     lags = np.arange(geom.n_lags + 1) * geom.dt
     G = np.zeros(a.shape[1:])
-    Gx = np.zeros(a.shape[1:])
+    Gt = np.zeros(a.shape[1:])
     for f in range(grid.n):
         s = grid.s[f]
         d2, d1, d0 = (x[:, 0] for x in op.diagonals(np.array([s])))
@@ -176,14 +228,92 @@ def green_path_reference(
             e[src] = 1.0 / (EI * h)
             ghat[:, src] = solve_banded((2, 2), ab, e)
         im = ghat.imag
-        dx_im = np.empty_like(im)
-        dx_im[1:-1] = (im[2:] - im[:-2]) / (2 * h)
-        dx_im[0] = (im[1] - im[0]) / h
-        dx_im[last] = (im[last] - im[last - 1]) / h
-        kern = (
-            grid.weights[f] * np.exp(grid.sigma * lags) * np.sin(grid.omega[f] * lags)
-        )
+        om, sig = grid.omega[f], grid.sigma
+        amp = grid.weights[f] * np.exp(sig * lags)
+        kern = amp * np.sin(om * lags)
+        kern_t = sig * kern + om * amp * np.cos(om * lags)
         for c in range(4):
             G += w[c] * im[a[c], b[c]] * kern[m]
-            Gx += w[c] * dx_im[a[c], b[c]] * kern[m]
-    return G, Gx
+            Gt += w[c] * im[a[c], b[c]] * kern_t[m]
+    return G, Gt
+
+
+@dataclass(frozen=True)
+class SingularRate:
+    """Short-time model of the rate dg/dt along the path and its exact quadrature.
+
+    At small lags the source and the observer are close (v tau << sqrt(a tau),
+    a = sqrt(EI/rho)) and the foundation has not acted yet, so the impulse response of
+    the free Euler-Bernoulli beam at its source, g ~ c sqrt(tau) with
+    c = 1/(rho sqrt(2 pi a)), holds: dg/dt ~ c/(2 sqrt(tau)) is integrably singular
+    and the truncated sine inversion followed by linear-in-step quadrature misses
+    part of it (an error ~ sqrt(dt)). The model G_s = c sqrt(tau) e^{-b tau}, with
+    Laplace transform c (sqrt(pi)/2) (s + b)^{-3/2}, is removed from the numerical
+    rate with the same inversion and added back with exact product-integration
+    weights of its derivative against the hat functions of Q.
+    """
+
+    numeric: np.ndarray  # (M + 1,) band-limited dG_s/dt at the lags, as Gt sees it
+    w_right: (
+        np.ndarray
+    )  # (M + 2,) int over [m dt, (m+1) dt] of dG_s/dt (1 - (t-m dt)/dt)
+    w_left: np.ndarray  # (M + 2,) int over [(m-1) dt, m dt] of dG_s/dt (t-(m-1) dt)/dt
+
+    @classmethod
+    def build(cls, EI, rho_bar, grid: FrequencyGrid, dt, n_lags):
+        from scipy.integrate import quad
+
+        a = np.sqrt(EI / rho_bar)
+        c = 1.0 / (rho_bar * np.sqrt(2 * np.pi * a))
+        b = 5.0 / (n_lags * dt)
+        lags = np.arange(n_lags + 1) * dt
+        _, Kt = sine_kernels(grid, lags)
+        gs_hat = c * (np.sqrt(np.pi) / 2) * (grid.s + b) ** -1.5
+        numeric = gs_hat.imag @ Kt
+
+        def rate_times_sqrt(t):  # dG_s/dt * sqrt(t), smooth
+            return c * np.exp(-b * t) * (0.5 - b * t)
+
+        xg, wg = np.polynomial.legendre.leggauss(12)
+        w_right = np.zeros(n_lags + 2)
+        w_left = np.zeros(n_lags + 2)
+        for m in range(n_lags + 2):
+            t0 = m * dt
+            if m == 0:
+                w_right[0] = quad(
+                    lambda t: rate_times_sqrt(t) * (1 - t / dt),
+                    0,
+                    dt,
+                    weight="alg",
+                    wvar=(-0.5, 0.0),
+                )[0]
+                continue
+            if m == 1:
+                w_left[1] = quad(
+                    lambda t: rate_times_sqrt(t) * (t / dt),
+                    0,
+                    dt,
+                    weight="alg",
+                    wvar=(-0.5, 0.0),
+                )[0]
+            else:
+                t = t0 - dt + 0.5 * dt * (xg + 1)
+                f = rate_times_sqrt(t) / np.sqrt(t) * (t - (t0 - dt)) / dt
+                w_left[m] = 0.5 * dt * np.dot(wg, f)
+            t = t0 + 0.5 * dt * (xg + 1)
+            f = rate_times_sqrt(t) / np.sqrt(t) * (1 - (t - t0) / dt)
+            w_right[m] = 0.5 * dt * np.dot(wg, f)
+        return cls(numeric=numeric, w_right=w_right, w_left=w_left)
+
+    def coefficients(self, C_regular: np.ndarray) -> np.ndarray:
+        """Quadrature weights of the rate: regular part plus exact singular part."""
+        C = C_regular.copy()
+        nt, M2 = C.shape
+        full = self.w_left[:M2] + self.w_right[:M2]
+        n = np.arange(nt)[:, None]
+        m = np.arange(M2)[None, :]
+        C += np.where(m < n, full[None, :], 0.0)
+        C[:, 0] += np.where(np.arange(nt) > 0, self.w_right[0] - full[0], 0.0)
+        ends = np.arange(1, min(nt, M2))
+        C[ends, ends] += self.w_left[ends]
+        return C

@@ -17,6 +17,7 @@ costs nothing near t = 0, where the sine inversion would otherwise force w^IC = 
 from __future__ import annotations
 
 import numpy as np
+from scipy import sparse
 
 from .boundary import initial_condition_term, moving_load_term
 from .dispersion import Eigenfield
@@ -32,6 +33,19 @@ def interpolation(x, h, n_nodes):
     u = np.clip(np.asarray(x, dtype=float) / h, 0.0, n_nodes - 1)
     i0 = np.minimum(np.floor(u).astype(int), n_nodes - 2)
     return i0, u - i0
+
+
+def interpolation_matrix(x, h, n_nodes):
+    """Sparse (len(x), n_nodes) matrix of the linear interpolation to the points x."""
+    i0, wt = interpolation(x, h, n_nodes)
+    rows = np.arange(i0.size)
+    return sparse.csr_matrix(
+        (
+            np.concatenate([1 - wt, wt]),
+            (np.concatenate([rows, rows]), np.concatenate([i0, i0 + 1])),
+        ),
+        shape=(i0.size, n_nodes),
+    )
 
 
 def nodal_slope(f, h):
@@ -89,23 +103,25 @@ class InitialResponse:
         return np.exp(-self.a * t) * (w0 + (w0_dot + self.a * w0) * t)
 
     def along_path(self, x, t):
-        """(w^IC, dw^IC/dx) at the points (x_j [m], t_j [s]) (1-D arrays)."""
-        op = self.op
-        i0, wt = interpolation(x, op.h, op.n)
-        out = []
-        for nodal, w0, w0d in (
-            (self.remainder, self.w0, self.w0_dot),
-            (None, nodal_slope(self.w0, op.h), nodal_slope(self.w0_dot, op.h)),
-        ):
-            if nodal is None:
-                nodal = nodal_slope(self.remainder, op.h)
-            rem = (1 - wt)[:, None] * nodal[i0].imag + wt[:, None] * nodal[i0 + 1].imag
-            kern = self.grid.kernel(t)  # (F, J)
-            r = np.einsum("jf,fj->j", rem, kern)
-            w0p = (1 - wt) * w0[i0] + wt * w0[i0 + 1]
-            w0dp = (1 - wt) * w0d[i0] + wt * w0d[i0 + 1]
-            out.append(r + self._analytic_time(w0p, w0dp, t))
-        return out[0], out[1]
+        """(w^IC, dw^IC/dt at fixed x) at the points (x_j [m], t_j [s]) (1-D arrays).
+
+        The rate uses d/dt [e^{sigma t} sin(omega t)] = e^{sigma t} (sigma sin +
+        omega cos) on the remainder (which starts from rest) and the exact rate of
+        the analytic term.
+        """
+        from .green import sine_kernels
+
+        P = interpolation_matrix(x, self.op.h, self.op.n)
+        Kg, Kt = sine_kernels(self.grid, t)  # (F, J)
+        rem = P @ self.remainder.imag  # (J, F)
+        w0, w0d = P @ self.w0, P @ self.w0_dot
+        a = self.a
+        ea = np.exp(-a * t)
+        w = np.einsum("jf,fj->j", rem, Kg) + ea * (w0 + (w0d + a * w0) * t)
+        rate = np.einsum("jf,fj->j", rem, Kt)
+        rate[t == 0] = 0.0  # the remainder starts from rest: r(0) = r'(0) = 0 exactly
+        wt = rate + ea * (w0d - a * (w0d + a * w0) * t)
+        return w, wt
 
     def on_grid(self, t: float):
         """w^IC(x_n, t) on all nodes at one time t [s]."""

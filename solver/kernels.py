@@ -30,39 +30,49 @@ def band_inverse_imag(l1, l2, u0, W, out):
 
     l1, l2: (n + 2, F) sub-diagonals of L (zero-padded); u0: (n, F) pivots;
     out: (W + 3, n, F) float64, filled with out[d + 2, p, f] = Im Z_f[p + d, p].
+    The recursion runs over the columns p from right to left keeping three columns;
+    within a column the offsets d are independent and run in parallel, with the
+    frequencies innermost (contiguous).
     """
     n, F = u0.shape
-    for f in numba.prange(F):
-        lo = np.zeros((3, W + 1), dtype=np.complex128)
-        for p in range(n - 1, -1, -1):
-            cur = p % 3
-            nx1 = (p + 1) % 3
-            nx2 = (p + 2) % 3
-            a = l1[p + 1, f]
-            b = l2[p + 2, f]
-            lo[cur, 1] = -(a * lo[nx1, 0] + b * lo[nx1, 1])
-            for d in range(2, W + 1):
-                lo[cur, d] = -(a * lo[nx1, d - 1] + b * lo[nx2, d - 2])
-            lo[cur, 0] = 1.0 / u0[p, f] - a * lo[cur, 1] - b * lo[cur, 2]
-            for d in range(W + 1):
-                out[d + 2, p, f] = lo[cur, d].imag
+    lo = np.zeros((3, W + 1, F), dtype=np.complex128)
+    for p in range(n - 1, -1, -1):
+        cur = p % 3
+        nx1 = (p + 1) % 3
+        nx2 = (p + 2) % 3
+        for d in numba.prange(1, W + 1):
+            for f in range(F):
+                a = l1[p + 1, f]
+                b = l2[p + 2, f]
+                if d == 1:
+                    z = -(a * lo[nx1, 0, f] + b * lo[nx1, 1, f])
+                else:
+                    z = -(a * lo[nx1, d - 1, f] + b * lo[nx2, d - 2, f])
+                lo[cur, d, f] = z
+                out[d + 2, p, f] = z.imag
+        for f in range(F):
+            z0 = (
+                1.0 / u0[p, f]
+                - l1[p + 1, f] * lo[cur, 1, f]
+                - l2[p + 2, f] * lo[cur, 2, f]
+            )
+            lo[cur, 0, f] = z0
+            out[2, p, f] = z0.imag
             if p + 1 < n:
-                out[1, p + 1, f] = lo[cur, 1].imag
+                out[1, p + 1, f] = lo[cur, 1, f].imag
             if p + 2 < n:
-                out[0, p + 2, f] = lo[cur, 2].imag
+                out[0, p + 2, f] = lo[cur, 2, f].imag
     return out
 
 
 @numba.njit(cache=True)
-def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale, h):
-    """G[n, m], Gx[n, m] by bilinear interpolation of the lag tables T[j, m, b].
+def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
+    """G[n, m] by bilinear interpolation of the lag table T[j, m, b].
 
-    T[j, m, b] = sum_f kernel[f, m] Im Z_f[b + D[m] + j - 2, b]; corners of
-    (x, xi) = (n delta, (n - m) delta) in node units; slope by central differences
-    in x (one-sided on the end nodes).
+    T[j, m, b] = sum_f kernel[f, m] Im Z_f[b + D[m] - 1 + j, b] (j = 0..3) and the
+    corners of (x, xi) = (n delta, (n - m) delta) in node units.
     """
     G = np.zeros((n_steps + 1, n_lags + 1))
-    Gx = np.zeros((n_steps + 1, n_lags + 1))
     last = n_nodes - 1
     for n in range(n_steps + 1):
         x = min(n * delta, last * 1.0)
@@ -73,27 +83,16 @@ def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale, h):
             b0 = min(int(np.floor(xi)), last - 1)
             be = xi - b0
             g = 0.0
-            gx = 0.0
             for c in range(4):
                 a = a0 + (c & 1)
                 b = b0 + (c >> 1)
                 wa = al if (c & 1) else 1.0 - al
                 wb = be if (c >> 1) else 1.0 - be
-                w = wa * wb
-                j = a - b - D[m] + 2
-                j = min(max(j, 1), 4)
-                val = T[j, m, b]
-                if a == 0:
-                    der = (T[j + 1, m, b] - val) / h
-                elif a == last:
-                    der = (val - T[j - 1, m, b]) / h
-                else:
-                    der = (T[j + 1, m, b] - T[j - 1, m, b]) / (2 * h)
-                g += w * val
-                gx += w * der
+                j = a - b - D[m] + 1
+                j = min(max(j, 0), 3)
+                g += wa * wb * T[j, m, b]
             G[n, m] = scale * g
-            Gx[n, m] = scale * gx
-    return G, Gx
+    return G
 
 
 @numba.njit(cache=True)

@@ -188,7 +188,7 @@ class Numerics:
     length: float | None = None
     df: float | None = None
     sigma: float = 2.0
-    lag_tol: float = 1e-4
+    lag_tol: float = 3e-4
     eigenfield_tol: float = 1e-3
     settle_tol: float = 2e-3
     period_factor: float = 2.5

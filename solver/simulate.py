@@ -26,7 +26,7 @@ from .energy import (
     spectrum,
 )
 from .foundation import grid_foundation, make_foundation
-from .green import PathGeometry, green_path, lag_cut
+from .green import PathGeometry, SingularRate, green_path, lag_cut
 from .initial import InitialResponse, interpolation, moving_on_response
 from .inversion import FrequencyGrid
 from .operator import BeamOperator
@@ -289,7 +289,7 @@ def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Res
         n = int(np.ceil(numerics.f_max / numerics.df))
         ggrid = FrequencyGrid(2 * np.pi * numerics.f_max / n, n, numerics.sigma)
     t0 = time.perf_counter()
-    G, Gx = green_path(op, ggrid, geom, EI, progress)
+    G, Gt = green_path(op, ggrid, geom, EI, progress)
     t_green = time.perf_counter() - t0
 
     Q0, M_w, C_H = vehicle.Q0, vehicle.M, vehicle.C_H
@@ -300,21 +300,20 @@ def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Res
     )
     a_rate = 2 * np.pi * cutoff_frequency(track.rho, kl)
     ic = InitialResponse(op, igrid, ef, a_rate, progress)
-    w_ic, w_ic_x = ic.along_path(x, t)
+    w_ic, w_ic_t = ic.along_path(x, t)
     t_ic = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     C = march_coefficients(G, dt)
-    Cx = march_coefficients(Gx, dt)
+    sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
+    Ct = sing.coefficients(march_coefficients(Gt - sing.numeric[None, :], dt))
     ones = np.full(nt + 1, Q0)
     w_c = w_ic - convolve(C, ones)
-    w_c_x = w_ic_x - convolve(Cx, ones)
-    w_dot_c = np.gradient(w_c, dt) - v * w_c_x
+    w_dot_c = w_ic_t - convolve(Ct, ones)
 
     u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + ef.w(0.0)
     mr = march(C, w_ic, dt, M_w, Q0, C_H, u0)
-    w_x = w_ic_x - convolve(Cx, mr.Q)
-    w_dot = np.gradient(mr.w, dt) - v * w_x
+    w_dot = w_ic_t - convolve(Ct, mr.Q)
     t_march = time.perf_counter() - t0
     if progress is not None:
         progress("march", 1.0)
@@ -381,8 +380,8 @@ def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Res
         M=M_w,
         C_H=C_H,
         u0=u0,
-        w_ic_x=w_ic_x,
-        Cx=Cx,
+        w_ic_t=w_ic_t,
+        Ct=Ct,
         interp=interpolation,
     )
     return Result(
@@ -410,10 +409,9 @@ def with_mass(result: Result, M: float) -> Result:
     vehicle_M = float(M)
     if not (vehicle_M > 0 and np.isfinite(vehicle_M)):
         raise ParameterError(f"`M` = {M!r} kg must be positive.")
-    dt, v = st["dt"], st["v"]
+    dt = st["dt"]
     mr = march(st["C"], st["w_ic"], dt, vehicle_M, st["Q0"], st["C_H"], st["u0"])
-    w_x = st["w_ic_x"] - convolve(st["Cx"], mr.Q)
-    w_dot = np.gradient(mr.w, dt) - v * w_x
+    w_dot = st["w_ic_t"] - convolve(st["Ct"], mr.Q)
     P = power_input(mr.Q, w_dot)
     arrays = dict(Q=mr.Q, w=mr.w, u=mr.u, w_dot=w_dot, u_dot=mr.u_dot, P=P)
     status, message = _check(
