@@ -14,9 +14,13 @@ so each frequency and snapshot costs one banded solve instead of one per source.
 from __future__ import annotations
 
 import numpy as np
-from scipy import sparse
 
-from .initial import IC_CHUNK, InitialResponse, interpolation, moving_on_response
+from .initial import (
+    IC_CHUNK,
+    InitialResponse,
+    interpolation_matrix,
+    moving_on_response,
+)
 from .inversion import FrequencyGrid, chunks
 from .operator import SymmetricBandLU
 
@@ -51,15 +55,7 @@ def displacement_field(result, times, load="oscillator"):
     if t_max > grid.period / 2.2:
         grid = FrequencyGrid.for_span(result.summary["f_max"], t_max, 2.5, grid.sigma)
         ic = InitialResponse(op, grid, st["ef"], ic.a)
-    i0, wt = interpolation(result.x, op.h, op.n)
-    cols = np.arange(nt + 1)
-    src = sparse.csr_matrix(
-        (
-            np.concatenate([1 - wt, wt]) / (EI * op.h),
-            (np.concatenate([i0, i0 + 1]), np.concatenate([cols, cols])),
-        ),
-        shape=(op.n, nt + 1),
-    )
+    src = (interpolation_matrix(result.x, op.h, op.n).T / (EI * op.h)).tocsr()
     out = np.empty((times.size, op.n))
     ml = np.zeros((times.size, op.n))
     for sl in chunks(grid.n, IC_CHUNK):

@@ -58,8 +58,8 @@ class PathGeometry:
 
     @property
     def width(self) -> int:
-        """Band offsets needed: max floor(m delta) + 2 (the bilinear corners)."""
-        return int(np.floor(self.n_lags * self.delta)) + 2
+        """Band offsets needed: max floor(m delta) + 3 (corners and their curvature)."""
+        return int(np.floor(self.n_lags * self.delta)) + 3
 
     def corners(self):
         """Index arrays for the (n, m) table: source node b, offset d, weight, row a."""
@@ -102,14 +102,15 @@ def lag_cut(rho, c, k, v, dt, f_max, sigma, tol) -> int:
 
 
 def _offset_plan(geom: PathGeometry):
-    """For each band row e: the (j, m) with floor(m delta) + 1 + j == e, j = 0..3.
+    """For each band row e: the (j, m) with floor(m delta) + j == e, j = 0..5.
 
     Row e of the band holds the offset d = e - 2 (E[e, b] = Z[b + d, b]); the four
-    bilinear corners of lag m use d = floor(m delta) - 1 + j.
+    bilinear corners of lag m and their curvature stencils use
+    d = floor(m delta) - 2 + j.
     """
     D = np.floor(np.arange(geom.n_lags + 1) * geom.delta).astype(np.int64)
-    js, ms = np.meshgrid(np.arange(4), np.arange(geom.n_lags + 1), indexing="ij")
-    e = (D[None, :] + 1 + js).ravel()
+    js, ms = np.meshgrid(np.arange(6), np.arange(geom.n_lags + 1), indexing="ij")
+    e = (D[None, :] + js).ravel()
     order = np.argsort(e, kind="stable")
     e, js, ms = e[order], js.ravel()[order], ms.ravel()[order]
     cuts = np.nonzero(np.diff(e))[0] + 1
@@ -187,7 +188,7 @@ def green_path(
     t0 = time.perf_counter()
     out = []
     for Tp in (Tg, Tt):
-        T = np.zeros((4, geom.n_lags + 1, nb))
+        T = np.zeros((6, geom.n_lags + 1, nb))
         T[js, ms, :] = Tp
         out.append(
             gather_path(

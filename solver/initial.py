@@ -36,14 +36,33 @@ def interpolation(x, h, n_nodes):
 
 
 def interpolation_matrix(x, h, n_nodes):
-    """Sparse (len(x), n_nodes) matrix of the linear interpolation to the points x."""
-    i0, wt = interpolation(x, h, n_nodes)
-    rows = np.arange(i0.size)
+    """Sparse (len(x), n_nodes) interpolation to the points x [m].
+
+    Linear between the two nodes minus the interpolated nodal second difference
+    times alpha (1 - alpha)/2 (the same curvature-corrected rule as the Green's
+    function along the path, `kernels.gather_path`); no correction on end nodes.
+    """
+    i0, al = interpolation(x, h, n_nodes)
+    ca = 0.5 * al * (1 - al)
+    rows, cols, vals = [], [], []
+    j = np.arange(i0.size)
+
+    def add(col, val):
+        rows.append(j)
+        cols.append(col)
+        vals.append(val)
+
+    add(i0, 1 - al)
+    add(i0 + 1, al)
+    last = n_nodes - 1
+    for node, wgt in ((i0, 1 - al), (i0 + 1, al)):
+        inner = (node > 0) & (node < last)
+        c = np.where(inner, -ca * wgt, 0.0)
+        add(np.clip(node - 1, 0, last), c)
+        add(node, -2 * c)
+        add(np.clip(node + 1, 0, last), c)
     return sparse.csr_matrix(
-        (
-            np.concatenate([1 - wt, wt]),
-            (np.concatenate([rows, rows]), np.concatenate([i0, i0 + 1])),
-        ),
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
         shape=(i0.size, n_nodes),
     )
 

@@ -67,10 +67,15 @@ def band_inverse_imag(l1, l2, u0, W, out):
 
 @numba.njit(cache=True)
 def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
-    """G[n, m] by bilinear interpolation of the lag table T[j, m, b].
+    """G[n, m] by curvature-corrected bilinear interpolation of T[j, m, b].
 
-    T[j, m, b] = sum_f kernel[f, m] Im Z_f[b + D[m] - 1 + j, b] (j = 0..3) and the
-    corners of (x, xi) = (n delta, (n - m) delta) in node units.
+    T[j, m, b] = sum_f kernel[f, m] Im Z_f[b + D[m] - 2 + j, b] (j = 0..5); the
+    corners of (x, xi) = (n delta, (n - m) delta) in node units. Linear
+    interpolation alone is off by alpha (1 - alpha) h^2 w''/2 between nodes, a
+    ripple at the node-passing frequency v/h that the stiff Hertz spring turns into
+    a spurious contact-force oscillation; subtracting the interpolated nodal second
+    differences (in x and in xi, by reciprocity a displacement field too) makes the
+    interpolation O(h^3) at the source kink and O(h^4) elsewhere.
     """
     G = np.zeros((n_steps + 1, n_lags + 1))
     last = n_nodes - 1
@@ -78,19 +83,27 @@ def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
         x = min(n * delta, last * 1.0)
         a0 = min(int(np.floor(x)), last - 1)
         al = x - a0
+        ca = 0.5 * al * (1.0 - al)
         for m in range(min(n, n_lags) + 1):
             xi = min(max((n - m) * delta, 0.0), last * 1.0)
             b0 = min(int(np.floor(xi)), last - 1)
             be = xi - b0
+            cb = 0.5 * be * (1.0 - be)
             g = 0.0
             for c in range(4):
                 a = a0 + (c & 1)
                 b = b0 + (c >> 1)
                 wa = al if (c & 1) else 1.0 - al
                 wb = be if (c >> 1) else 1.0 - be
-                j = a - b - D[m] + 1
-                j = min(max(j, 0), 3)
-                g += wa * wb * T[j, m, b]
+                j = a - b - D[m] + 2
+                j = min(max(j, 1), 4)
+                val = T[j, m, b]
+                corr = 0.0
+                if 0 < a < last:  # second difference in x: rows a -/+ 1
+                    corr += ca * (T[j + 1, m, b] - 2.0 * val + T[j - 1, m, b])
+                if 0 < b < last:  # in xi: Z[a, b -/+ 1] = E[b -/+ 1, d +/- 1]
+                    corr += cb * (T[j + 1, m, b - 1] - 2.0 * val + T[j - 1, m, b + 1])
+                g += wa * wb * (val - corr)
             G[n, m] = scale * g
     return G
 

@@ -189,7 +189,7 @@ class Numerics:
     df: float | None = None
     sigma: float = 2.0
     lag_tol: float = 3e-4
-    eigenfield_tol: float = 1e-3
+    eigenfield_tol: float = 1e-5
     settle_tol: float = 2e-3
     period_factor: float = 2.5
     substeps: int = 2

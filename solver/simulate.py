@@ -36,9 +36,13 @@ SOLVER_VERSION = "0.1.0"
 
 # Automatic domain: the eigenfield must decay over this many of its own lengths at
 # least; the first computational length behind the transition, and its growth.
-TAIL_MIN = 10.0  # m behind the transition for the first try
-TAIL_GROWTH = 1.6
+TAIL_MIN = 15.0  # m behind the transition for the first try
+TAIL_MAX_GROWTH = 3.0  # at most this factor per extension
 MAX_EXTENSIONS = 3
+# The contact force is very sensitive to displacement errors (the Hertz spring is
+# stiff): within about a metre of x = L the boundary closure's O(h^2) error shows
+# in Q at the 1 % level, so the run stops this far before L (the domain is L long).
+BOUNDARY_MARGIN = 1.0  # m
 SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
 # Resolution check: share of |spectrum(Q - Q0)| in the top band of frequencies.
 RESOLVE_BAND = 0.8  # band [RESOLVE_BAND f_max, f_max]
@@ -229,10 +233,10 @@ def simulate(
         x_end = x_tc + transition.lt / 2
     auto_l = numerics.length is None
     length = numerics.length if not auto_l else x_end + TAIL_MIN
-    if length <= x_end:
+    if length <= x_end + BOUNDARY_MARGIN:
         raise ParameterError(
             f"`length` = {length:g} m must exceed the end of the transition "
-            f"({x_end:g} m)."
+            f"({x_end:g} m) by more than {BOUNDARY_MARGIN:g} m."
         )
     tries = 0
     while True:
@@ -240,12 +244,40 @@ def simulate(
         tries += 1
         if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
             break
-        length = x_end + (length - x_end) * TAIL_GROWTH
+        length = x_end + (length - x_end) * _tail_growth(res, x_end, numerics)
     res.summary["elapsed_s"] = time.perf_counter() - t_start
     res.summary["length_extensions"] = tries - 1
     res.summary["x_tc_auto"] = auto_x
     res.summary["length_auto"] = auto_l
     return res
+
+
+def _tail_growth(res: Result, x_end: float, numerics: Numerics) -> float:
+    """Factor for the stretch behind the transition, from the observed decay.
+
+    The envelope of |Q/Q0 - 1| behind the transition decays about exponentially;
+    a log-linear fit of its maxima over 1 m windows in the second half of that
+    stretch gives the decay length, hence the extra length needed to reach half
+    the settle tolerance (at least x1.3, at most TAIL_MAX_GROWTH).
+    """
+    dev = np.abs(res.Q / res.summary["Q0"] - 1.0)
+    x = res.x
+    tail = x[-1] - x_end
+    lo = x_end + 0.5 * tail
+    edges = np.arange(lo, x[-1] + 1e-9, 1.0)
+    if edges.size < 3:
+        return TAIL_MAX_GROWTH
+    centres, peaks = [], []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        sel = (x >= a) & (x < b)
+        if sel.any():
+            centres.append(0.5 * (a + b))
+            peaks.append(max(dev[sel].max(), 1e-12))
+    slope = np.polyfit(centres, np.log(peaks), 1)[0]
+    if slope >= 0:
+        return TAIL_MAX_GROWTH
+    extra = np.log(peaks[-1] / (0.5 * numerics.settle_tol)) / -slope
+    return float(np.clip((tail + extra) / tail, 1.3, TAIL_MAX_GROWTH))
 
 
 def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Result:
@@ -265,7 +297,7 @@ def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Res
     )
 
     dt = numerics.dt
-    nt = int(np.floor(L / (v * dt) + 1e-9))
+    nt = int(np.floor((L - BOUNDARY_MARGIN) / (v * dt) + 1e-9))
     t = np.arange(nt + 1) * dt
     x = v * t
     soft_k = min(kl, kr)
