@@ -1,0 +1,1 @@
+"""Front ends of the transzone solver: the `transzone` command line (app.cli)."""

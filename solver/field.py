@@ -40,22 +40,28 @@ def displacement_field(result, times, load="oscillator"):
     """(x_nodes, t_used, w[len(times), N+1]) for a finished run (see Result.field)."""
     st = result._state
     op, dt, v, L, EI = st["op"], st["dt"], st["v"], st["L"], st["EI"]
-    nt = result.t.size - 1
     if load not in ("oscillator", "constant"):
         raise ValueError("`load` must be 'oscillator' or 'constant'")
-    Q = result.Q if load == "oscillator" else np.full(nt + 1, st["Q0"])
+    # The march stops a boundary margin before L; beyond it (the force has settled
+    # there, status 'ok') the load goes on with Q0 up to x = L, then w^L takes over.
+    nt = int(np.floor(L / (v * dt) + 1e-9))
+    t_path = np.arange(nt + 1) * dt
+    x_path = v * t_path
+    Q = np.full(nt + 1, st["Q0"])
+    if load == "oscillator":
+        Q[: result.Q.size] = result.Q
     times = np.asarray(times, dtype=float)
     if np.any(times < 0) or not np.all(np.isfinite(times)):
         raise ValueError("field `times` must be finite and >= 0 s")
     steps = np.rint(times / dt).astype(int)
     t_used = steps * dt
-    t_max = max(float(t_used.max()), result.t[-1])
+    t_max = max(float(t_used.max()), t_path[-1])
     grid = st["igrid"]
     ic = st["ic"]
     if t_max > grid.period / 2.2:
         grid = FrequencyGrid.for_span(result.summary["f_max"], t_max, 2.5, grid.sigma)
         ic = InitialResponse(op, grid, st["ef"], ic.a)
-    src = (interpolation_matrix(result.x, op.h, op.n).T / (EI * op.h)).tocsr()
+    src = (interpolation_matrix(x_path, op.h, op.n).T / (EI * op.h)).tocsr()
     out = np.empty((times.size, op.n))
     ml = np.zeros((times.size, op.n))
     for sl in chunks(grid.n, IC_CHUNK):
@@ -63,7 +69,7 @@ def displacement_field(result, times, load="oscillator"):
         for k, n in enumerate(steps):
             last = min(n, nt)
             q = quadrature_weights(Q[: last + 1], dt)
-            lags = t_used[k] - result.t[: last + 1]
+            lags = t_used[k] - t_path[: last + 1]
             kern = grid.kernel(lags, sl)  # (F, J)
             rhs = src[:, : last + 1] @ (kern * q).T  # (N+1, F)
             ml[k] -= lu.solve(rhs.astype(complex)).imag.sum(axis=1)

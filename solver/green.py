@@ -77,7 +77,7 @@ class PathGeometry:
         w = np.stack([(1 - al) * (1 - be), al * (1 - be), (1 - al) * be, al * be])
         valid = np.broadcast_to(m <= n, w.shape[1:])
         w = np.where(valid, w, 0.0)
-        return a, b, w, np.broadcast_to(m, w.shape[1:])
+        return a, b, w, np.broadcast_to(m, w.shape[1:]), al, be
 
 
 def lag_cut(rho, c, k, v, dt, f_max, sigma, tol) -> int:
@@ -210,7 +210,9 @@ def green_path_reference(
     the benchmark.
     """
     nb, h = op.n, op.h
-    a, b, w, m = geom.corners()
+    last = nb - 1
+    a, b, w, m, al, be = geom.corners()
+    ca, cb = 0.5 * al * (1 - al), 0.5 * be * (1 - be)
     lags = np.arange(geom.n_lags + 1) * geom.dt
     G = np.zeros(a.shape[1:])
     Gt = np.zeros(a.shape[1:])
@@ -229,13 +231,24 @@ def green_path_reference(
             e[src] = 1.0 / (EI * h)
             ghat[:, src] = solve_banded((2, 2), ab, e)
         im = ghat.imag
+        # curvature-corrected bilinear interpolation (as `kernels.gather_path`)
+        gi = np.zeros(a.shape[1:])
+        for c in range(4):
+            ac, bc = a[c], b[c]
+            val = im[ac, bc]
+            ap, am = np.minimum(ac + 1, last), np.maximum(ac - 1, 0)
+            bp, bm = np.minimum(bc + 1, last), np.maximum(bc - 1, 0)
+            cx = np.where((ac > 0) & (ac < last), ca, 0.0)
+            cxi = np.where((bc > 0) & (bc < last), cb, 0.0)
+            corr = cx * (im[ap, bc] - 2 * val + im[am, bc])
+            corr += cxi * (im[ac, bp] - 2 * val + im[ac, bm])
+            gi += w[c] * (val - corr)
         om, sig = grid.omega[f], grid.sigma
         amp = grid.weights[f] * np.exp(sig * lags)
         kern = amp * np.sin(om * lags)
         kern_t = sig * kern + om * amp * np.cos(om * lags)
-        for c in range(4):
-            G += w[c] * im[a[c], b[c]] * kern[m]
-            Gt += w[c] * im[a[c], b[c]] * kern_t[m]
+        G += gi * kern[m]
+        Gt += gi * kern_t[m]
     return G, Gt
 
 

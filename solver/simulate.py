@@ -36,7 +36,8 @@ SOLVER_VERSION = "0.1.0"
 
 # Automatic domain: the eigenfield must decay over this many of its own lengths at
 # least; the first computational length behind the transition, and its growth.
-TAIL_MIN = 15.0  # m behind the transition for the first try
+TAIL_MIN = 10.0  # m behind the transition for the first try, at least
+TAIL_TIME = 0.06  # s: ... or the distance run in this time (wheel ringing decays)
 TAIL_MAX_GROWTH = 3.0  # at most this factor per extension
 MAX_EXTENSIONS = 3
 # The contact force is very sensitive to displacement errors (the Hertz spring is
@@ -232,7 +233,8 @@ def simulate(
     else:
         x_end = x_tc + transition.lt / 2
     auto_l = numerics.length is None
-    length = numerics.length if not auto_l else x_end + TAIL_MIN
+    first_tail = max(TAIL_MIN, v * TAIL_TIME) + BOUNDARY_MARGIN
+    length = numerics.length if not auto_l else x_end + first_tail
     if length <= x_end + BOUNDARY_MARGIN:
         raise ParameterError(
             f"`length` = {length:g} m must exceed the end of the transition "

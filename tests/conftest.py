@@ -1,0 +1,42 @@
+"""Shared cases. Table 1 parameters; reduced resolution keeps the default run fast."""
+
+import numpy as np
+import pytest
+
+from solver.params import Numerics, Track, Transition, Vehicle
+from solver.simulate import simulate
+
+TRACK = Track()
+EI = TRACK.EI
+RHO = TRACK.rho / EI
+K_SOFT = TRACK.k_soft / EI
+C_SOFT = float(TRACK.damping(TRACK.k_soft)) / EI
+Q0 = 80e3
+# Quick resolution for the default suite (paper resolution runs are marked slow).
+QUICK = Numerics(dx=0.1, f_max=2000.0)
+
+
+@pytest.fixture(scope="session")
+def fig6_quick():
+    """Fig. 6 soft-to-stiff case (p = 5, v = 0.9 c_ph,min, lt = 0.1 m) at low resolution."""
+    return simulate(
+        TRACK,
+        Transition(p=5.0, lt=0.1, x_tc=19.0),
+        Vehicle(v_ratio=0.9),
+        Numerics(dx=0.1, f_max=2000.0, length=45.0),
+    )
+
+
+@pytest.fixture(scope="session")
+def homogeneous_quick():
+    """p = 1: a homogeneous track, where the oscillator must stay in steady state."""
+    return simulate(
+        TRACK,
+        Transition(p=1.0, lt=0.1, x_tc=10.0),
+        Vehicle(v_ratio=0.9),
+        Numerics(dx=0.05, f_max=4000.0, length=25.0),
+    )
+
+
+def rel_err(a, b):
+    return np.abs(np.asarray(a) - np.asarray(b)) / np.max(np.abs(b))

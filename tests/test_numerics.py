@@ -1,0 +1,156 @@
+"""Building blocks against independent computations: inverse Laplace (Eq. 28),
+the banded solver and inverse band, the Green's function (production vs plain
+reference, reciprocity, causality) and the contact march (compiled vs Python)."""
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+from conftest import C_SOFT, EI, K_SOFT, RHO, TRACK
+
+from solver.contact import march, march_coefficients, march_python
+from solver.dispersion import c_ph_min
+from solver.green import PathGeometry, green_path, green_path_reference, lag_cut
+from solver.inversion import FrequencyGrid, invert
+from solver.operator import BeamOperator, SymmetricBandLU
+
+
+def test_imaginary_part_inversion_of_a_damped_sine():
+    """Errata item 9: e^{-50 t} sin(300 t) from Im F(sigma + i omega), Eq. (28)."""
+    grid = FrequencyGrid.for_span(
+        f_max=20000.0, t_span=0.5, period_factor=2.5, sigma=2.0
+    )
+    F = 300.0 / ((grid.s + 50.0) ** 2 + 300.0**2)
+    t = np.linspace(0, 0.2, 401)
+    f = invert(F.imag, grid, t)
+    exact = np.exp(-50 * t) * np.sin(300 * t)
+    assert f[0] == 0.0
+    assert np.max(np.abs(f - exact)) < 1e-6  # truncation at 20 kHz ~ 1/omega^3 tail
+
+
+def _op(n=61, h=0.1, p=5.0):
+    x = np.arange(n) * h
+    k = np.where(x < x[n // 2], K_SOFT, p * K_SOFT)
+    c = 2 * TRACK.zeta * np.sqrt(RHO * k)
+    return BeamOperator(h, RHO, c, k, c[0], k[0], c[-1], k[-1])
+
+
+def test_band_lu_solve_and_inverse_band_match_dense():
+    op = _op()
+    s = np.array([2 + 2j * np.pi * 30, 2 + 2j * np.pi * 900, 2 + 2j * np.pi * 5000])
+    lu = SymmetricBandLU(*op.diagonals(s))
+    band = lu.inverse_band(12)
+    rng = np.random.default_rng(1)
+    b = rng.standard_normal((op.n, s.size)) + 0j
+    x = lu.solve(b)
+    for f in range(s.size):
+        A = op.dense(s[f])
+        assert np.allclose(A, A.T, rtol=0, atol=0)  # complex symmetric
+        Z = np.linalg.inv(A)
+        assert np.allclose(x[:, f], np.linalg.solve(A, b[:, f]), rtol=1e-10)
+        for d in range(-2, 13):
+            p = np.arange(max(0, -d), min(op.n, op.n - d))
+            assert np.allclose(band[d + 2, p, f], Z[p + d, p], rtol=1e-9, atol=1e-13)
+
+
+def _geometry(op, f_max=800.0, ratio=0.9):
+    v = ratio * c_ph_min(EI, TRACK.rho, TRACK.k_soft)
+    dt = 0.5 / (2 * f_max)
+    nt = int((op.n - 1) * op.h / (v * dt)) - 1
+    M = min(lag_cut(RHO, C_SOFT, K_SOFT, v, dt, f_max, 2.0, 3e-4), nt)
+    geom = PathGeometry(h=op.h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=op.n)
+    grid = FrequencyGrid.for_span(f_max, M * dt, 2.5, 2.0)
+    return geom, grid
+
+
+def test_green_path_production_equals_reference():
+    """Band inverse + matrix products + compiled gather vs one solve per source."""
+    op = _op(n=41, h=0.2)
+    geom, grid = _geometry(op)
+    G, Gt = green_path(op, grid, geom, EI)
+    Gr, Gtr = green_path_reference(op, grid, geom, EI)
+    assert np.max(np.abs(G - Gr)) < 1e-10 * np.max(np.abs(Gr))
+    assert np.max(np.abs(Gt - Gtr)) < 1e-10 * np.max(np.abs(Gtr))
+
+
+def test_green_path_on_nodes_is_exactly_the_reference():
+    """With v dt = h every path point is a node: no interpolation, identical sums."""
+    op = _op(n=41, h=0.2)
+    v = 0.9 * c_ph_min(EI, TRACK.rho, TRACK.k_soft)
+    dt = op.h / v
+    f_max = 0.5 / dt
+    geom = PathGeometry(h=op.h, v=v, dt=dt, n_steps=op.n - 1, n_lags=20, n_nodes=op.n)
+    grid = FrequencyGrid.for_span(f_max, 20 * dt, 2.5, 2.0)
+    G, Gt = green_path(op, grid, geom, EI)
+    Gr, Gtr = green_path_reference(op, grid, geom, EI)
+    assert np.allclose(G, Gr, rtol=1e-9, atol=1e-12 * np.abs(Gr).max())
+    assert np.allclose(Gt, Gtr, rtol=1e-9, atol=1e-12 * np.abs(Gtr).max())
+
+
+def test_green_function_reciprocity_and_causality():
+    """g(x_a, x_b, t) = g(x_b, x_a, t), and Kramers-Kronig: the real-part inversion
+    (2/pi) e^{sigma t} int Re g-hat cos(omega t) d omega and the imaginary-part one
+    agree for t > 0 only if g-hat is the transform of a causal function."""
+    op = _op(n=81, h=0.1)
+    grid = FrequencyGrid.for_span(3000.0, 0.08, 2.5, 2.0)
+    lu = SymmetricBandLU(*op.diagonals(grid.s))
+    a, b = 20, 55
+    ea = np.zeros((op.n, grid.n), dtype=complex)
+    ea[a] = 1.0
+    eb = np.zeros_like(ea)
+    eb[b] = 1.0
+    gab = lu.solve(eb)[a]  # response at a to a source at b
+    gba = lu.solve(ea)[b]
+    assert np.allclose(gab, gba, rtol=1e-10)
+    t = np.linspace(0.002, 0.04, 60)
+    g_im = invert(gab.imag, grid, t)
+    w = -grid.weights  # (2/pi) d_omega with trapezoid weights, f = 1..n
+    # the real part also has an omega = 0 term (trapezoid weight d_omega/2)
+    lu0 = SymmetricBandLU(*op.diagonals(np.array([grid.sigma + 0j])))
+    g0 = lu0.solve(eb[:, :1])[a, 0].real
+    g_re = np.exp(grid.sigma * t) * (
+        (gab.real * w) @ np.cos(np.outer(grid.omega, t)) + grid.d_omega / np.pi * g0
+    )
+    scale = np.max(np.abs(g_im))
+    err = np.max(np.abs(g_re - g_im)) / scale
+    assert err < 0.02
+    # a non-causal spectrum (time-reversed: conjugate) fails the same check
+    g_im_bad = invert(-gab.imag, grid, t)
+    assert np.max(np.abs(g_re - g_im_bad)) / scale > 0.5
+
+
+def test_compiled_march_equals_python_march():
+    rng = np.random.default_rng(0)
+    nt, M = 300, 40
+    G = np.zeros((nt, M + 1))
+    lag = np.arange(M + 1)
+    G[:, :] = (
+        2e-6 * np.sqrt(lag) * np.exp(-lag / 15.0) * (1 + 0.1 * rng.random((nt, 1)))
+    )
+    C = march_coefficients(G, 3e-5)
+    w_ic = -8.6e-4 + 2e-5 * np.sin(np.arange(nt) / 7.0)
+    args = (C, w_ic, 3e-5, 750.0, 80e3, 1.1864e11, -9.4e-4)
+    a, b = march(*args), march_python(*args)
+    assert np.allclose(a.Q, b.Q, rtol=1e-12, atol=1e-9)
+    assert np.allclose(a.u, b.u, rtol=1e-12)
+
+
+def test_march_satisfies_hertz_law_and_mass_equation():
+    """Q = C_H (w - u)^1.5 when in contact, Q = 0 otherwise; u from Eq. (21)."""
+    nt, M, dt = 400, 40, 3e-5
+    lag = np.arange(M + 1)
+    G = np.broadcast_to(2e-6 * np.sqrt(lag) * np.exp(-lag / 15.0), (nt, M + 1))
+    C = march_coefficients(np.ascontiguousarray(G), dt)
+    w_ic = -8.6e-4 + 3e-4 * np.sin(np.arange(nt) / 9.0)  # strong excitation
+    Q0, CH, Mw = 80e3, 1.1864e11, 750.0
+    r = march(C, w_ic, dt, Mw, Q0, CH, -8.6e-4 - (Q0 / CH) ** (2 / 3))
+    pen = r.w - r.u
+    on = r.Q > 0
+    assert on.any() and (~on).any()  # contact is lost and regained
+    assert np.allclose(r.Q[on], CH * pen[on] ** 1.5, rtol=1e-9)
+    assert np.all(pen[~on] <= 1e-15)
+    t = np.arange(nt) * dt
+    # Eq. (21) with Q piecewise linear, integrated independently by fine quadrature
+    tf = np.linspace(0, t[-1], 40 * (nt - 1) + 1)  # Simpson: exact per sub-pair
+    Qf = np.interp(tf, t, r.Q)
+    u_end = -Q0 * t[-1] ** 2 / (2 * Mw) + simpson((t[-1] - tf) * Qf, x=tf) / Mw + r.u[0]
+    assert r.u[-1] == pytest.approx(u_end, rel=1e-6)

@@ -1,0 +1,233 @@
+"""Validation of the whole method against independent references (Section 3.2).
+
+Default tests run at reduced resolution; the paper-resolution checks (dx = 0.05 m,
+f_max up to 8 kHz) are marked slow and run in CI.
+"""
+
+import numpy as np
+import pytest
+from conftest import EI, Q0, TRACK
+
+from solver.benchmark import benchmark_field, benchmark_path
+from solver.params import Numerics, Transition, Vehicle
+from solver.simulate import _check, simulate, with_mass
+
+K_L = TRACK.k_soft
+BENCH = dict(
+    EI=TRACK.EI,
+    rho=TRACK.rho,
+    k_left=K_L,
+    k_right=5 * K_L,
+    c_left=float(TRACK.damping(K_L)),
+    c_right=float(TRACK.damping(5 * K_L)),
+    Q0=Q0,
+    x_j=10.0,
+)
+# Limit case A of the paper: abrupt jump at x_tc = 10 m, p = 5, v = 0.95 c_ph,min.
+CASE_A = dict(
+    transition=Transition(p=5.0, lt=0.0, x_tc=10.0), vehicle=Vehicle(v_ratio=0.95)
+)
+
+
+def run_a(**numerics):
+    num = dict(length=20.0)
+    num.update(numerics)
+    return simulate(TRACK, numerics=Numerics(**num), **CASE_A)
+
+
+def path_error(res, w=None):
+    """Eq. (39): |w_bench - w| / |w_bench| along the path."""
+    wb, wdb = benchmark_path(res.t, v=res.summary["v"], **BENCH)
+    w = res.w_const if w is None else w
+    return np.abs(wb - w) / np.abs(wb), wb, wdb
+
+
+@pytest.fixture(scope="module")
+def case_a_quick():
+    return run_a(dx=0.1, f_max=2000.0)
+
+
+def test_limit_case_a_quick(case_a_quick):
+    e, wb, wdb = path_error(case_a_quick)
+    assert e.max() < 0.01  # 0.58 % measured at dx = 0.1 m, f_max = 2 kHz
+    ev = np.abs(wdb - case_a_quick.w_dot_const) / np.abs(wdb).max()
+    assert ev[case_a_quick.x > 0.5].max() < 0.02  # velocity at fixed x (Eq. 40)
+
+
+def test_limit_case_b_error_decreases_as_mass_vanishes(case_a_quick):
+    """Fig. 3b: the oscillator tends to the constant load as M -> 0; in the steady
+    soft part its error equals that of limit case A."""
+    e_a, wb, _ = path_error(case_a_quick)
+    errs = []
+    for M in (750.0, 75.0, 7.5):
+        res = with_mass(case_a_quick, M)
+        errs.append(np.max(np.abs(wb - res.w) / np.abs(wb)))
+        if M == 7.5:
+            steady = (case_a_quick.x > 3) & (case_a_quick.x < 8)
+            e_b = np.abs(wb - res.w) / np.abs(wb)
+            assert e_b[steady].max() == pytest.approx(e_a[steady].max(), abs=1.5e-3)
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 0.03
+
+
+def test_full_field_quick(case_a_quick):
+    """Fig. 4: w(x, t) against the benchmark at the paper's six times."""
+    times = [0.0, 0.0187, 0.0246, 0.0299, 0.0368, 0.0618]
+    x, t_used, W = case_a_quick.field(times, load="constant")
+    assert np.allclose(t_used, times, atol=case_a_quick.summary["dt"])
+    peak = None
+    for k, t in enumerate(t_used):
+        wb = benchmark_field(x, t, v=case_a_quick.summary["v"], **BENCH)
+        peak = np.abs(wb).max() if peak is None else peak
+        assert np.abs(W[k] - wb).max() < 0.015 * peak
+
+
+def test_with_mass_equals_full_run(case_a_quick):
+    """Reusing the Green's function for another wheel mass gives the same result."""
+    fast = with_mass(case_a_quick, 500.0)
+    full = simulate(
+        TRACK,
+        CASE_A["transition"],
+        Vehicle(v_ratio=0.95, M=500.0),
+        Numerics(dx=0.1, f_max=2000.0, length=20.0),
+    )
+    assert np.allclose(fast.Q, full.Q, rtol=1e-10, atol=1e-6)
+    assert fast.summary["q_max_ratio"] == pytest.approx(full.summary["q_max_ratio"])
+
+
+def test_homogeneous_track_stays_in_steady_state(homogeneous_quick):
+    """p = 1: the beam follows the eigenfield and Q stays at Q0 (after the first
+    few steps, where the truncated inversions of w^IC and w^ML meet)."""
+    r = homogeneous_quick
+    ef = r._state["ef"]
+    we = ef.w(0.0)
+    assert np.abs(r.w_const / we - 1).max() < 2e-3
+    assert np.abs(r.w / we - 1).max() < 2e-3
+    settled = r.x > 1.0
+    assert np.abs(r.Q[settled] / Q0 - 1).max() < 2e-3
+    assert np.abs(r.Q / Q0 - 1).max() < 0.05
+    # power input equals the analytic steady value -Q0 dw^e/dt (errata item 15)
+    p_exact = -Q0 * ef.w_dot(0.0)
+    assert np.abs(r.P_const[settled] / p_exact - 1).max() < 0.01
+    assert abs(r.summary["energy_difference"]) < 1e-3 * p_exact * r.t[-1]
+
+
+def test_energy_balance_in_steady_state(homogeneous_quick):
+    """Steady state: power input = power dissipated by the dashpots over the beam,
+    int c (dw/dt)^2 dx with dw/dt = -v dw/dx from a computed field snapshot."""
+    r = homogeneous_quick
+    t_mid = r.t[len(r.t) // 2]
+    x, t_used, W = r.field([t_mid])
+    v = r.summary["v"]
+    w_dot = -v * np.gradient(W[0], x)
+    c = r._state["c_nodes"]
+    dissipated = np.trapezoid(c * w_dot**2, x)
+    p_in = r.P[len(r.t) // 2]
+    # the field covers [0, L] only; the eigenfield behind and ahead decays within it
+    assert p_in == pytest.approx(dissipated, rel=0.01)
+
+
+def test_static_limit_winkler():
+    """A slow load on a homogeneous track: w = -Q0 beta/(2 k), beta = (k/4EI)^(1/4)."""
+    r = simulate(
+        TRACK,
+        Transition(p=1.0, lt=0.0, x_tc=4.0),
+        Vehicle(v_ratio=0.03),
+        Numerics(dx=0.1, f_max=2000.0, length=6.0),
+    )
+    beta = (K_L / (4 * EI)) ** 0.25
+    w_static = -Q0 * beta / (2 * K_L)
+    settled = r.x > 1.0
+    assert np.abs(r.w_const[settled] / w_static - 1).max() < 0.01
+
+
+def test_convergence_in_dx_is_second_order():
+    """Self-convergence of the constant-load path displacement at fixed f_max."""
+    sols = {}
+    for dx in (0.2, 0.1, 0.05):
+        r = run_a(dx=dx, f_max=1000.0)
+        sols[dx] = np.interp(np.linspace(0.5, 18.0, 200), r.x, r.w_const)
+    d1 = np.max(np.abs(sols[0.2] - sols[0.1]))
+    d2 = np.max(np.abs(sols[0.1] - sols[0.05]))
+    order = np.log2(d1 / d2)
+    assert abs(order - 2.0) < 0.4
+
+
+def test_status_reports_failures():
+    n = 200
+    ok = dict(Q=np.full(n, Q0), w=np.zeros(n))
+    assert _check(ok, Q0, 2000.0, 1e-4, 2e-3)[0] == "ok"
+    bad = dict(Q=np.full(n, Q0), w=np.r_[np.zeros(n - 1), np.nan])
+    status, msg = _check(bad, Q0, 2000.0, 1e-4, 2e-3)
+    assert status == "diverged" and "w" in msg
+    t = np.arange(n) * 1e-4
+    grow = dict(Q=Q0 * (1 + 1e-3 * np.exp(t / 2e-3) * np.sin(2 * np.pi * 300 * t)))
+    assert _check(grow, Q0, 2000.0, 1e-4, 2e-3)[0] == "unstable"
+    ring = dict(Q=Q0 * (1 + 0.05 * np.sin(2 * np.pi * 1900 * t) * np.exp(-t / 3e-3)))
+    assert _check(ring, Q0, 2000.0, 1e-4, 2e-3)[0] == "unresolved"
+
+
+def test_short_domain_is_reported_unsettled():
+    r = simulate(
+        TRACK,
+        Transition(p=5.0, lt=0.1, x_tc=8.0),
+        Vehicle(v_ratio=0.9),
+        Numerics(dx=0.1, f_max=1500.0, length=11.0),
+    )
+    assert r.status == "unsettled" and not r.success
+    assert "length" in r.message
+
+
+def test_stiff_mass_is_reported_unresolved(case_a_quick):
+    """M = 7.5 kg puts the contact resonance above f_max = 2 kHz: flagged."""
+    assert with_mass(case_a_quick, 7.5).status == "unresolved"
+
+
+# ---------------------------------------------------------------- paper resolution
+
+
+@pytest.mark.slow
+def test_limit_case_a_paper_resolution_converges_in_f_max():
+    """Fig. 3a: error below 0.5 % at 8 kHz, decreasing 2 -> 4 -> 8 kHz."""
+    errs = []
+    for f_max in (2000.0, 4000.0, 8000.0):
+        e, _, _ = path_error(run_a(dx=0.05, f_max=f_max))
+        errs.append(e.max())
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 0.005
+
+
+@pytest.mark.slow
+def test_full_field_paper_resolution():
+    r = run_a(dx=0.05, f_max=8000.0)
+    times = [0.0, 0.0187, 0.0246, 0.0299, 0.0368, 0.0618]
+    x, t_used, W = r.field(times, load="constant")
+    peak = None
+    for k, t in enumerate(t_used):
+        wb = benchmark_field(x, t, v=r.summary["v"], **BENCH)
+        peak = np.abs(wb).max() if peak is None else peak
+        assert np.abs(W[k] - wb).max() < 0.005 * peak  # no visible reflection
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "p, direction, x_tc, q_lo, q_hi, events",
+    [
+        (5.0, "soft-to-stiff", 19.0, 2.5, 3.0, 1),  # Fig. 6: almost 3 Q0, brief loss
+        (5.0, "stiff-to-soft", 11.0, 1.05, 1.3, 0),  # Fig. 6: much smaller, no loss
+        (10.0, "soft-to-stiff", 26.0, 2.8, 4.0, 2),  # Fig. 8: two loss events
+        (10.0, "stiff-to-soft", 15.0, 1.05, 1.4, 0),  # Fig. 8: no loss
+    ],
+)
+def test_paper_reported_behaviour(p, direction, x_tc, q_lo, q_hi, events):
+    r = simulate(
+        TRACK,
+        Transition(p=p, lt=0.1, direction=direction, x_tc=x_tc),
+        Vehicle(v_ratio=0.9),
+        Numerics(),
+    )
+    assert r.status == "ok", r.message
+    assert q_lo < r.summary["q_max_ratio"] < q_hi
+    assert len(r.summary["contact_loss"]) == events
+    for a, b in r.summary["contact_loss"]:
+        assert 0 < b - a < 0.01  # brief
