@@ -17,17 +17,6 @@ QUICK = Numerics(dx=0.1, f_max=2000.0)
 
 
 @pytest.fixture(scope="session")
-def fig6_quick():
-    """Fig. 6 soft-to-stiff case (p = 5, v = 0.9 c_ph,min, lt = 0.1 m) at low resolution."""
-    return simulate(
-        TRACK,
-        Transition(p=5.0, lt=0.1, x_tc=19.0),
-        Vehicle(v_ratio=0.9),
-        Numerics(dx=0.1, f_max=2000.0, length=45.0),
-    )
-
-
-@pytest.fixture(scope="session")
 def homogeneous_quick():
     """p = 1: a homogeneous track, where the oscillator must stay in steady state."""
     return simulate(
