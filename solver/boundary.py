@@ -40,6 +40,7 @@ def initial_condition_term(s, kl, field: Eigenfield, rho, cl, kdl):
     (the eigenfield behind the load at t = 0), written as the exponential sum of errata
     item 5: p = sum_a P_a e^{mu_a x}, mu = -i k2, -i k3, with
     P_a = a [(rho s + c) - rho v mu] / (mu^4 + rho s^2 + c s + k), a = A1, B1.
+    `field` must be the eigenfield of the left domain (built with cl, kdl).
     Returns (D1_shear, D1_moment), each shaped like s.
     """
     s = np.asarray(s, dtype=complex)
@@ -80,8 +81,9 @@ def ghost_rows(K, h):
 
         a00, a01 (row 0 on w0, w1; the w2 entry is 1), a10, a11 (row 1 on w0, w1),
 
-    and the load vectors r0, r1 such that the boundary term D = (D_shear, D_moment)
-    adds r0 . D to row 0 and r1 . D to row 1 of the right-hand side.
+    and the load vectors r0, r1 (final right-hand-side entries, not times h^4) such
+    that the boundary term D = (D_shear, D_moment) adds r0 . D to row 0 and r1 . D
+    to row 1 of the right-hand side.
     """
     K11, K12, K21, K22 = K
     den = 1.0 / h**2 + K22 / (2 * h)

@@ -25,9 +25,12 @@ def cutoff_frequency(rho: float, k: float) -> float:
 def wavenumber(s, rho: float, c: float, k: float):
     """Fourth root k_h of -rho s^2 - c s - k with Re > 0, Im < 0 (errata item 1).
 
-    The semi-infinite domain's equation reads w'''' - k_h^4 w = F (Eq. 29). Of the four
-    roots exactly one lies in the open fourth quadrant whenever Re(s) > 0 or
-    Im(s) != 0; s may be an array (scaled rho, c, k).
+    The semi-infinite domain's equation reads w'''' - k_h^4 w = F (Eq. 29). Since
+    Im(k_h^4) = -omega (2 rho sigma + c) and k_h^4 < 0 at omega = 0, exactly one of
+    the four roots lies in the open fourth quadrant whenever sigma > 0 or c > 0
+    (s may be an array; scaled rho, c, k). In the undamped limit sigma = c = 0 above
+    the cut-off (k_h^4 real positive) the limit sigma -> 0+ is returned: +|k| for
+    omega > 0 (outgoing wave), -i|k| for omega < 0.
     """
     s = np.asarray(s, dtype=complex)
     k4 = -rho * s * s - c * s - k
@@ -36,9 +39,8 @@ def wavenumber(s, rho: float, c: float, k: float):
     base = r * np.exp(1j * phi)
     roots = base[..., None] * np.array([1.0, 1j, -1.0, -1j])
     ok = (roots.real > 0) & (roots.imag < 0)
-    # Exactly one root qualifies except on the real negative axis of k4 (s = 0 with
-    # no damping), where the -pi/4 root is taken.
-    idx = np.where(ok.any(axis=-1), ok.argmax(axis=-1), 3)
+    fallback = np.where(s.imag >= 0, 0, 3)
+    idx = np.where(ok.any(axis=-1), ok.argmax(axis=-1), fallback)
     return np.take_along_axis(roots, idx[..., None], axis=-1)[..., 0]
 
 
@@ -49,7 +51,8 @@ class Eigenfield:
     w^e(x, t) = A1 e^{-i k2 z} + B1 e^{-i k3 z} for z = x - v t < 0 and
     A2 e^{-i k1 z} + B2 e^{-i k4 z} for z >= 0 (Eq. 9); k1..k4 obey the sign rules
     A.6-A.9 and the amplitudes carry -i Q0 behind and +i Q0 ahead (errata item 8).
-    Q0 here is the scaled load Q0/EI [1/m^3 * m ...]; lengths in m, time in s.
+    Built with the scaled load Q0/EI [1/m^2], the amplitudes are displacements [m];
+    lengths in m, time in s.
     """
 
     k: np.ndarray  # (4,) complex wavenumbers k1, k2, k3, k4 [1/m]

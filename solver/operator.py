@@ -68,16 +68,9 @@ class BeamOperator:
                 d1[0] = a01 / h4
             else:
                 d1[n - 2] = a01 / h4
-        self._check_symmetric(s)
-        # symmetric: sub-diagonals equal the super-diagonals shifted
+        # symmetric (a01 == a10, tests/test_boundary.py): the sub-diagonals equal
+        # the super-diagonals, so only these three are stored
         return d2, d1, d0
-
-    def _check_symmetric(self, s):
-        kl, _ = self.wavenumbers(s[:1])
-        (a00, a01, a10, a11), _ = ghost_rows(stiffness_left(kl), self.h)
-        assert np.allclose(a01, a10, rtol=1e-10, atol=0.0), (
-            "boundary rows not symmetric"
-        )
 
     def boundary_rhs(self, s, d_left=None, d_right=None):
         """Right-hand-side vectors (N+1, F) of boundary terms D (left) and D~ (right).

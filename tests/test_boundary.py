@@ -135,12 +135,6 @@ def test_exactly_one_fourth_quadrant_root_and_wavenumber_returns_it():
             assert abs(kj**4 - k4) <= 1e-12 * abs(k4)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="c = 0, sigma = 0, omega above cut-off: k^4 is real positive, no root is "
-    "in the open fourth quadrant and the fallback -i|k| is the sigma -> 0+ limit only "
-    "for omega < 0 (outside the package's use: sigma > 0, zeta > 0)",
-)
 def test_undamped_real_frequency_limit():
     """Compared: wavenumber at s = i omega with c = 0 against its limit sigma -> 0+."""
     w = 2 * np.pi * 100.0
