@@ -179,8 +179,8 @@ class Numerics:
     time lags are cut; eigenfield_tol [-] relative size of the initial eigenfield at the
     start of the transition when x_tc is automatic; settle_tol [-] allowed |Q/Q0 - 1|
     over the last stretch before L when L is automatic; substeps [-] time steps per
-    Nyquist step 1/(2 f_max): the paper uses 1; 2 halves the error of the
-    linear-in-step quadrature of the Green's function (validation, docs/method.md).
+    Nyquist step 1/(2 f_max); 1 is the paper's rule and enough at 8 kHz, 2 halves
+    the error of the linear-in-step quadrature at low f_max (docs/method.md).
     """
 
     dx: float = 0.05
@@ -192,7 +192,7 @@ class Numerics:
     eigenfield_tol: float = 1e-5
     settle_tol: float = 2e-3
     period_factor: float = 2.5
-    substeps: int = 2
+    substeps: int = 1
 
     def __post_init__(self):
         _check("dx", self.dx, 1e-3, 1.0, "m")

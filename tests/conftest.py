@@ -23,7 +23,7 @@ def homogeneous_quick():
         TRACK,
         Transition(p=1.0, lt=0.1, x_tc=10.0),
         Vehicle(v_ratio=0.9),
-        Numerics(dx=0.05, f_max=4000.0, length=25.0),
+        Numerics(dx=0.05, f_max=4000.0, length=25.0, substeps=2),
     )
 
 

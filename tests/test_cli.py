@@ -17,9 +17,9 @@ from solver.simulate import simulate
 
 COLUMNS = ["t", "x", "Q", "w", "u", "w_dot", "u_dot", "P", "P_const"]
 # Reduced resolution; the length is long enough for the run to settle ('ok').
-QUICK = ["--dx", "0.1", "--f-max", "1500", "--x-tc", "6", "--length", "40"]
+QUICK = ["--dx", "0.1", "--f-max", "2000", "--x-tc", "6", "--length", "40"]
 # Too short a domain: the contact force has not settled ('unsettled').
-SHORT = ["--dx", "0.1", "--f-max", "1500", "--x-tc", "6", "--length", "16"]
+SHORT = ["--dx", "0.1", "--f-max", "2000", "--x-tc", "6", "--length", "16"]
 SUMMARY_KEYS = {
     "c_ph_min",
     "v",
@@ -45,7 +45,7 @@ def _case(length):
         Track(),
         Transition(p=5.0, lt=0.1, direction="soft-to-stiff", x_tc=6.0),
         Vehicle(v_ratio=0.9, M=750.0, Q0=80e3),
-        Numerics(dx=0.1, f_max=1500.0, length=length),
+        Numerics(dx=0.1, f_max=2000.0, length=length),
     )
 
 

@@ -44,7 +44,8 @@ def path_error(res, w=None):
 
 @pytest.fixture(scope="module")
 def case_a_quick():
-    return run_a(dx=0.1, f_max=2000.0)
+    # at low f_max two time steps per Nyquist step halve the quadrature error
+    return run_a(dx=0.1, f_max=2000.0, substeps=2)
 
 
 def test_limit_case_a_quick(case_a_quick):
@@ -89,7 +90,7 @@ def test_with_mass_equals_full_run(case_a_quick):
         TRACK,
         CASE_A["transition"],
         Vehicle(v_ratio=0.95, M=500.0),
-        Numerics(dx=0.1, f_max=2000.0, length=20.0),
+        Numerics(dx=0.1, f_max=2000.0, length=20.0, substeps=2),
     )
     assert np.allclose(fast.Q, full.Q, rtol=1e-10, atol=1e-6)
     assert fast.summary["q_max_ratio"] == pytest.approx(full.summary["q_max_ratio"])
