@@ -3,7 +3,7 @@
     python benchmarks/bench_solver.py [--quick]
 
 1. Cold run of the paper's Fig. 6 soft-to-stiff case at paper resolution
-   (dx = 0.05 m, f_max = 8 kHz, x_tc = 19 m, L = 45 m): Green's function + march,
+   (dx = 0.05 m, f_max = 8 kHz, x_tc = 19 m, L = 50 m): Green's function + march,
    with the stage timings and the peak memory.
 2. The same track with another wheel mass: only the march is repeated.
 3. Production path against the plain reference of Eqs. (26)-(28) (one scipy solve
@@ -92,7 +92,7 @@ def main():
     ap.add_argument("--quick", action="store_true", help="smaller reference subset")
     args = ap.parse_args()
     warm_up()
-    res, res2, cold, remass, peak, stages = cold_and_mass(45.0)
+    res, res2, cold, remass, peak, stages = cold_and_mass(50.0)
     s = res.summary
     print("Fig. 6 soft-to-stiff, paper resolution (dx = 0.05 m, f_max = 8 kHz)")
     print(

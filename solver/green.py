@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_banded
+from threadpoolctl import threadpool_limits
 
 from .dispersion import wavenumber
 from .inversion import FrequencyGrid, chunks
@@ -134,6 +135,38 @@ def sine_kernels(grid: FrequencyGrid, lags, sl=slice(None)):
     return Kg, grid.sigma * Kg + om * Kc
 
 
+def _band_chunks(
+    op, grid, geom, W, size, plan, starts, stops, order, lags, Tg, Tt, timing, progress
+):
+    """Accumulate the lag tables Tg, Tt over the frequency chunks (see green_path)."""
+    nb = op.n
+    buffers = {}
+    done = 0
+    for sl in chunks(grid.n, size):
+        s = grid.s[sl]
+        t0 = time.perf_counter()
+        lu = SymmetricBandLU(*op.diagonals(s))
+        timing["factor"] += time.perf_counter() - t0
+        if s.size not in buffers:
+            buffers[s.size] = np.zeros((W + 3, nb, s.size))
+        ImE = buffers[s.size]
+        t0 = time.perf_counter()
+        band_inverse_imag(lu.l1, lu.l2, lu.u0, W, ImE)
+        t1 = time.perf_counter()
+        Kg, Kt = sine_kernels(grid, lags, sl)
+        Kplan = np.concatenate([Kg.T, Kt.T])[order]  # (2 R, F)
+        for (e, _, _), a0, a1 in zip(plan, starts, stops, strict=True):
+            k = a1 - a0
+            out = Kplan[2 * a0 : 2 * a1] @ ImE[e].T  # (2 k, N + 1)
+            Tg[a0:a1] += out[:k]
+            Tt[a0:a1] += out[k:]
+        timing["band"] += t1 - t0
+        timing["sine"] += time.perf_counter() - t1
+        done += s.size
+        if progress is not None:
+            progress("green", done / grid.n)
+
+
 def green_path(
     op: BeamOperator, grid: FrequencyGrid, geom: PathGeometry, EI: float, progress=None
 ):
@@ -159,30 +192,28 @@ def green_path(
     Tg = np.zeros((int(stops[-1]), nb))
     Tt = np.zeros_like(Tg)
     lags = np.arange(geom.n_lags + 1) * geom.dt
-    buffers = {}
-    done = 0
-    for sl in chunks(grid.n, size):
-        s = grid.s[sl]
-        t0 = time.perf_counter()
-        lu = SymmetricBandLU(*op.diagonals(s))
-        timing["factor"] += time.perf_counter() - t0
-        if s.size not in buffers:
-            buffers[s.size] = np.zeros((W + 3, nb, s.size))
-        ImE = buffers[s.size]
-        t0 = time.perf_counter()
-        band_inverse_imag(lu.l1, lu.l2, lu.u0, W, ImE)
-        t1 = time.perf_counter()
-        Kg, Kt = sine_kernels(grid, lags, sl)
-        KgT, KtT = Kg.T.copy(), Kt.T.copy()  # (M + 1, F)
-        for (e, _, ms), a0, a1 in zip(plan, starts, stops, strict=True):
-            band_row = ImE[e].T  # (F, N + 1)
-            Tg[a0:a1] += KgT[ms] @ band_row
-            Tt[a0:a1] += KtT[ms] @ band_row
-        timing["band"] += t1 - t0
-        timing["sine"] += time.perf_counter() - t1
-        done += s.size
-        if progress is not None:
-            progress("green", done / grid.n)
+    M1 = geom.n_lags + 1
+    # kernel rows in plan order, both kernels of a band row stacked: one product each
+    order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
+    # Many small products: one BLAS thread is as fast, and idle BLAS threads spinning
+    # between calls would halve the speed of the compiled band recursion.
+    with threadpool_limits(limits=1, user_api="blas"):
+        _band_chunks(
+            op,
+            grid,
+            geom,
+            W,
+            size,
+            plan,
+            starts,
+            stops,
+            order,
+            lags,
+            Tg,
+            Tt,
+            timing,
+            progress,
+        )
     js = np.concatenate([j for _, j, _ in plan])
     ms = np.concatenate([m for _, _, m in plan])
     t0 = time.perf_counter()

@@ -149,3 +149,41 @@ def march_kernel(C, w_ic, dt, M, Q0, C_H, u0, u0_dot, rtol, maxiter):
         u[n] = u_pred + kmass * q
         ud[n] = ud[n - 1] + dt / M * ((Q[n - 1] + q) / 2.0 - Q0)
     return Q, w, u, ud, its
+
+
+@numba.njit(cache=True, parallel=True)
+def band_factor(d2, d1, d0, l1, l2, u0, u1):
+    """L D L^T-type factorisation of `operator.SymmetricBandLU`, one frequency per
+    thread (columns of the (n, F) diagonal arrays); fills l1, l2, u0, u1."""
+    n, F = d0.shape
+    for f in numba.prange(F):
+        for i in range(n):
+            acc = d0[i, f]
+            if i >= 2:
+                l2[i, f] = d2[i - 2, f] / u0[i - 2, f]
+                acc -= l2[i, f] * d2[i - 2, f]
+            if i >= 1:
+                t = d1[i - 1, f]
+                if i >= 2:
+                    t -= l2[i, f] * u1[i - 2, f]
+                l1[i, f] = t / u0[i - 1, f]
+                acc -= l1[i, f] * u1[i - 1, f]
+            u0[i, f] = acc
+            u1[i, f] = d1[i, f] - l1[i, f] * d2[i - 1, f] if i >= 1 else d1[i, f]
+
+
+@numba.njit(cache=True, parallel=True)
+def band_solve(l1, l2, u0, u1, u2, b, x):
+    """Forward and back substitution of `SymmetricBandLU.solve` into x."""
+    n, F = u0.shape
+    for f in numba.prange(F):
+        y = np.empty(n, dtype=np.complex128)
+        y[0] = b[0, f]
+        y[1] = b[1, f] - l1[1, f] * y[0]
+        for i in range(2, n):
+            y[i] = b[i, f] - l1[i, f] * y[i - 1] - l2[i, f] * y[i - 2]
+        x[n - 1, f] = y[n - 1] / u0[n - 1, f]
+        x[n - 2, f] = (y[n - 2] - u1[n - 2, f] * x[n - 1, f]) / u0[n - 2, f]
+        for i in range(n - 3, -1, -1):
+            r = y[i] - u1[i, f] * x[i + 1, f] - u2[i, f] * x[i + 2, f]
+            x[i, f] = r / u0[i, f]

@@ -107,7 +107,8 @@ class BeamOperator:
 
 class SymmetricBandLU:
     """LDL^T-type factorisation A = L U (no pivoting) of complex-symmetric
-    pentadiagonal matrices, batched over the last axis (frequencies).
+    pentadiagonal matrices, batched over the last axis (frequencies); the loops are
+    compiled (`kernels.band_factor`, `kernels.band_solve`).
 
     L is unit lower triangular with sub-diagonals l1, l2; U = D L^T with D = u0.
     No pivoting is safe here: A(s) = K + (rho s^2 + c s + k) with Im(c s) != 0 keeps
@@ -115,41 +116,33 @@ class SymmetricBandLU:
     """
 
     def __init__(self, d2, d1, d0):
+        from .kernels import band_factor
+
         n, F = d0.shape
         u0 = np.empty((n, F), dtype=complex)
         l1 = np.zeros((n + 2, F), dtype=complex)  # l1[i] = L[i, i-1]
         l2 = np.zeros((n + 2, F), dtype=complex)  # l2[i] = L[i, i-2]
         u1 = np.zeros((n + 1, F), dtype=complex)  # U[i, i+1]
-        u2 = d2  # U[i, i+2] = A[i, i+2]
-        for i in range(n):
-            acc = d0[i].copy()
-            if i >= 2:
-                l2[i] = d2[i - 2] / u0[i - 2]
-                acc -= l2[i] * d2[i - 2]
-            if i >= 1:
-                t = d1[i - 1] - (l2[i] * u1[i - 2] if i >= 2 else 0.0)
-                l1[i] = t / u0[i - 1]
-                acc -= l1[i] * u1[i - 1]
-            u0[i] = acc
-            u1[i] = d1[i] - l1[i] * u2[i - 1] if i >= 1 else d1[i]
+        d2, d1, d0 = (np.ascontiguousarray(a, dtype=complex) for a in (d2, d1, d0))
+        band_factor(d2, d1, d0, l1, l2, u0, u1)
         self.n, self.F = n, F
-        self.u0, self.u1, self.u2, self.l1, self.l2 = u0, u1, u2, l1, l2
+        self.u0, self.u1, self.u2, self.l1, self.l2 = u0, u1, d2, l1, l2
         self.pivot_ratio = float(np.min(np.abs(u0) / np.abs(d0)))
 
     def solve(self, b):
         """Solve A x = b for b of shape (N+1, F) (one right-hand side per frequency)."""
-        n = self.n
-        y = np.empty_like(b, dtype=complex)
-        l1, l2, u0, u1, u2 = self.l1, self.l2, self.u0, self.u1, self.u2
-        y[0] = b[0]
-        y[1] = b[1] - l1[1] * y[0]
-        for i in range(2, n):
-            y[i] = b[i] - l1[i] * y[i - 1] - l2[i] * y[i - 2]
-        x = np.empty_like(y)
-        x[n - 1] = y[n - 1] / u0[n - 1]
-        x[n - 2] = (y[n - 2] - u1[n - 2] * x[n - 1]) / u0[n - 2]
-        for i in range(n - 3, -1, -1):
-            x[i] = (y[i] - u1[i] * x[i + 1] - u2[i] * x[i + 2]) / u0[i]
+        from .kernels import band_solve
+
+        x = np.empty((self.n, self.F), dtype=complex)
+        band_solve(
+            self.l1,
+            self.l2,
+            self.u0,
+            self.u1,
+            self.u2,
+            np.ascontiguousarray(b, dtype=complex),
+            x,
+        )
         return x
 
     def inverse_band(self, width, out=None):
