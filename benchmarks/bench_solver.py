@@ -42,10 +42,12 @@ def warm_up():
 
 def cold_and_mass(length):
     track, tr, veh = Track(), Transition(p=5.0, lt=0.1, x_tc=19.0), Vehicle()
-    tracemalloc.start()
     t0 = time.perf_counter()
     res = simulate(track, tr, veh, Numerics(length=length))
     cold = time.perf_counter() - t0
+    # memory in a second, traced run (tracing slows allocations, so not timed)
+    tracemalloc.start()
+    simulate(track, tr, veh, Numerics(length=length))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     stages = dict(

@@ -83,6 +83,24 @@ def test_full_field_quick(case_a_quick):
         assert np.abs(W[k] - wb).max() < 0.015 * peak
 
 
+def test_jump_on_a_node_is_not_shifted():
+    """Errata item 16: with cell-averaged k and c, a jump that falls on a node is as
+    accurate as one between nodes (sampling k_r on the node shifts the interface by
+    O(dx) and costs several per cent)."""
+    errs = []
+    for x_j in (10.0, 10.05):  # on the node / midway between nodes for dx = 0.1 m
+        r = simulate(
+            TRACK,
+            Transition(p=5.0, lt=0.0, x_tc=x_j),
+            Vehicle(v_ratio=0.95),
+            Numerics(dx=0.1, f_max=2000.0, length=20.0, substeps=2),
+        )
+        wb, _ = benchmark_path(r.t, v=r.summary["v"], **dict(BENCH, x_j=x_j))
+        errs.append(np.max(np.abs(wb - r.w_const) / np.abs(wb)))
+    assert max(errs) < 0.01
+    assert errs[0] < 1.5 * errs[1]
+
+
 def test_with_mass_equals_full_run(case_a_quick):
     """Reusing the Green's function for another wheel mass gives the same result."""
     fast = with_mass(case_a_quick, 500.0)
