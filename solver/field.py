@@ -15,13 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .initial import (
-    IC_CHUNK,
-    InitialResponse,
-    interpolation_matrix,
-    moving_on_response,
-)
-from .inversion import FrequencyGrid, chunks
+from .initial import IC_CHUNK, interpolation_matrix, moving_on_response
+from .inversion import chunks
 from .operator import SymmetricBandLU
 
 
@@ -38,8 +33,9 @@ def quadrature_weights(Q, dt):
 
 def displacement_field(result, times, load="oscillator"):
     """(x_nodes, t_used, w[len(times), N+1]) for a finished run (see Result.field)."""
-    st = result._state
-    op, dt, v, L, EI = st["op"], st["dt"], st["v"], st["L"], st["EI"]
+    resp = result._response
+    Q0 = result.summary["Q0"]
+    op, dt, v, L, EI = resp.operator(), resp.dt, resp.v, resp.length, resp.track.EI
     if load not in ("oscillator", "constant"):
         raise ValueError("`load` must be 'oscillator' or 'constant'")
     # The march stops a boundary margin before L; beyond it (the force has settled
@@ -47,7 +43,7 @@ def displacement_field(result, times, load="oscillator"):
     nt = int(np.floor(L / (v * dt) + 1e-9))
     t_path = np.arange(nt + 1) * dt
     x_path = v * t_path
-    Q = np.full(nt + 1, st["Q0"])
+    Q = np.full(nt + 1, Q0)
     if load == "oscillator":
         Q[: result.Q.size] = result.Q
     times = np.asarray(times, dtype=float)
@@ -55,12 +51,11 @@ def displacement_field(result, times, load="oscillator"):
         raise ValueError("field `times` must be finite and >= 0 s")
     steps = np.rint(times / dt).astype(int)
     t_used = steps * dt
-    t_max = max(float(t_used.max()), t_path[-1])
-    grid = st["igrid"]
-    ic = st["ic"]
-    if t_max > grid.period / 2.2:
-        grid = FrequencyGrid.for_span(result.summary["f_max"], t_max, 2.5, grid.sigma)
-        ic = InitialResponse(op, grid, st["ef"], ic.a)
+    t_max = max(float(t_used.max()), result.t[-1])
+    ic = resp.initial(result.t[-1])
+    if t_max > ic.grid.period / 2.2:
+        ic = resp.initial(t_max)
+    grid = ic.grid
     src = (interpolation_matrix(x_path, op.h, op.n).T / (EI * op.h)).tocsr()
     out = np.empty((times.size, op.n))
     ml = np.zeros((times.size, op.n))
@@ -74,6 +69,6 @@ def displacement_field(result, times, load="oscillator"):
             rhs = src[:, : last + 1] @ (kern * q).T  # (N+1, F)
             ml[k] -= lu.solve(rhs.astype(complex)).imag.sum(axis=1)
     for k, tk in enumerate(t_used):
-        w_l = moving_on_response(op, grid, v, L, st["Q0"] / EI, tk)
-        out[k] = ml[k] + ic.on_grid(tk) + w_l
+        w_l = moving_on_response(op, grid, v, L, Q0 / EI, tk)
+        out[k] = ml[k] + Q0 * ic.on_grid(tk) + w_l
     return np.arange(op.n) * op.h, t_used, out

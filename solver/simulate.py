@@ -17,33 +17,25 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .contact import convolve, march, march_coefficients
-from .dispersion import c_ph_min, cutoff_frequency, eigenfield
+from .contact import convolve, march
+from .dispersion import c_ph_min, eigenfield
 from .energy import (
     contact_loss_intervals,
     energy_difference,
     power_input,
     spectrum,
 )
-from .foundation import grid_foundation, make_foundation
-from .green import PathGeometry, SingularRate, green_path, lag_cut
-from .initial import InitialResponse, interpolation, moving_on_response
-from .inversion import FrequencyGrid
-from .operator import BeamOperator
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
+from .response import BOUNDARY_MARGIN, TrackResponse, track_response
 
 SOLVER_VERSION = "0.1.0"
 
-# Automatic domain: the eigenfield must decay over this many of its own lengths at
-# least; the first computational length behind the transition, and its growth.
+# Automatic length: the first computational length behind the transition, and its
+# growth when the contact force has not settled.
 TAIL_MIN = 10.0  # m behind the transition for the first try, at least
 TAIL_TIME = 0.06  # s: ... or the distance run in this time (wheel ringing decays)
 TAIL_MAX_GROWTH = 3.0  # at most this factor per extension
 MAX_EXTENSIONS = 3
-# The contact force is very sensitive to displacement errors (the Hertz spring is
-# stiff): within about a metre of x = L the boundary closure's O(h^2) error shows
-# in Q at the 1 % level, so the run stops this far before L (the domain is L long).
-BOUNDARY_MARGIN = 1.0  # m
 SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
 # Resolution check: share of |spectrum(Q - Q0)| in the top band of frequencies.
 RESOLVE_BAND = 0.8  # band [RESOLVE_BAND f_max, f_max]
@@ -74,7 +66,8 @@ class Result:
     summary: dict
     status: str
     message: str
-    _state: dict = field(default_factory=dict, repr=False)
+    _response: TrackResponse | None = field(default=None, repr=False)
+    _vehicle: Vehicle | None = field(default=None, repr=False)
 
     @property
     def success(self) -> bool:
@@ -198,12 +191,16 @@ def simulate(
     numerics: Numerics | None = None,
     *,
     progress=None,
+    provider=None,
 ) -> Result:
     """Run the case and return a Result (never raises for a physical failure: the
     status says 'ok', 'unsettled', 'unstable', 'unresolved' or 'diverged').
 
     progress(stage, fraction) is called during the long stages ('green', 'initial',
-    'march'). Invalid parameters raise ParameterError when the objects are built.
+    'march'). provider(track, transition, v_ratio, numerics, x_tc, length, v,
+    progress) -> TrackResponse replaces the computation of the vehicle-independent
+    stage (the cached service passes one). Invalid parameters raise ParameterError
+    when the objects are built.
     """
     track = Track() if track is None else track
     transition = Transition() if transition is None else transition
@@ -223,9 +220,7 @@ def simulate(
     auto_x = transition.profile is None and transition.x_tc is None
     x_tc = transition.x_tc
     if auto_x:
-        x_start = eigenfield_length(
-            track, k_left, v, vehicle.Q0, numerics.eigenfield_tol
-        )
+        x_start = eigenfield_length(track, k_left, v, 1.0, numerics.eigenfield_tol)
         x_tc = x_start + transition.lt / 2
     if transition.profile is not None:
         x_tc = float(transition.profile[0][0])
@@ -240,9 +235,13 @@ def simulate(
             f"`length` = {length:g} m must exceed the end of the transition "
             f"({x_end:g} m) by more than {BOUNDARY_MARGIN:g} m."
         )
+    provider = compute_response if provider is None else provider
     tries = 0
     while True:
-        res = _run(track, transition, vehicle, numerics, v, x_tc, length, progress)
+        resp = provider(
+            track, transition, vehicle.v_ratio, numerics, x_tc, length, v, progress
+        )
+        res = vehicle_run(resp, vehicle, progress)
         tries += 1
         if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
             break
@@ -282,76 +281,31 @@ def _tail_growth(res: Result, x_end: float, numerics: Numerics) -> float:
     return float(np.clip((tail + extra) / tail, 1.3, TAIL_MAX_GROWTH))
 
 
-def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Result:
-    EI = track.EI
-    dx = numerics.dx
-    N = int(np.ceil(length / dx - 1e-9))
-    h = dx
-    L = N * h
-    x_nodes = np.arange(N + 1) * h
-    found = make_foundation(track, transition, x_tc)
-    k_nodes, c_nodes = grid_foundation(track, found, x_nodes, h)
-    kl, kr = found.k_left, found.k_right
-    cl, cr = float(track.damping(kl)), float(track.damping(kr))
-    rho = track.rho / EI
-    op = BeamOperator(
-        h, rho, c_nodes / EI, k_nodes / EI, cl / EI, kl / EI, cr / EI, kr / EI
+def compute_response(
+    track, transition, v_ratio, numerics, x_tc, length, v, progress=None
+) -> TrackResponse:
+    """Default provider of the vehicle-independent stage (no caching)."""
+    return track_response(
+        track, transition, v_ratio, numerics, x_tc, length, v, progress
     )
 
-    dt = numerics.dt
-    nt = int(np.floor((L - BOUNDARY_MARGIN) / (v * dt) + 1e-9))
-    t = np.arange(nt + 1) * dt
-    x = v * t
-    soft_k = min(kl, kr)
-    M = lag_cut(
-        rho,
-        track.damping(soft_k) / EI,
-        soft_k / EI,
-        v,
-        dt,
-        numerics.f_max,
-        numerics.sigma,
-        numerics.lag_tol,
-    )
-    M = max(2, min(M, nt))
-    geom = PathGeometry(h=h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=N + 1)
-    if numerics.df is None:
-        ggrid = FrequencyGrid.for_span(
-            numerics.f_max, M * dt, numerics.period_factor, numerics.sigma
-        )
-    else:
-        n = int(np.ceil(numerics.f_max / numerics.df))
-        ggrid = FrequencyGrid(2 * np.pi * numerics.f_max / n, n, numerics.sigma)
+
+def vehicle_run(resp: TrackResponse, vehicle: Vehicle, progress=None) -> Result:
+    """The march for one wheel on a computed track response (cheap)."""
     t0 = time.perf_counter()
-    G, Gt = green_path(op, ggrid, geom, EI, progress)
-    t_green = time.perf_counter() - t0
-
     Q0, M_w, C_H = vehicle.Q0, vehicle.M, vehicle.C_H
-    ef = eigenfield(v, rho, cl / EI, kl / EI, Q0 / EI)
-    t0 = time.perf_counter()
-    igrid = FrequencyGrid.for_span(
-        numerics.f_max, t[-1], numerics.period_factor, numerics.sigma
-    )
-    a_rate = 2 * np.pi * cutoff_frequency(track.rho, kl)
-    ic = InitialResponse(op, igrid, ef, a_rate, progress)
-    w_ic, w_ic_t = ic.along_path(x, t)
-    t_ic = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    C = march_coefficients(G, dt)
-    sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
-    Ct = sing.coefficients(march_coefficients(Gt - sing.numeric[None, :], dt))
-    ones = np.full(nt + 1, Q0)
+    dt, t, x = resp.dt, resp.t, resp.x
+    C, Ct = resp.C, resp.Ct
+    w_ic, w_ic_t = Q0 * resp.w_ic1, Q0 * resp.w_ic1_t
+    ones = np.full(t.size, Q0)
     w_c = w_ic - convolve(C, ones)
     w_dot_c = w_ic_t - convolve(Ct, ones)
-
-    u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + ef.w(0.0)
+    u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + Q0 * resp.we1
     mr = march(C, w_ic, dt, M_w, Q0, C_H, u0)
     w_dot = w_ic_t - convolve(Ct, mr.Q)
     t_march = time.perf_counter() - t0
     if progress is not None:
         progress("march", 1.0)
-
     P = power_input(mr.Q, w_dot)
     P_c = power_input(Q0, w_dot_c)
     arrays = dict(
@@ -364,29 +318,31 @@ def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Res
         P_const=P_c,
         w_const=w_c,
     )
-    status, message = _check(arrays, Q0, numerics.f_max, dt, numerics.settle_tol)
+    num = resp.numerics
+    status, message = _check(arrays, Q0, num.f_max, dt, num.settle_tol)
     loss = contact_loss_intervals(t, mr.Q)
-    c_soft = c_ph_min(EI, track.rho, soft_k)
+    meta = resp.meta
     summary = {
         "solver_version": SOLVER_VERSION,
-        "c_ph_min": c_soft,
-        "c_ph_min_left": c_ph_min(EI, track.rho, kl),
-        "c_ph_min_right": c_ph_min(EI, track.rho, kr),
-        "f_cutoff_left": cutoff_frequency(track.rho, kl),
-        "f_cutoff_right": cutoff_frequency(track.rho, kr),
-        "v": v,
-        "v_ratio": vehicle.v_ratio,
-        "x_tc": x_tc,
-        "length": L,
+        "c_ph_min": meta["c_ph_min"],
+        "c_ph_min_left": meta["c_ph_min_left"],
+        "c_ph_min_right": meta["c_ph_min_right"],
+        "f_cutoff_left": meta["f_cutoff_left"],
+        "f_cutoff_right": meta["f_cutoff_right"],
+        "v": resp.v,
+        "v_ratio": resp.v_ratio,
+        "x_tc": resp.x_tc,
+        "length": resp.length,
         "dt": dt,
-        "dx": h,
-        "f_max": numerics.f_max,
-        "n_steps": nt,
-        "n_lags": M,
-        "lag_s": M * dt,
-        "n_freq_green": ggrid.n,
-        "n_freq_initial": igrid.n,
+        "dx": num.dx,
+        "f_max": num.f_max,
+        "n_steps": resp.n_steps,
+        "n_lags": meta["n_lags"],
+        "lag_s": meta["lag_s"],
+        "n_freq_green": meta["n_freq_green"],
+        "n_freq_initial": meta["n_freq_initial"],
         "Q0": Q0,
+        "M": M_w,
         "q_max_ratio": float(np.max(mr.Q) / Q0),
         "q_min_ratio": float(np.min(mr.Q) / Q0),
         "contact_loss": loss,
@@ -394,30 +350,12 @@ def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Res
         "energy_difference": energy_difference(P, P_c, dt),
         "status": status,
         "message": message,
-        "timing": {"green_s": t_green, "initial_s": t_ic, "march_s": t_march},
+        "timing": {
+            "green_s": meta["green_s"],
+            "initial_s": meta["initial_s"],
+            "march_s": t_march,
+        },
     }
-    state = dict(
-        op=op,
-        igrid=igrid,
-        ic=ic,
-        v=v,
-        L=L,
-        EI=EI,
-        Q0=Q0,
-        k_nodes=k_nodes,
-        c_nodes=c_nodes,
-        x_nodes=x_nodes,
-        ef=ef,
-        C=C,
-        w_ic=w_ic,
-        dt=dt,
-        M=M_w,
-        C_H=C_H,
-        u0=u0,
-        w_ic_t=w_ic_t,
-        Ct=Ct,
-        interp=interpolation,
-    )
     return Result(
         t=t,
         x=x,
@@ -433,49 +371,14 @@ def _run(track, transition, vehicle, numerics, v, x_tc, length, progress) -> Res
         summary=summary,
         status=status,
         message=message,
-        _state=state,
+        _response=resp,
+        _vehicle=vehicle,
     )
 
 
 def with_mass(result: Result, M: float) -> Result:
     """Re-run only the march for another wheel mass M [kg] on the same track."""
-    st = result._state
-    vehicle_M = float(M)
-    if not (vehicle_M > 0 and np.isfinite(vehicle_M)):
-        raise ParameterError(f"`M` = {M!r} kg must be positive.")
-    dt = st["dt"]
-    mr = march(st["C"], st["w_ic"], dt, vehicle_M, st["Q0"], st["C_H"], st["u0"])
-    w_dot = st["w_ic_t"] - convolve(st["Ct"], mr.Q)
-    P = power_input(mr.Q, w_dot)
-    arrays = dict(Q=mr.Q, w=mr.w, u=mr.u, w_dot=w_dot, u_dot=mr.u_dot, P=P)
-    status, message = _check(
-        arrays, st["Q0"], result.summary["f_max"], dt, Numerics().settle_tol
-    )
-    loss = contact_loss_intervals(result.t, mr.Q)
-    summary = dict(result.summary)
-    summary.update(
-        q_max_ratio=float(np.max(mr.Q) / st["Q0"]),
-        q_min_ratio=float(np.min(mr.Q) / st["Q0"]),
-        contact_loss=loss,
-        contact_loss_duration=float(sum(b - a for a, b in loss)),
-        energy_difference=energy_difference(P, result.P_const, dt),
-        status=status,
-        message=message,
-    )
-    st = dict(st, M=vehicle_M)
-    return replace(
-        result,
-        Q=mr.Q,
-        w=mr.w,
-        u=mr.u,
-        w_dot=w_dot,
-        u_dot=mr.u_dot,
-        P=P,
-        summary=summary,
-        status=status,
-        message=message,
-        _state=st,
-    )
+    return vehicle_run(result._response, replace(result._vehicle, M=M))
 
 
-__all__ = ["Result", "simulate", "speed", "with_mass", "moving_on_response"]
+__all__ = ["Result", "simulate", "speed", "vehicle_run", "with_mass"]

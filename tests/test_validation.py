@@ -118,7 +118,7 @@ def test_homogeneous_track_stays_in_steady_state(homogeneous_quick):
     """p = 1: the beam follows the eigenfield and Q stays at Q0 (after the first
     few steps, where the truncated inversions of w^IC and w^ML meet)."""
     r = homogeneous_quick
-    ef = r._state["ef"]
+    ef = r._response.eigenfield(Q0)
     we = ef.w(0.0)
     assert np.abs(r.w_const / we - 1).max() < 2e-3
     assert np.abs(r.w / we - 1).max() < 2e-3
@@ -139,7 +139,7 @@ def test_energy_balance_in_steady_state(homogeneous_quick):
     x, t_used, W = r.field([t_mid])
     v = r.summary["v"]
     w_dot = -v * np.gradient(W[0], x)
-    c = r._state["c_nodes"]
+    c = r._response.c_nodes
     dissipated = np.trapezoid(c * w_dot**2, x)
     p_in = r.P[len(r.t) // 2]
     # the field covers [0, L] only; the eigenfield behind and ahead decays within it
