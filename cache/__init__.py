@@ -1,0 +1,1 @@
+"""Cached solver service and parameter sweeps (depends on `solver` only)."""

@@ -33,7 +33,7 @@ def quadrature_weights(Q, dt):
 
 def displacement_field(result, times, load="oscillator"):
     """(x_nodes, t_used, w[len(times), N+1]) for a finished run (see Result.field)."""
-    resp = result._response
+    resp = result.track_response()
     Q0 = result.summary["Q0"]
     op, dt, v, L, EI = resp.operator(), resp.dt, resp.v, resp.length, resp.track.EI
     if load not in ("oscillator", "constant"):

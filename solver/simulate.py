@@ -68,6 +68,16 @@ class Result:
     message: str
     _response: TrackResponse | None = field(default=None, repr=False)
     _vehicle: Vehicle | None = field(default=None, repr=False)
+    # callable returning the TrackResponse when it is not held (cached results)
+    _loader: object = field(default=None, repr=False, compare=False)
+
+    def track_response(self) -> TrackResponse:
+        """The vehicle-independent stage of this run (loaded on demand if cached)."""
+        if self._response is None and self._loader is not None:
+            self._response = self._loader()
+        if self._response is None:
+            raise RuntimeError("this result carries no track response")
+        return self._response
 
     @property
     def success(self) -> bool:
@@ -378,7 +388,7 @@ def vehicle_run(resp: TrackResponse, vehicle: Vehicle, progress=None) -> Result:
 
 def with_mass(result: Result, M: float) -> Result:
     """Re-run only the march for another wheel mass M [kg] on the same track."""
-    return vehicle_run(result._response, replace(result._vehicle, M=M))
+    return vehicle_run(result.track_response(), replace(result._vehicle, M=M))
 
 
 __all__ = ["Result", "simulate", "speed", "vehicle_run", "with_mass"]

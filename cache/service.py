@@ -1,0 +1,254 @@
+"""The cached solver service: `SolverService.solve(case)`.
+
+Two layers on disk (diskcache, see `store.Store`):
+
+* ``responses``: the vehicle-independent part of a run (`solver.response.
+  TrackResponse`: Green's-function weights along the path and the unit initial-
+  condition response), keyed by track + transition + speed + numerics + the resolved
+  domain (x_tc, L). A new wheel mass, dead load or Hertz constant on a known track
+  costs only the march.
+* ``results``: finished results keyed by the whole case, stored without their track
+  response (which is fetched from the first layer when a field snapshot is asked for).
+
+Keys are SHA-256 digests of the parameters' canonical JSON (sorted fields, floats as
+Python floats) plus the solver version, so a new solver version never reads old
+entries (`clear` removes them). Sizes are bounded (least-recently-used eviction):
+defaults 4096 MiB for responses and 1024 MiB for results, or TRANSZONE_CACHE_SIZE_MB
+(responses) and TRANSZONE_CACHE_RESULTS_MB; the directory is TRANSZONE_CACHE_DIR or
+~/.cache/transzone. Depends on `solver` only (no panel, no bokeh).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from solver.params import Numerics, Track, Transition, Vehicle
+from solver.response import track_response
+from solver.simulate import SOLVER_VERSION, Result, simulate
+
+from .store import Store
+
+DEFAULT_RESPONSES_MB = 4096
+DEFAULT_RESULTS_MB = 1024
+
+
+def default_directory() -> Path:
+    env = os.environ.get("TRANSZONE_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache")
+    return Path(base) / "transzone"
+
+
+def _env_mb(name, default):
+    val = os.environ.get(name)
+    if val is None:
+        return default
+    try:
+        mb = float(val)
+        if mb <= 0:
+            raise ValueError
+        return mb
+    except ValueError:
+        raise ValueError(f"{name} = {val!r} must be a positive size in MiB") from None
+
+
+@dataclass(frozen=True)
+class Case:
+    """A full case: track, transition, vehicle (with its speed) and numerics."""
+
+    track: Track = field(default_factory=Track)
+    transition: Transition = field(default_factory=Transition)
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    numerics: Numerics = field(default_factory=Numerics)
+
+    def canonical(self) -> dict:
+        return {
+            "track": self.track.canonical(),
+            "transition": self.transition.canonical(),
+            "vehicle": self.vehicle.canonical(),
+            "numerics": self.numerics.canonical(),
+        }
+
+    def replace(self, **changes) -> Case:
+        """Case with fields of its parts changed by name, e.g. p=10, M=500, dx=0.1."""
+        parts = {"track": {}, "transition": {}, "vehicle": {}, "numerics": {}}
+        names = {
+            "track": Track.__dataclass_fields__,
+            "transition": Transition.__dataclass_fields__,
+            "vehicle": Vehicle.__dataclass_fields__,
+            "numerics": Numerics.__dataclass_fields__,
+        }
+        for key, val in changes.items():
+            owner = [part for part, fields_ in names.items() if key in fields_]
+            if not owner:
+                raise KeyError(f"unknown case field {key!r}")
+            parts[owner[0]][key] = val
+        return Case(
+            **{
+                part: replace(getattr(self, part), **ch) if ch else getattr(self, part)
+                for part, ch in parts.items()
+            }
+        )
+
+
+def digest(obj: dict) -> str:
+    """SHA-256 of the canonical JSON of obj plus the solver version."""
+    text = json.dumps(
+        {"v": SOLVER_VERSION, "obj": obj}, sort_keys=True, separators=(",", ":")
+    )
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def result_key(case: Case) -> str:
+    return "result-" + digest(case.canonical())
+
+
+def response_key(track, transition, v_ratio, numerics, x_tc, length) -> str:
+    return "response-" + digest(
+        {
+            "track": track.canonical(),
+            "transition": transition.canonical(),
+            "v_ratio": float(v_ratio),
+            "numerics": numerics.canonical(),
+            "x_tc": float(x_tc),
+            "length": float(length),
+        }
+    )
+
+
+class SolverService:
+    """Cached access to the solver; safe to share one directory between processes."""
+
+    def __init__(
+        self, directory=None, responses_mb=None, results_mb=None, enabled: bool = True
+    ):
+        self.directory = (
+            Path(directory) if directory is not None else default_directory()
+        )
+        self.enabled = bool(enabled)
+        if responses_mb is None:
+            responses_mb = _env_mb("TRANSZONE_CACHE_SIZE_MB", DEFAULT_RESPONSES_MB)
+        if results_mb is None:
+            results_mb = _env_mb("TRANSZONE_CACHE_RESULTS_MB", DEFAULT_RESULTS_MB)
+        self.responses_mb, self.results_mb = float(responses_mb), float(results_mb)
+        self._responses = self._results = None
+
+    def _stores(self):
+        if self._responses is None and self.enabled:
+            self._responses = Store(
+                self.directory / "responses", int(self.responses_mb * 2**20)
+            )
+            self._results = Store(
+                self.directory / "results", int(self.results_mb * 2**20)
+            )
+        return self._responses, self._results
+
+    def __getstate__(self):  # picklable for process pools: stores reopen lazily
+        state = self.__dict__.copy()
+        state["_responses"] = state["_results"] = None
+        return state
+
+    def solve(self, case: Case, progress=None) -> Result:
+        """The result of `case`; summary['cache_hit'] and ['cache_layer'] say how.
+
+        cache_layer is 'result' (the finished result was stored), 'response' (the
+        track's response was stored: only the march ran) or None (computed).
+        """
+        responses, results = self._stores()
+        if not self.enabled:
+            res = simulate(
+                case.track,
+                case.transition,
+                case.vehicle,
+                case.numerics,
+                progress=progress,
+            )
+            res.summary.update(cache_hit=False, cache_layer=None)
+            return res
+        rkey = result_key(case)
+        res = results.get(rkey)
+        if res is not None:
+            res.summary.update(cache_hit=True, cache_layer="result")
+            res._loader = self._response_loader(case, res)
+            if progress is not None:
+                progress("cache", 1.0)
+            return res
+        hits = []
+
+        def provider(track, transition, v_ratio, numerics, x_tc, length, v, prog):
+            key = response_key(track, transition, v_ratio, numerics, x_tc, length)
+            resp, hit = responses.get_or_compute(
+                key,
+                lambda: track_response(
+                    track, transition, v_ratio, numerics, x_tc, length, v, prog
+                ),
+            )
+            hits.append(hit)
+            return resp
+
+        res = simulate(
+            case.track,
+            case.transition,
+            case.vehicle,
+            case.numerics,
+            progress=progress,
+            provider=provider,
+        )
+        hit = bool(hits) and hits[-1]
+        res.summary.update(cache_hit=hit, cache_layer="response" if hit else None)
+        stored = replace(res, _response=None)
+        stored.summary = dict(res.summary, cache_hit=False, cache_layer=None)
+        results.set(rkey, stored)
+        return res
+
+    def _response_loader(self, case: Case, res: Result):
+        """Fetch the result's track response, recomputing it if it was evicted."""
+        s = res.summary
+
+        def load():
+            responses, _ = self._stores()
+            key = response_key(
+                case.track,
+                case.transition,
+                case.vehicle.v_ratio,
+                case.numerics,
+                s["x_tc"],
+                s["length"],
+            )
+            return responses.get_or_compute(
+                key,
+                lambda: track_response(
+                    case.track,
+                    case.transition,
+                    case.vehicle.v_ratio,
+                    case.numerics,
+                    s["x_tc"],
+                    s["length"],
+                    s["v"],
+                ),
+            )[0]
+
+        return load
+
+    def info(self) -> dict:
+        responses, results = self._stores()
+        if not self.enabled:
+            return {"enabled": False, "directory": str(self.directory)}
+        return {
+            "enabled": True,
+            "directory": str(self.directory),
+            "solver_version": SOLVER_VERSION,
+            "responses": responses.info(),
+            "results": results.info(),
+        }
+
+    def clear(self) -> int:
+        responses, results = self._stores()
+        if not self.enabled:
+            return 0
+        return responses.clear() + results.clear()

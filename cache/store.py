@@ -1,0 +1,147 @@
+"""A bounded, checksummed, multi-process-safe disk store on top of diskcache.
+
+Each entry is (sha256 digest, pickled payload). A truncated or corrupted entry fails
+the digest check or the unpickling, is deleted and reported as a miss, so it is
+recomputed and never served. `get_or_compute` holds a per-key diskcache lock while
+computing, so several processes asking for the same missing entry compute it once
+(the others wait and then read it). If the directory cannot be created or written
+(read-only, disk full), the store warns once and carries on without caching.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import pickle
+import warnings
+from collections.abc import Callable
+
+import diskcache
+
+log = logging.getLogger(__name__)
+
+LOCK_EXPIRE_S = 3600.0  # a lock held by a crashed process is released after this
+
+
+class CacheWarning(UserWarning):
+    """The disk cache could not be used; results are computed without caching."""
+
+
+class Store:
+    """One cache layer: a diskcache.Cache directory with an LRU size limit [bytes]."""
+
+    def __init__(self, directory: str, size_limit: int):
+        self.directory = str(directory)
+        self.size_limit = int(size_limit)
+        self._cache = None
+        self._warned = False
+        try:
+            self._cache = diskcache.Cache(
+                self.directory,
+                size_limit=self.size_limit,
+                eviction_policy="least-recently-used",
+                cull_limit=10,
+            )
+        except Exception as exc:  # unwritable directory, bad path, full disk
+            self._disable(exc)
+
+    @property
+    def enabled(self) -> bool:
+        return self._cache is not None
+
+    def _disable(self, exc: BaseException):
+        if not self._warned:
+            warnings.warn(
+                f"transzone cache at {self.directory!r} is unusable ({exc}); "
+                "computing without caching",
+                CacheWarning,
+                stacklevel=3,
+            )
+            self._warned = True
+        self._cache = None
+
+    def get(self, key: str):
+        """The stored object, or None if missing, unreadable or corrupted."""
+        if self._cache is None:
+            return None
+        try:
+            raw = self._cache.get(key, default=None, retry=True)
+        except Exception as exc:
+            log.warning("cache read of %s failed (%s): recomputing", key, exc)
+            self._discard(key)
+            return None
+        if raw is None:
+            return None
+        try:
+            digest, payload = raw
+            if hashlib.sha256(payload).hexdigest() != digest:
+                raise ValueError("checksum mismatch")
+            return pickle.loads(payload)
+        except Exception as exc:
+            log.warning("cache entry %s is corrupted (%s): recomputing", key, exc)
+            self._discard(key)
+            return None
+
+    def set(self, key: str, obj) -> bool:
+        """Store obj; False (and caching disabled with one warning) on a write error."""
+        if self._cache is None:
+            return False
+        payload = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            self._cache.set(
+                key, (hashlib.sha256(payload).hexdigest(), payload), retry=True
+            )
+            return True
+        except Exception as exc:
+            self._disable(exc)
+            return False
+
+    def _discard(self, key):
+        try:
+            self._cache.delete(key, retry=True)
+        except Exception:  # the entry may be gone already
+            pass
+
+    def get_or_compute(self, key: str, compute: Callable[[], object]):
+        """(object, hit): read the entry, or compute it once across processes."""
+        obj = self.get(key)
+        if obj is not None:
+            return obj, True
+        if self._cache is None:
+            return compute(), False
+        try:
+            lock = diskcache.Lock(self._cache, f"lock:{key}", expire=LOCK_EXPIRE_S)
+            lock.acquire()
+        except Exception as exc:
+            self._disable(exc)
+            return compute(), False
+        try:
+            obj = self.get(key)  # another process may have finished meanwhile
+            if obj is not None:
+                return obj, True
+            obj = compute()
+            self.set(key, obj)
+            return obj, False
+        finally:
+            try:
+                lock.release()
+            except Exception:  # the cache was disabled while computing
+                pass
+
+    def info(self) -> dict:
+        if self._cache is None:
+            return {"directory": self.directory, "enabled": False}
+        return {
+            "directory": self.directory,
+            "enabled": True,
+            "entries": sum(
+                1 for k in self._cache.iterkeys() if not str(k).startswith("lock:")
+            ),
+            "size_bytes": int(self._cache.volume()),
+            "size_limit_bytes": self.size_limit,
+        }
+
+    def clear(self) -> int:
+        if self._cache is None:
+            return 0
+        return int(self._cache.clear(retry=True))
