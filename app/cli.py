@@ -205,18 +205,8 @@ def write_json(path, document: dict) -> None:
 # --------------------------------------------------------------------- solve
 
 
-def _add_solve(subparsers) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "solve",
-        help="run one case and write its time histories (CSV) and summary (JSON)",
-        description=(
-            "Run one case: a loaded one-mass oscillator (Hertzian contact) moving "
-            "at constant speed over a beam on a Kelvin foundation whose stiffness "
-            "changes across a transition zone."
-        ),
-        epilog=SOLVE_EPILOG,
-        formatter_class=_HelpFormatter,
-    )
+def add_case_arguments(p: argparse.ArgumentParser) -> None:
+    """The case and numerics flags shared by `solve`, `sweep` and `export`."""
     g = p.add_argument_group("case")
     g.add_argument(
         "--direction",
@@ -290,6 +280,73 @@ def _add_solve(subparsers) -> argparse.ArgumentParser:
         metavar="M",
         help="grid step [m]",
     )
+
+
+def add_cache_arguments(p: argparse.ArgumentParser) -> None:
+    """--no-cache, --cache-dir, --cache-size (shared by the cached commands)."""
+    c = p.add_argument_group("cache")
+    c.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="compute without reading or writing the disk cache",
+    )
+    c.add_argument(
+        "--cache-dir",
+        default=None,
+        metavar="DIR",
+        help="cache directory (default: $TRANSZONE_CACHE_DIR or ~/.cache/transzone)",
+    )
+    c.add_argument(
+        "--cache-size",
+        type=_number,
+        default=None,
+        metavar="MIB",
+        help="size limit of the track-response layer [MiB] (default: "
+        "$TRANSZONE_CACHE_SIZE_MB or 4096; results: $TRANSZONE_CACHE_RESULTS_MB "
+        "or 1024)",
+    )
+
+
+def service_from_args(args: argparse.Namespace):
+    """The cached solver service configured by the cache flags."""
+    from cache.service import SolverService
+
+    return SolverService(
+        directory=getattr(args, "cache_dir", None),
+        responses_mb=getattr(args, "cache_size", None),
+        enabled=not getattr(args, "no_cache", False),
+    )
+
+
+def case_from_args(args: argparse.Namespace):
+    """cache.service.Case from the case flags (raises ParameterError)."""
+    from cache.service import Case
+    from solver.params import Numerics, Track, Transition, Vehicle
+
+    return Case(
+        track=Track(),
+        transition=Transition(
+            p=args.p, lt=args.lt, direction=args.direction, x_tc=args.x_tc
+        ),
+        vehicle=Vehicle(v_ratio=args.v_ratio, M=args.mass, Q0=args.q0),
+        numerics=Numerics(dx=args.dx, f_max=args.f_max, length=args.length),
+    )
+
+
+def _add_solve(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "solve",
+        help="run one case and write its time histories (CSV) and summary (JSON)",
+        description=(
+            "Run one case: a loaded one-mass oscillator (Hertzian contact) moving "
+            "at constant speed over a beam on a Kelvin foundation whose stiffness "
+            "changes across a transition zone."
+        ),
+        epilog=SOLVE_EPILOG,
+        formatter_class=_HelpFormatter,
+    )
+    add_case_arguments(p)
+    add_cache_arguments(p)
     o = p.add_argument_group("output")
     o.add_argument(
         "--load",
@@ -341,7 +398,7 @@ def _summary_line(summary: dict, out: str, json_path: str | None) -> str:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
+    from solver.params import ParameterError
 
     for path in (args.out, args.json):
         reason = _check_output_path(path)
@@ -356,17 +413,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if not args.quiet and _stderr_is_tty():
         progress = _Progress(sys.stderr)
     try:
-        track = Track()
-        transition = Transition(
-            p=args.p, lt=args.lt, direction=args.direction, x_tc=args.x_tc
-        )
-        vehicle = Vehicle(v_ratio=args.v_ratio, M=args.mass, Q0=args.q0)
-        numerics = Numerics(dx=args.dx, f_max=args.f_max, length=args.length)
-
-        from solver.simulate import simulate
-
-        result = simulate(track, transition, vehicle, numerics, progress=progress)
-    except ParameterError as exc:
+        case = case_from_args(args)
+        service = service_from_args(args)
+        result = service.solve(case, progress=progress)
+    except (ParameterError, ValueError) as exc:
         _error(str(exc))
         return EXIT_INVALID
     finally:
@@ -377,10 +427,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     document = dict(summary)
     document["load"] = args.load
     document["inputs"] = {
-        "track": asdict(track),
-        "transition": asdict(transition),
-        "vehicle": asdict(vehicle),
-        "numerics": asdict(numerics),
+        "track": asdict(case.track),
+        "transition": asdict(case.transition),
+        "vehicle": asdict(case.vehicle),
+        "numerics": asdict(case.numerics),
     }
     try:
         write_csv(args.out, result.columns(args.load))
@@ -397,12 +447,45 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK if status == "ok" else EXIT_NOT_OK
 
 
+def _add_cache(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "cache",
+        help="inspect or clear the disk cache",
+        description="Inspect (info) or empty (clear) the solver's disk cache.",
+        formatter_class=_HelpFormatter,
+    )
+    actions = p.add_subparsers(dest="cache_action", metavar="ACTION", required=True)
+    for name, text in (
+        ("info", "print the cache directory, entries and sizes as JSON"),
+        ("clear", "remove every entry of both layers"),
+    ):
+        a = actions.add_parser(name, help=text, description=text)
+        add_cache_arguments(a)
+        a.set_defaults(func=cmd_cache, cache_action=name)
+    return p
+
+
+def cmd_cache(args: argparse.Namespace) -> int:
+    try:
+        service = service_from_args(args)
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_INVALID
+    if args.cache_action == "info":
+        print(json.dumps(_jsonable(service.info()), indent=2))
+    elif args.cache_action == "clear":
+        n = service.clear()
+        print(f"removed {n} entries from {service.directory}")
+    return EXIT_OK
+
+
 # -------------------------------------------------------------------- parser
 
 # name -> builder(subparsers) registering the command's parser and its `func`.
 # Planned: "sweep", "export", "serve", "cache".
 SUBCOMMANDS: dict[str, Callable[..., argparse.ArgumentParser]] = {
     "solve": _add_solve,
+    "cache": _add_cache,
 }
 
 

@@ -29,3 +29,11 @@ def homogeneous_quick():
 
 def rel_err(a, b):
     return np.abs(np.asarray(a) - np.asarray(b)) / np.max(np.abs(b))
+
+
+@pytest.fixture(autouse=True)
+def _private_cache_dir(tmp_path_factory, monkeypatch):
+    """Never touch the user's cache: every test session gets its own directory."""
+    monkeypatch.setenv(
+        "TRANSZONE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache")
+    )

@@ -232,11 +232,11 @@ def test_defaults_are_fig6_case(tmp_path, monkeypatch, capsys, reference):
     automatic length, result.csv in the current directory."""
     calls = []
 
-    def fake(track, transition, vehicle, numerics, progress=None):
-        calls.append((track, transition, vehicle, numerics))
+    def fake(self, case, progress=None):
+        calls.append((case.track, case.transition, case.vehicle, case.numerics))
         return reference
 
-    monkeypatch.setattr("solver.simulate.simulate", fake)
+    monkeypatch.setattr("cache.service.SolverService.solve", fake)
     monkeypatch.chdir(tmp_path)
     assert cli.main(["solve"]) == 0
     track, transition, vehicle, numerics = calls[-1]
@@ -257,14 +257,14 @@ class _Tty(io.StringIO):
 
 
 def test_progress_line_only_on_a_tty(tmp_path, monkeypatch, capsys, reference):
-    def fake(track, transition, vehicle, numerics, progress=None):
+    def fake(self, case, progress=None):
         if progress is not None:
             for stage in ("green", "initial", "march"):
                 for f in (0.0, 0.5, 0.5, 1.0):
                     progress(stage, f)
         return reference
 
-    monkeypatch.setattr("solver.simulate.simulate", fake)
+    monkeypatch.setattr("cache.service.SolverService.solve", fake)
     out = str(tmp_path / "r.csv")
     tty = _Tty()
     monkeypatch.setattr(sys, "stderr", tty)
