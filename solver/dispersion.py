@@ -62,10 +62,14 @@ class Eigenfield:
     def _terms(self, z):
         z = np.asarray(z, dtype=float)
         behind = z < 0
-        out = np.zeros(z.shape + (4,), dtype=complex)
-        e = np.exp(-1j * z[..., None] * self.k) * self.amp
-        out[..., 1:3] = np.where(behind[..., None], e[..., 1:3], 0.0)
-        out[..., 0::3] = np.where(behind[..., None], 0.0, e[..., 0::3])
+        # each side's terms only where they decay (the others would overflow)
+        zb = np.where(behind, z, 0.0)[..., None]
+        za = np.where(behind, 0.0, z)[..., None]
+        out = np.empty(z.shape + (4,), dtype=complex)
+        out[..., 1:3] = np.exp(-1j * zb * self.k[1:3]) * self.amp[1:3]
+        out[..., 0::3] = np.exp(-1j * za * self.k[0::3]) * self.amp[0::3]
+        out[..., 1:3] *= behind[..., None]
+        out[..., 0::3] *= ~behind[..., None]
         return out
 
     def w(self, x, t=0.0):

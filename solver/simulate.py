@@ -36,6 +36,8 @@ TAIL_MIN = 10.0  # m behind the transition for the first try, at least
 TAIL_TIME = 0.06  # s: ... or the distance run in this time (wheel ringing decays)
 TAIL_MAX_GROWTH = 3.0  # at most this factor per extension
 MAX_EXTENSIONS = 3
+TAIL_MAX = 150.0  # m: the automatic length never extends further behind the transition
+UNSTABLE_FACTOR = 10.0  # a non-decaying |Q/Q0 - 1| above this many settle_tol
 SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
 # Resolution check: share of |spectrum(Q - Q0)| in the top band of frequencies.
 RESOLVE_BAND = 0.8  # band [RESOLVE_BAND f_max, f_max]
@@ -255,7 +257,16 @@ def simulate(
         tries += 1
         if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
             break
-        length = x_end + (length - x_end) * _tail_growth(res, x_end, numerics)
+        growth = _tail_growth(res, x_end, numerics)
+        tail = length - x_end
+        if growth is None:
+            _no_decay(res, numerics)
+            break
+        if tail >= TAIL_MAX:
+            res.message += f"; the automatic length stops {TAIL_MAX:g} m behind the end"
+            res.summary["message"] = res.message
+            break
+        length = x_end + min(tail * growth, TAIL_MAX)
     res.summary["elapsed_s"] = time.perf_counter() - t_start
     res.summary["length_extensions"] = tries - 1
     res.summary["x_tc_auto"] = auto_x
@@ -263,13 +274,33 @@ def simulate(
     return res
 
 
-def _tail_growth(res: Result, x_end: float, numerics: Numerics) -> float:
+def _no_decay(res: Result, numerics: Numerics) -> None:
+    """The deviation behind the transition does not decay: a sustained vibration
+    well above the tolerance is reported as unstable, a plateau near it as a floor."""
+    dev = float(
+        np.max(np.abs(res.Q[-max(len(res.Q) // 10, 4) :] / res.summary["Q0"] - 1))
+    )
+    if dev > UNSTABLE_FACTOR * numerics.settle_tol:
+        res.status = "unstable"
+        res.message = (
+            f"the wheel's vibration does not decay behind the transition (|Q/Q0 - 1| "
+            f"= {dev:.3g} at the end of the domain): unstable or super-critical motion"
+        )
+    else:
+        res.message += (
+            "; it does not decay further (a numerical floor: refine dx, f_max)"
+        )
+    res.summary.update(status=res.status, message=res.message)
+
+
+def _tail_growth(res: Result, x_end: float, numerics: Numerics) -> float | None:
     """Factor for the stretch behind the transition, from the observed decay.
 
     The envelope of |Q/Q0 - 1| behind the transition decays about exponentially;
     a log-linear fit of its maxima over 1 m windows in the second half of that
     stretch gives the decay length, hence the extra length needed to reach half
-    the settle tolerance (at least x1.3, at most TAIL_MAX_GROWTH).
+    the settle tolerance (at least x1.3, at most TAIL_MAX_GROWTH). None when the
+    envelope does not decay: a longer domain would not help.
     """
     dev = np.abs(res.Q / res.summary["Q0"] - 1.0)
     x = res.x
@@ -286,7 +317,7 @@ def _tail_growth(res: Result, x_end: float, numerics: Numerics) -> float:
             peaks.append(max(dev[sel].max(), 1e-12))
     slope = np.polyfit(centres, np.log(peaks), 1)[0]
     if slope >= 0:
-        return TAIL_MAX_GROWTH
+        return None
     extra = np.log(peaks[-1] / (0.5 * numerics.settle_tol)) / -slope
     return float(np.clip((tail + extra) / tail, 1.3, TAIL_MAX_GROWTH))
 

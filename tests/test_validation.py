@@ -197,6 +197,22 @@ def test_short_domain_is_reported_unsettled():
     assert "length" in r.message
 
 
+def test_supercritical_stiff_to_soft_is_reported_unstable():
+    """Breaking the wave-velocity barrier from the stiff into the soft domain (v =
+    1.2 c_ph,min of the soft side): the wheel keeps vibrating behind the transition
+    and the run says so instead of extending the domain for ever."""
+    r = simulate(
+        TRACK,
+        Transition(p=5.0, lt=0.1, direction="stiff-to-soft"),
+        Vehicle(v_ratio=1.2),
+        Numerics(dx=0.1, f_max=2000.0),
+    )
+    assert r.status == "unstable" and "does not decay" in r.message
+    assert r.summary["length"] < 200.0
+    tail = r.Q[-len(r.Q) // 10 :] / Q0 - 1
+    assert np.abs(tail).max() > 0.01  # a real, sustained vibration
+
+
 def test_stiff_mass_is_reported_unresolved(case_a_quick):
     """M = 7.5 kg puts the contact resonance above f_max = 2 kHz: flagged."""
     assert with_mass(case_a_quick, 7.5).status == "unresolved"
