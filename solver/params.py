@@ -191,7 +191,7 @@ class Numerics:
     lag_tol: float = 3e-4
     eigenfield_tol: float = 1e-5
     settle_tol: float = 2e-3
-    period_factor: float = 2.2
+    period_factor: float = 2.5
     substeps: int = 1
 
     def __post_init__(self):
