@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -30,7 +31,7 @@ from solver.params import Numerics, Track, Transition, Vehicle
 from solver.response import track_response
 from solver.simulate import SOLVER_VERSION, Result, simulate
 
-from .store import Store
+from .store import Store, WarnOnce
 
 DEFAULT_RESPONSES_MB = 4096
 DEFAULT_RESULTS_MB = 1024
@@ -108,7 +109,15 @@ def result_key(case: Case) -> str:
     return "result-" + digest(case.canonical())
 
 
+def grid_length(length: float, dx: float) -> float:
+    """The computational length as `track_response` rounds it (whole cells)."""
+    return int(math.ceil(length / dx - 1e-9)) * dx
+
+
 def response_key(track, transition, v_ratio, numerics, x_tc, length) -> str:
+    # the requested length (solve) and the rounded one (a cached result's
+    # summary['length']) must give the same key
+    length = grid_length(length, numerics.dx)
     return "response-" + digest(
         {
             "track": track.canonical(),
@@ -140,11 +149,12 @@ class SolverService:
 
     def _stores(self):
         if self._responses is None and self.enabled:
+            once = WarnOnce()  # one CacheWarning for both layers
             self._responses = Store(
-                self.directory / "responses", int(self.responses_mb * 2**20)
+                self.directory / "responses", int(self.responses_mb * 2**20), once
             )
             self._results = Store(
-                self.directory / "results", int(self.results_mb * 2**20)
+                self.directory / "results", int(self.results_mb * 2**20), once
             )
         return self._responses, self._results
 
@@ -174,7 +184,7 @@ class SolverService:
         res = results.get(rkey)
         if res is not None:
             res.summary.update(cache_hit=True, cache_layer="result")
-            res._loader = self._response_loader(case, res)
+            res._loader = _ResponseLoader(self, case, res.summary)
             if progress is not None:
                 progress("cache", 1.0)
             return res
@@ -206,35 +216,6 @@ class SolverService:
         results.set(rkey, stored)
         return res
 
-    def _response_loader(self, case: Case, res: Result):
-        """Fetch the result's track response, recomputing it if it was evicted."""
-        s = res.summary
-
-        def load():
-            responses, _ = self._stores()
-            key = response_key(
-                case.track,
-                case.transition,
-                case.vehicle.v_ratio,
-                case.numerics,
-                s["x_tc"],
-                s["length"],
-            )
-            return responses.get_or_compute(
-                key,
-                lambda: track_response(
-                    case.track,
-                    case.transition,
-                    case.vehicle.v_ratio,
-                    case.numerics,
-                    s["x_tc"],
-                    s["length"],
-                    s["v"],
-                ),
-            )[0]
-
-        return load
-
     def info(self) -> dict:
         responses, results = self._stores()
         if not self.enabled:
@@ -252,3 +233,24 @@ class SolverService:
         if not self.enabled:
             return 0
         return responses.clear() + results.clear()
+
+
+class _ResponseLoader:
+    """Fetch a cached result's track response, recomputing it if it was evicted.
+
+    A class, not a closure, so that a result served from the cache pickles (e.g.
+    back from a process pool; the service pickles without its open stores)."""
+
+    def __init__(self, service: SolverService, case: Case, summary: dict):
+        self.service, self.case = service, case
+        self.x_tc, self.length = summary["x_tc"], summary["length"]
+        self.v = summary["v"]
+
+    def __call__(self):
+        responses, _ = self.service._stores()
+        c = self.case
+        args = (c.track, c.transition, c.vehicle.v_ratio, c.numerics)
+        args += (self.x_tc, self.length)
+        return responses.get_or_compute(
+            response_key(*args), lambda: track_response(*args, self.v)
+        )[0]

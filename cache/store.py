@@ -27,20 +27,30 @@ class CacheWarning(UserWarning):
     """The disk cache could not be used; results are computed without caching."""
 
 
+class WarnOnce:
+    """Shared by the layers of one service, so that it warns once in all."""
+
+    def __init__(self):
+        self.warned = False
+
+
 class Store:
     """One cache layer: a diskcache.Cache directory with an LRU size limit [bytes]."""
 
-    def __init__(self, directory: str, size_limit: int):
+    def __init__(self, directory: str, size_limit: int, warn_once=None):
         self.directory = str(directory)
         self.size_limit = int(size_limit)
         self._cache = None
-        self._warned = False
+        self._warn_once = WarnOnce() if warn_once is None else warn_once
         try:
             self._cache = diskcache.Cache(
                 self.directory,
                 size_limit=self.size_limit,
                 eviction_policy="least-recently-used",
-                cull_limit=10,
+                # no culling inside set/add: diskcache would evict the 10 least
+                # recently used entries at once (the new one and locks included);
+                # `_evict` removes one at a time instead
+                cull_limit=0,
             )
         except Exception as exc:  # unwritable directory, bad path, full disk
             self._disable(exc)
@@ -50,14 +60,14 @@ class Store:
         return self._cache is not None
 
     def _disable(self, exc: BaseException):
-        if not self._warned:
+        if not self._warn_once.warned:
             warnings.warn(
                 f"transzone cache at {self.directory!r} is unusable ({exc}); "
                 "computing without caching",
                 CacheWarning,
                 stacklevel=3,
             )
-            self._warned = True
+            self._warn_once.warned = True
         self._cache = None
 
     def get(self, key: str):
@@ -91,10 +101,25 @@ class Store:
             self._cache.set(
                 key, (hashlib.sha256(payload).hexdigest(), payload), retry=True
             )
+            self._evict(keep=key)
             return True
         except Exception as exc:
             self._disable(exc)
             return False
+
+    def _evict(self, keep: str):
+        """Delete least-recently-used entries until the volume fits the limit,
+        never the entry just written (`keep`) nor a held lock."""
+        cache = self._cache
+        while cache.volume() > self.size_limit:
+            rows = cache._sql(  # diskcache has no public "oldest by access"
+                "SELECT key FROM Cache WHERE key != ? AND key NOT LIKE 'lock:%'"
+                " ORDER BY access_time LIMIT 1",
+                (keep,),
+            ).fetchall()
+            if not rows:
+                break
+            cache.delete(rows[0][0], retry=True)
 
     def _discard(self, key):
         try:
