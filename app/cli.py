@@ -450,8 +450,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def _add_cache(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "cache",
-        help="inspect or clear the disk cache",
-        description="Inspect (info) or empty (clear) the solver's disk cache.",
+        help="inspect, clear or prewarm the disk cache",
+        description=(
+            "Inspect (info), empty (clear) or fill (prewarm) the solver's disk cache."
+        ),
         formatter_class=_HelpFormatter,
     )
     actions = p.add_subparsers(dest="cache_action", metavar="ACTION", required=True)
@@ -462,6 +464,7 @@ def _add_cache(subparsers) -> argparse.ArgumentParser:
         a = actions.add_parser(name, help=text, description=text)
         add_cache_arguments(a)
         a.set_defaults(func=cmd_cache, cache_action=name)
+    _add_cache_prewarm(actions)
     return p
 
 
@@ -479,12 +482,531 @@ def cmd_cache(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------- sweep
+
+SWEEP_EXIT_CODES_HELP = f"""\
+exit codes:
+  {EXIT_OK}  every cell finished with status 'ok'
+  {EXIT_IO}  the output file could not be written, or the scheduler could not
+     be reached
+  {EXIT_INVALID}  invalid input (an unknown or malformed axis, an axis value outside
+     its valid range for every cell, an unknown metric, an output path in a
+     missing directory or with another suffix than .nc/.csv)
+  {EXIT_NOT_OK}  some cells did not finish 'ok' (a solver status such as
+     'unsettled', an invalid combination, an error); the file is still written
+  130  interrupted (Ctrl-C): the cells finished so far are written, the others
+     are marked 'cancelled' (a second Ctrl-C stops at once, writing nothing)
+"""
+
+SWEEP_EPILOG = f"""\
+Axes. --x NAME=START:STOP:N and --y NAME=START:STOP:N give N evenly spaced
+values from START to STOP (both included); --axis NAME=V1,V2,... (or
+NAME=START:STOP:N) adds further axes, e.g. --axis mass=500,750,1000 or
+--axis direction=soft-to-stiff,stiff-to-soft. The dimensions of the result are
+(the --axis axes in order, then y, then x). NAME is a case field: EI, rho,
+k_soft, zeta, p, lt, direction, x_tc, v_ratio, M, Q0, C_H, dx, f_max, length,
+df, sigma, lag_tol, eigenfield_tol, settle_tol, period_factor, substeps
+('-' may stand for '_'; 'mass' is M). The case flags set the fields that are
+not swept. Cells on the same track (differing only in M, Q0, C_H) share one
+Green's function.
+
+Example (the heatmap of max(Q)/Q0 over the transition length and the speed):
+  {PROG} sweep --p 5 --x lt=0.1:10:12 --y v-ratio=0.13:1.1:12 \\
+      --metric q_max_ratio --out sweep.nc
+
+Output. .nc: NetCDF3 (xarray.open_dataset(path, engine='scipy')), one
+coordinate per axis, one variable per metric (NaN where a cell failed), the
+status and message of every cell, the base case as JSON in the attributes.
+.csv: one row per cell (axis columns, metrics, status, message). Metrics
+(--metric, repeatable; default: the first four): q_max_ratio, q_min_ratio,
+contact_loss_duration [s], energy_difference [J], contact_loss_events, speed
+[m/s], domain_length [m], elapsed_s [s].
+
+Execution. A local process pool with one worker per CPU (--workers N; 1 runs
+the cells in this process), or the workers of a Dask cluster (--scheduler
+tcp://HOST:PORT, whose workers must be able to import transzone and should
+see the same cache directory). A progress bar (done/total, cells not ok,
+ETA) is shown on stderr when it is a terminal; the final summary line goes to
+stdout.
+
+{SWEEP_EXIT_CODES_HELP}"""
+
+
+def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
+    e = p.add_argument_group("execution")
+    e.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Dask cluster: the scheduler's address, e.g. "
+        "tcp://127.0.0.1:8786 (default: a local process pool)",
+    )
+    e.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: the number of CPUs; 1: run in "
+        "this process); not with --scheduler",
+    )
+    e.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar on stderr (it is shown only on a terminal anyway)",
+    )
+
+
+def _add_sweep(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a grid of cases and write the metrics as NetCDF or CSV",
+        description=(
+            "Run every combination of the axes' values on the base case given by "
+            "the case flags, in parallel and through the disk cache, and write a "
+            "labelled table of metrics (NetCDF3 or CSV)."
+        ),
+        epilog=SWEEP_EPILOG,
+        formatter_class=_HelpFormatter,
+    )
+    add_case_arguments(p)
+    a = p.add_argument_group("axes and output")
+    a.add_argument(
+        "--x",
+        default=None,
+        metavar="NAME=START:STOP:N",
+        help="horizontal axis: N values from START to STOP",
+    )
+    a.add_argument(
+        "--y",
+        default=None,
+        metavar="NAME=START:STOP:N",
+        help="vertical axis: N values from START to STOP",
+    )
+    a.add_argument(
+        "--axis",
+        action="append",
+        default=None,
+        metavar="NAME=V1,V2,...",
+        help="a further axis: a list of values or START:STOP:N (repeatable)",
+    )
+    a.add_argument(
+        "--metric",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="a metric to store (repeatable; default: q_max_ratio, q_min_ratio, "
+        "contact_loss_duration, energy_difference)",
+    )
+    a.add_argument(
+        "--out",
+        default="sweep.nc",
+        metavar="FILE",
+        help="output file: .nc (NetCDF3) or .csv (one row per cell)",
+    )
+    add_cache_arguments(p)
+    _add_execution_arguments(p)
+    p.set_defaults(func=cmd_sweep)
+    return p
+
+
+def _parse_range(flag: str, name: str, raw: str, spec: str) -> list[float]:
+    parts = spec.split(":")
+    example = f"{flag} {raw}=0.1:10:12"
+    if len(parts) != 3:
+        raise ValueError(
+            f"axis {name!r} ({flag} {raw}={spec}): expected START:STOP:N, "
+            f"e.g. {example}"
+        )
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(
+            f"axis {name!r} ({flag} {raw}={spec}): START and STOP must be numbers"
+        ) from None
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise ValueError(
+            f"axis {name!r} ({flag} {raw}={spec}): N must be a whole number"
+        ) from None
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f"axis {name!r} ({flag} {raw}={spec}): non-finite bound")
+    if n < 1 or (n == 1 and start != stop):
+        raise ValueError(
+            f"axis {name!r} ({flag} {raw}={spec}): N must be >= 2 "
+            "(or 1 with START = STOP)"
+        )
+    if n == 1:
+        return [start]
+    step = (stop - start) / (n - 1)
+    return [start + i * step for i in range(n - 1)] + [stop]
+
+
+def _parse_axis(flag: str, text: str):
+    """(Case field name, values) of an axis option; ValueError naming the axis."""
+    from cache.sweep import axis_name
+
+    if "=" not in text:
+        raise ValueError(
+            f"{flag} {text!r}: expected NAME=START:STOP:N"
+            + (" or NAME=V1,V2,..." if flag == "--axis" else "")
+        )
+    raw, spec = (part.strip() for part in text.split("=", 1))
+    name = axis_name(raw)  # SweepError (a ValueError) listing the valid names
+    if not spec:
+        raise ValueError(f"axis {name!r} ({flag} {text!r}): no values given")
+    if name == "direction":
+        if flag != "--axis":
+            raise ValueError(
+                f"axis 'direction' ({flag}): use --axis direction=soft-to-stiff,"
+                "stiff-to-soft"
+            )
+        return name, [v.strip() for v in spec.split(",")]
+    if flag != "--axis" or (":" in spec and "," not in spec):
+        return name, _parse_range(flag, name, raw, spec)
+    values = []
+    for item in spec.split(","):
+        try:
+            values.append(float(item))
+        except ValueError:
+            raise ValueError(
+                f"axis {name!r} ({flag} {text!r}): {item.strip()!r} is not a number"
+            ) from None
+    return name, values
+
+
+def _axes_from_args(args, base_case):
+    """Ordered, checked axes (--axis ones, then --y, then --x); raises ValueError."""
+    from cache.sweep import check_axes
+
+    specs = [("--axis", text) for text in args.axis or []]
+    specs += [(flag, getattr(args, flag[2:])) for flag in ("--y", "--x")]
+    axes: dict = {}
+    for flag, text in specs:
+        if text is None:
+            continue
+        name, values = _parse_axis(flag, text)
+        if name in axes:
+            raise ValueError(f"axis {name!r} is given more than once")
+        axes[name] = values
+    if not axes:
+        raise ValueError(
+            "no axis given: use --x NAME=START:STOP:N, --y ... or --axis NAME=V1,V2,..."
+        )
+    return check_axes(base_case, axes)
+
+
+class _SweepProgress(_Progress):
+    """'sweep [####------] done/total, not ok, ETA' on one stderr line."""
+
+    BAR = 24
+
+    def __init__(self, stream, total: int, label: str = "sweep"):
+        super().__init__(stream)
+        import time
+
+        self.clock = time.perf_counter
+        self.t0 = self.clock()
+        self.total, self.done, self.not_ok, self.label = int(total), 0, 0, label
+
+    def update(self, row: dict) -> None:
+        """Count one finished cell (its row's status) and redraw."""
+        self.done += 1
+        if str(row.get("status")) != "ok":
+            self.not_ok += 1
+        self.render()
+
+    def render(self) -> None:
+        frac = self.done / self.total if self.total else 1.0
+        fill = int(round(self.BAR * frac))
+        elapsed = self.clock() - self.t0
+        if self.done == 0:
+            eta_text = "ETA --:--"
+        elif self.done < self.total:
+            eta = elapsed / self.done * (self.total - self.done)
+            eta_text = f"ETA {int(eta // 60):d}:{int(eta % 60):02d}"
+        else:
+            eta_text = f"done in {elapsed:.1f} s"
+        line = (
+            f"{PROG}: {self.label} [{'#' * fill}{'-' * (self.BAR - fill)}] "
+            f"{self.done}/{self.total}, {self.not_ok} not ok, {eta_text}"
+        )
+        pad = " " * max(self.width - len(line), 0)
+        self.stream.write(f"\r{line}{pad}")
+        self.stream.flush()
+        self.width = len(line)
+
+
+def _executor_from_args(args):
+    """(executor, max_workers, client_to_close) from --scheduler/--workers.
+
+    Raises ValueError for a bad combination and OSError if the scheduler cannot be
+    reached.
+    """
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers {args.workers}: must be >= 1")
+    if args.scheduler is None:
+        if args.workers == 1:
+            return "serial", None, None
+        return None, args.workers, None
+    if args.workers is not None:
+        raise ValueError(
+            "--workers sets the local process pool; with --scheduler the cluster's "
+            "workers are used"
+        )
+    if "://" not in args.scheduler:
+        raise ValueError(
+            f"--scheduler {args.scheduler!r}: expected an address such as "
+            "tcp://127.0.0.1:8786"
+        )
+    import distributed
+
+    try:
+        client = distributed.Client(args.scheduler, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise OSError(
+            f"cannot reach the scheduler at {args.scheduler}: {exc}"
+        ) from None
+    return client, None, client
+
+
+class _Interrupt:
+    """The first Ctrl-C sets `event` (the sweep stops and keeps its cells); the
+    second raises KeyboardInterrupt. Only installed in the main thread."""
+
+    def __init__(self, event):
+        self.event = event
+        self.previous = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self.previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.event.is_set():
+            raise KeyboardInterrupt
+        self.event.set()
+        print(
+            f"\n{PROG}: interrupted: stopping (Ctrl-C again to abort)",
+            file=sys.stderr,
+        )
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+        return False
+
+
+def _range_text(ds, metric: str) -> str:
+    import numpy as np
+
+    vals = np.asarray(ds[metric].values, dtype=float)
+    vals = vals[np.isfinite(vals)]
+    if vals.size == 0:
+        return f"{metric}=nan"
+    return f"{metric}=[{vals.min():.6g}, {vals.max():.6g}]"
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import threading
+
+    from cache.sweep import normalize_metrics, status_counts, sweep, sweep_to_file
+    from solver.params import ParameterError
+
+    reason = _check_output_path(args.out)
+    if reason is None and Path(args.out).suffix.lower() not in (".nc", ".csv"):
+        reason = f"--out {args.out!r}: the file name must end in .nc or .csv"
+    if reason is not None:
+        _error(reason)
+        return EXIT_INVALID
+    try:
+        base = case_from_args(args)
+        axes = _axes_from_args(args, base)
+        metrics = normalize_metrics(args.metric or _default_metrics())
+        service = service_from_args(args)
+        executor, max_workers, client = _executor_from_args(args)
+    except OSError as exc:
+        _error(str(exc))
+        return EXIT_IO
+    except (ParameterError, ValueError) as exc:
+        _error(str(exc))
+        return EXIT_INVALID
+
+    total = 1
+    for values in axes.values():
+        total *= len(values)
+    progress = None
+    if not args.quiet and _stderr_is_tty():
+        progress = _SweepProgress(sys.stderr, total)
+        progress.render()
+    cancel = threading.Event()
+    try:
+        with _Interrupt(cancel):
+            ds = sweep(
+                base,
+                axes,
+                metrics=metrics,
+                executor=executor,
+                service=service,
+                on_result=(lambda i, v, row: progress.update(row))
+                if progress is not None
+                else None,
+                cancel=cancel,
+                max_workers=max_workers,
+            )
+    finally:
+        if progress is not None:
+            progress.close()
+        if client is not None:
+            client.close()
+    try:
+        sweep_to_file(ds, args.out)
+    except OSError as exc:
+        _error(f"cannot write {args.out!r}: {exc}")
+        return EXIT_IO
+
+    counts = status_counts(ds["status"].values.ravel().tolist())
+    parts = [f"{k}={v}" for k, v in counts.items()]
+    parts += [_range_text(ds, m) for m in metrics]
+    parts += [f"elapsed={ds.attrs['elapsed_s']:.2f} s", f"out={args.out}"]
+    bad = counts["cells"] - counts["ok"] - counts["cancelled"]
+    if bad:
+        first = next(
+            str(s) for s in ds["status"].values.ravel() if s not in ("ok", "cancelled")
+        )
+        _warning(f"{bad} of {counts['cells']} cells did not finish 'ok' (e.g. {first})")
+    print(" ".join(parts))
+    if cancel.is_set():
+        return 130
+    return EXIT_OK if counts["ok"] == counts["cells"] else EXIT_NOT_OK
+
+
+def _default_metrics():
+    from cache.sweep import DEFAULT_METRICS
+
+    return DEFAULT_METRICS
+
+
+# ------------------------------------------------------------ cache prewarm
+
+
+PREWARM_DESCRIPTION = """\
+Run the dashboard's slider grid through the cache, so that the dashboard is
+served from it: p in 1, 2, 3, 5, 7, 10, 15, 20; v_ratio in 0.1, 0.25, 0.5,
+0.75, 0.9, 0.95, 1.0, 1.1, 1.2; lt in 0.1, 1, 2, 5, 10 m; both directions;
+M = 750 kg, x_tc = 19 m (720 cases, see cache/prewarm.py). Cases already
+cached are skipped."""
+
+PREWARM_EPILOG = f"""\
+exit codes:
+  {EXIT_OK}  done (runs with a status other than 'ok' are cached too)
+  {EXIT_IO}  the scheduler could not be reached
+  {EXIT_INVALID}  invalid input (e.g. --no-cache)
+  {EXIT_NOT_OK}  some cases raised an error (the others are cached)
+  130  interrupted (what finished stays cached)
+"""
+
+
+def _add_cache_prewarm(actions) -> argparse.ArgumentParser:
+    text = "run the dashboard's slider grid so that the cache holds it"
+    a = actions.add_parser(
+        "prewarm",
+        help=text,
+        description=PREWARM_DESCRIPTION,
+        epilog=PREWARM_EPILOG,
+        formatter_class=_HelpFormatter,
+    )
+    a.add_argument(
+        "--resolution",
+        choices=("dashboard", "paper"),
+        default="dashboard",
+        help="numerics: dashboard (dx 0.1 m, f_max 2 kHz) or paper (0.05 m, 8 kHz)",
+    )
+    a.add_argument(
+        "--limit",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run only the first N cases of the grid",
+    )
+    add_cache_arguments(a)
+    _add_execution_arguments(a)
+    a.set_defaults(func=cmd_cache_prewarm, cache_action="prewarm")
+    return a
+
+
+def cmd_cache_prewarm(args: argparse.Namespace) -> int:
+    import threading
+
+    from cache.prewarm import dashboard_grid, prewarm
+
+    if args.no_cache:
+        _error("prewarm fills the cache: it cannot run with --no-cache")
+        return EXIT_INVALID
+    if args.limit is not None and args.limit < 0:
+        _error(f"--limit {args.limit}: must be >= 0")
+        return EXIT_INVALID
+    try:
+        service = service_from_args(args)
+        grid = dashboard_grid(args.resolution)
+        executor, max_workers, client = _executor_from_args(args)
+    except OSError as exc:
+        _error(str(exc))
+        return EXIT_IO
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_INVALID
+    total = grid.size if args.limit is None else min(grid.size, args.limit)
+    bar = None
+    if not args.quiet and _stderr_is_tty():
+        bar = _SweepProgress(sys.stderr, total, label="prewarm")
+        bar.render()
+    cancel = threading.Event()
+    try:
+        with _Interrupt(cancel):
+            counts = prewarm(
+                service,
+                grid,
+                executor=executor,
+                progress=(lambda done, n, row: bar.update(row))
+                if bar is not None
+                else None,
+                limit=args.limit,
+                max_workers=max_workers,
+                cancel=cancel,
+            )
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
+            client.close()
+    keys = ("computed", "from_response", "cached", "not_ok", "invalid", "error")
+    parts = [f"prewarmed {counts['cases']}/{counts['total']} cases"]
+    parts += [f"{k}={counts[k]}" for k in (*keys, "cancelled")]
+    parts += [
+        f"resolution={args.resolution}",
+        f"elapsed={counts['elapsed_s']:.2f} s",
+        f"cache={service.directory}",
+    ]
+    print(" ".join(parts))
+    if cancel.is_set():
+        return 130
+    return EXIT_NOT_OK if counts["error"] else EXIT_OK
+
+
 # -------------------------------------------------------------------- parser
 
 # name -> builder(subparsers) registering the command's parser and its `func`.
 # Planned: "sweep", "export", "serve", "cache".
 SUBCOMMANDS: dict[str, Callable[..., argparse.ArgumentParser]] = {
     "solve": _add_solve,
+    "sweep": _add_sweep,
     "cache": _add_cache,
 }
 

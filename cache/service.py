@@ -24,6 +24,7 @@ import hashlib
 import json
 import math
 import os
+import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -146,8 +147,13 @@ class SolverService:
             results_mb = _env_mb("TRANSZONE_CACHE_RESULTS_MB", DEFAULT_RESULTS_MB)
         self.responses_mb, self.results_mb = float(responses_mb), float(results_mb)
         self._responses = self._results = None
+        self._lock = threading.Lock()
 
     def _stores(self):
+        with self._lock:  # threads of one process (the dashboard) share a service
+            return self._open_stores()
+
+    def _open_stores(self):
         if self._responses is None and self.enabled:
             once = WarnOnce()  # one CacheWarning for both layers
             self._responses = Store(
@@ -161,7 +167,12 @@ class SolverService:
     def __getstate__(self):  # picklable for process pools: stores reopen lazily
         state = self.__dict__.copy()
         state["_responses"] = state["_results"] = None
+        del state["_lock"]
         return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
 
     def solve(self, case: Case, progress=None) -> Result:
         """The result of `case`; summary['cache_hit'] and ['cache_layer'] say how.
