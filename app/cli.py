@@ -1000,14 +1000,48 @@ def cmd_cache_prewarm(args: argparse.Namespace) -> int:
     return EXIT_NOT_OK if counts["error"] else EXIT_OK
 
 
+def _add_serve(subparsers) -> argparse.ArgumentParser:
+    from app.serve import add_arguments  # argparse only: no panel import
+
+    p = subparsers.add_parser(
+        "serve",
+        help="start the interactive dashboard (a Panel server)",
+        description=(
+            "Serve the dashboard at http://ADDRESS:PORT/ (health check: /liveness). "
+            "Solves go through the disk cache ($TRANSZONE_CACHE_DIR or --cache-dir)."
+        ),
+        formatter_class=_HelpFormatter,
+    )
+    add_arguments(p)
+    p.add_argument(
+        "--cache-dir",
+        default=None,
+        metavar="DIR",
+        help="cache directory (default: $TRANSZONE_CACHE_DIR or ~/.cache/transzone)",
+    )
+    p.set_defaults(func=cmd_serve)
+    return p
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import os
+
+    from app.serve import run
+
+    if args.cache_dir is not None:
+        os.environ["TRANSZONE_CACHE_DIR"] = args.cache_dir
+    return run(args)
+
+
 # -------------------------------------------------------------------- parser
 
 # name -> builder(subparsers) registering the command's parser and its `func`.
-# Planned: "sweep", "export", "serve", "cache".
+# Planned: "export".
 SUBCOMMANDS: dict[str, Callable[..., argparse.ArgumentParser]] = {
     "solve": _add_solve,
     "sweep": _add_sweep,
     "cache": _add_cache,
+    "serve": _add_serve,
 }
 
 

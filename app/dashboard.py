@@ -1,0 +1,632 @@
+"""The interactive dashboard: `panel serve app/dashboard.py` or `transzone serve`.
+
+One `Dashboard` (a pn.viewable.Viewer) per browser session. Its `CaseControls`
+(app.state) hold the case; every change validates it with the solver's own rules,
+refreshes the derived quantities at once, and submits a solve of the cached solver
+service (cache.service) to a process-wide worker pool. The newest request wins:
+each one carries a generation number, a queued job that is no longer the newest
+returns without solving, and a running one is stopped at its next progress report.
+Results reach the Bokeh sources on the session's own thread
+(`Document.add_next_tick_callback`, the one thread-safe method of a Bokeh
+document), so the server's event loop never waits for a solve.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import math
+import threading
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from functools import partial
+
+import panel as pn
+import param
+
+from app.cli import write_csv
+from app.figures import figure_data, make_figures, make_sources
+from app.figures import update_sources, wheel_data
+from app.state import (
+    ADVANCED_PARAMETERS,
+    CASE_PARAMETERS,
+    PRESETS,
+    URL_PARAMETERS,
+    CaseControls,
+    error_field,
+)
+from cache.service import SolverService, default_directory
+from solver.dispersion import c_ph_min, cutoff_frequency
+from solver.params import ParameterError
+
+log = logging.getLogger(__name__)
+
+TITLE = "transzone: a wheel crossing a track-stiffness transition"
+SOLVER_THREADS = 2  # the machine's cores; the numba kernels hold the GIL anyway
+RESOLUTION_NOTE = (
+    "Dashboard resolution dx = 0.1 m, f_max = 2 kHz by default (the paper's is "
+    "0.05 m, 8 kHz: set them in the advanced card; a cold solve then takes seconds). "
+    "Brief losses of contact, like Fig. 6's 0.2 ms one, need the paper's resolution."
+)
+STAGES = {
+    "queued": "waiting for a worker",
+    "green": "Green's function",
+    "initial": "initial-condition response",
+    "march": "contact-force march",
+    "cache": "read from the cache",
+}
+# share of the progress bar before each stage (the Green's function dominates)
+STAGE_SPAN = {"green": (0, 70), "initial": (70, 90), "march": (90, 100)}
+SLIDERS = {  # name -> (label, start, end, step, format)
+    "p": ("stiffness ratio p [-]", 1.0, 20.0, 0.1, "0.0"),
+    "v_ratio": ("speed v / c_ph,min (soft) [-]", 0.1, 1.2, 0.01, "0.00"),
+    "lt": ("transition length l_t [m] (0: jump)", 0.0, 10.0, 0.1, "0.0"),
+    "M": ("wheel mass M [kg]", 100.0, 2000.0, 10.0, "0"),
+}
+ADVANCED_LABELS = {
+    "EI": "rail bending stiffness EI [N m^2]",
+    "rho": "rail mass rho [kg/m]",
+    "k_soft": "soft foundation stiffness k [N/m^2]",
+    "zeta": "foundation damping ratio zeta [-]",
+    "Q0": "dead load Q0 [N]",
+    "C_H": "Hertz constant C_H [N/m^1.5]",
+    "f_max": "truncation frequency f_max [Hz]",
+    "dx": "grid step dx [m]",
+    "x_tc": "transition centre x_tc [m] (empty: auto)",
+    "length": "computational length L [m] (empty: auto)",
+}
+
+_executor: ThreadPoolExecutor | None = None
+_executor_lock = threading.Lock()
+_services: dict[str, SolverService] = {}
+
+
+def executor() -> ThreadPoolExecutor:
+    """The process-wide pool that runs the solves of every session."""
+    global _executor
+    with _executor_lock:
+        if _executor is None:
+            _executor = ThreadPoolExecutor(
+                max_workers=SOLVER_THREADS, thread_name_prefix="transzone-solve"
+            )
+        return _executor
+
+
+def default_service() -> SolverService:
+    """One cached solver service per cache directory (TRANSZONE_CACHE_DIR)."""
+    directory = str(default_directory())
+    with _executor_lock:
+        if directory not in _services:
+            _services[directory] = SolverService(directory=directory)
+        return _services[directory]
+
+
+def _brief(case) -> str:
+    tr, ve = case.transition, case.vehicle
+    return (
+        f"p={tr.p:g} v_ratio={ve.v_ratio:g} lt={tr.lt:g} M={ve.M:g} "
+        f"{tr.direction} x_tc={tr.x_tc} L={case.numerics.length}"
+    )
+
+
+class Superseded(Exception):
+    """Raised from the progress callback when a newer request has arrived."""
+
+
+def _fmt(value, spec: str, unit: str = "") -> str:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return "–"
+    if not math.isfinite(x):
+        return "–"
+    return f"{format(x, spec)}{' ' + unit if unit else ''}"
+
+
+def derived_quantities(controls: CaseControls, summary: dict | None = None) -> dict:
+    """What follows from the inputs without a solve (None where they are invalid).
+
+    c_ph_min [m/s] of both domains, v [m/s], q = p^(3/4) (ratio of the track
+    stiffnesses 2 k / beta, beta = (k / 4 EI)^(1/4)), cut-off frequencies [Hz];
+    x_tc and L as set, or as the last run `summary` placed them.
+    """
+    out = dict.fromkeys(
+        ("c_soft", "c_stiff", "v", "q", "f_soft", "f_stiff", "x_tc", "length")
+    )
+    c = controls
+    try:
+        numbers = [float(getattr(c, n)) for n in ("EI", "rho", "k_soft", "p")]
+        valid = all(math.isfinite(x) and x > 0 for x in numbers)
+    except (TypeError, ValueError):
+        valid = False
+    if valid:
+        k_stiff = c.k_soft * c.p
+        out["c_soft"] = c_ph_min(c.EI, c.rho, c.k_soft)
+        out["c_stiff"] = c_ph_min(c.EI, c.rho, k_stiff)
+        out["v"] = float(c.v_ratio) * out["c_soft"]
+        out["q"] = float(c.p) ** 0.75
+        out["f_soft"] = cutoff_frequency(c.rho, c.k_soft)
+        out["f_stiff"] = cutoff_frequency(c.rho, k_stiff)
+    out["x_tc"] = c.x_tc if c.x_tc is not None else (summary or {}).get("x_tc")
+    out["length"] = c.length if c.length is not None else (summary or {}).get("length")
+    return out
+
+
+def derived_markdown(d: dict, controls: CaseControls) -> str:
+    """The derived quantities as a two-column Markdown table."""
+
+    def speeds(*values):
+        """'a / b m/s (a / b km/h)' for speeds [m/s]."""
+        ms = " / ".join(_fmt(v, ".1f") for v in values)
+        kmh = " / ".join(_fmt(None if v is None else 3.6 * v, ".0f") for v in values)
+        return f"{ms} m/s ({kmh} km/h)"
+
+    auto_x = " (auto)" if controls.x_tc is None else ""
+    auto_l = " (auto)" if controls.length is None else ""
+    f_c = f"{_fmt(d['f_soft'], '.1f')} / {_fmt(d['f_stiff'], '.1f', 'Hz')}"
+    rows = [
+        ("c_ph,min soft / stiff", speeds(d["c_soft"], d["c_stiff"])),
+        ("speed v", speeds(d["v"])),
+        ("stiffness dissimilarity q = p^(3/4)", _fmt(d["q"], ".3f")),
+        ("cut-off frequency soft / stiff", f_c),
+        ("transition centre x_tc", _fmt(d["x_tc"], ".2f", "m") + auto_x),
+        ("computational length L", _fmt(d["length"], ".2f", "m") + auto_l),
+    ]
+    return _table(rows)
+
+
+def key_figures_markdown(result, wall_s: float | None = None) -> str:
+    """The run's key figures as a two-column Markdown table; wall_s [s] is the
+    time this request took (the summary's elapsed_s is the original solve's)."""
+    if result is None:
+        return "*no result yet*"
+    s = result.summary
+    losses = s.get("contact_loss") or []
+    duration = _fmt(1e3 * float(s.get("contact_loss_duration") or 0.0), ".2f", "ms")
+    layer = s.get("cache_layer")
+    how = {None: "computed", "result": "result cached", "response": "track cached"}
+    hit = "yes" if s.get("cache_hit") else "no"
+    rows = [
+        ("Q_max / Q0", _fmt(s.get("q_max_ratio"), ".3f")),
+        ("min Q / Q0", _fmt(s.get("q_min_ratio"), ".4f")),
+        ("loss of contact", f"{len(losses)} event(s), {duration}"),
+        ("energy difference", _fmt(s.get("energy_difference"), ".1f", "J")),
+        ("status", str(s.get("status"))),
+        (
+            "compute time (solve / this request)",
+            f"{_fmt(s.get('elapsed_s'), '.2f', 's')} / {_fmt(wall_s, '.3f', 's')}",
+        ),
+        ("cache hit", f"{hit} ({how.get(layer, layer)})"),
+    ]
+    return _table(rows)
+
+
+def _table(rows) -> str:
+    head = "| quantity | value |\n|:--|--:|\n"
+    return head + "\n".join(f"| {a} | {b} |" for a, b in rows)
+
+
+class Dashboard(pn.viewable.Viewer):
+    """One session's dashboard: controls, derived quantities, key figures, plots."""
+
+    controls = param.ClassSelector(class_=CaseControls, doc="The case being shown.")
+    state = param.Selector(
+        default="idle",
+        objects=["idle", "running", "done", "invalid", "failed"],
+        doc="Where the newest request stands.",
+    )
+
+    def __init__(self, service: SolverService | None = None, **params):
+        params.setdefault("controls", CaseControls())
+        super().__init__(**params)
+        self._service = service if service is not None else default_service()
+        # the session's document when served; None in a notebook or a test
+        self._doc = pn.state.curdoc
+        self._generation = 0
+        self._future: Future | None = None
+        self.result = None
+        self.case = None
+        self.wall_s = None
+        self.sources = make_sources()
+        self.figures = make_figures(self.sources)
+        self._build()
+        self.controls.param.watch(self._on_case, list(CASE_PARAMETERS))
+        self.controls.param.watch(self._on_csv_load, ["load"])
+        self.controls.param.watch(self._to_sliders, list(SLIDERS))
+        # Until the browser has loaded the page, Panel holds model changes and
+        # drops them (it counts on serialising the whole document at connection),
+        # but the browser may already have pulled the document: a result that
+        # arrives in between would never be shown. Results wait for onload.
+        self._loaded_lock = threading.Lock()
+        self._pending = []
+        self._loaded = not self._served()
+        if self._served():
+            pn.state.on_session_destroyed(self._on_destroyed)
+            pn.state.onload(self._on_loaded)
+        self.request()
+
+    # ----------------------------------------------------------------- layout
+
+    def _build(self) -> None:
+        c = self.controls
+        self._sliders = {}
+        for name, (label, start, end, step, fmt) in SLIDERS.items():
+            w = pn.widgets.EditableFloatSlider(
+                label=label,
+                start=start,
+                end=end,
+                fixed_start=start,
+                fixed_end=end,
+                step=step,
+                value=float(getattr(c, name)),
+                format=fmt,
+                sizing_mode="stretch_width",
+                css_classes=[f"tz-{name}"],
+            )
+            # solve on release (or Enter in the box), not on every drag step
+            w.param.watch(partial(self._from_slider, name), "value_throttled")
+            self._sliders[name] = w
+        self._direction = pn.widgets.RadioButtonGroup.from_param(
+            c.param.direction, label="direction", sizing_mode="stretch_width"
+        )
+        self._load = pn.widgets.RadioButtonGroup.from_param(
+            c.param.load, label="CSV histories of", sizing_mode="stretch_width"
+        )
+        self._presets = []
+        for key, (label, _) in PRESETS.items():
+            b = pn.widgets.Button(label=label, color="light", width=150)
+            b.on_click(partial(self._on_preset, key))
+            self._presets.append(b)
+        self._inputs = {}
+        self._field_errors = {}
+        advanced = []
+        for name in ADVANCED_PARAMETERS:
+            kw = {"placeholder": "auto"} if name in ("x_tc", "length") else {}
+            w = pn.widgets.FloatInput.from_param(
+                c.param[name],
+                label=ADVANCED_LABELS[name],
+                sizing_mode="stretch_width",
+                **kw,
+            )
+            alert = pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 5))
+            self._inputs[name], self._field_errors[name] = w, alert
+            advanced += [w, alert]
+        self._reset = pn.widgets.Button(label="Reset to Table 1", color="default")
+        self._reset.on_click(lambda _: self.controls.reset())
+        self._advanced = pn.Card(
+            *advanced,
+            self._reset,
+            title="Advanced: track, wheel, numerics",
+            collapsed=True,
+            sizing_mode="stretch_width",
+        )
+        self._progress = pn.indicators.Progress(
+            value=0, max=100, active=False, sizing_mode="stretch_width"
+        )
+        self._stage = pn.pane.Markdown("", margin=(0, 10), css_classes=["tz-stage"])
+        self._download = pn.widgets.FileDownload(
+            callback=self._csv,
+            filename="transzone.csv",
+            label="Download the histories (CSV)",
+            color="primary",
+            disabled=True,
+            sizing_mode="stretch_width",
+        )
+        self._error = pn.pane.Alert(
+            "", alert_type="danger", visible=False, sizing_mode="stretch_width"
+        )
+        self._banner = pn.pane.Alert(
+            "", alert_type="warning", visible=False, sizing_mode="stretch_width"
+        )
+        self._derived = pn.pane.Markdown("", sizing_mode="stretch_width")
+        self._keys = pn.pane.Markdown(
+            key_figures_markdown(None), sizing_mode="stretch_width"
+        )
+        self._wheel = pn.widgets.FloatSlider(
+            label="wheel position x [m]",
+            start=0.0,
+            end=50.0,
+            step=0.05,
+            value=19.0,
+            format="0.00",
+            sizing_mode="stretch_width",
+            disabled=True,
+        )
+        self._wheel.param.watch(self._on_wheel, "value")
+        panes = {
+            name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
+            for name, fig in self.figures.items()
+        }
+        sidebar = pn.Column(
+            pn.pane.Markdown("### Paper cases"),
+            pn.FlexBox(*self._presets),
+            pn.pane.Markdown("### Case"),
+            self._direction,
+            *self._sliders.values(),
+            self._advanced,
+            pn.pane.Markdown("CSV download: histories of the", margin=(5, 10, 0, 10)),
+            self._load,
+            self._download,
+            pn.pane.Markdown("### Computation"),
+            self._progress,
+            self._stage,
+            width=360,
+        )
+        numbers = pn.Row(
+            pn.Card(
+                self._derived,
+                title="Derived quantities",
+                collapsible=False,
+                sizing_mode="stretch_width",
+            ),
+            pn.Card(
+                self._keys,
+                pn.pane.Markdown(RESOLUTION_NOTE, styles={"font-size": "0.85em"}),
+                title="Key figures",
+                collapsible=False,
+                sizing_mode="stretch_width",
+            ),
+            sizing_mode="stretch_width",
+        )
+        self._plot_panes = [
+            panes["fig_force"],
+            pn.Column(panes["fig_stiffness"], self._wheel, sizing_mode="stretch_width"),
+            panes["fig_displacement"],
+            panes["fig_velocity"],
+            panes["fig_power"],
+            panes["fig_spectrum"],
+        ]
+        # hidden until the first result: empty axes would only make Bokeh warn
+        # that it cannot set their ranges
+        self._plots = plots = pn.GridBox(
+            *self._plot_panes, ncols=2, sizing_mode="stretch_width", visible=False
+        )
+        self._waiting = pn.pane.Markdown("*Computing the first result ...*")
+        main = pn.Column(
+            pn.pane.Markdown(f"## {TITLE}"),
+            self._error,
+            self._banner,
+            numbers,
+            self._waiting,
+            plots,
+            sizing_mode="stretch_width",
+        )
+        self._layout = pn.Row(sidebar, main, sizing_mode="stretch_width")
+        self._show_derived()
+
+    def __panel__(self):
+        return self._layout
+
+    # -------------------------------------------------------------- handlers
+
+    def _from_slider(self, name, event) -> None:
+        if event.new is not None:
+            setattr(self.controls, name, float(event.new))
+
+    def _to_sliders(self, *events) -> None:
+        for e in events:
+            w = self._sliders[e.name]
+            if w.value != e.new:
+                w.value = float(e.new)
+
+    def _on_preset(self, key, _event=None) -> None:
+        self.controls.apply_preset(key)
+
+    def _on_case(self, *events) -> None:
+        self.request()
+
+    def _on_csv_load(self, *events) -> None:
+        self._name_download()
+
+    def _on_wheel(self, event) -> None:
+        if self.result is not None:
+            data = wheel_data(self.case, self.result.summary, event.new)
+            # a handler may run on Panel's thread pool (--num-threads): models are
+            # changed on the session's thread only
+            self._schedule(partial(self._set_source, "src_wheel", data))
+
+    def _set_source(self, name, data) -> None:
+        self.sources[name].data = data
+
+    def _served(self) -> bool:
+        return self._doc is not None and self._doc.session_context is not None
+
+    def _on_loaded(self) -> None:
+        """The page has loaded: show a result that arrived before (on the session's
+        thread: with --num-threads this runs on Panel's thread pool)."""
+        with self._loaded_lock:
+            self._loaded = True
+            pending, self._pending = self._pending, []
+        for fn in pending:
+            self._schedule(fn)
+
+    def _when_loaded(self, fn) -> None:
+        """Session thread: run fn now if the page has loaded, else on load."""
+        with self._loaded_lock:
+            if not self._loaded:
+                self._pending.append(fn)
+                return
+        fn()
+
+    def _on_destroyed(self, session_context) -> None:
+        self._generation += 1  # stops a running solve at its next progress report
+
+    # ------------------------------------------------------------- solving
+
+    def request(self) -> None:
+        """Validate the controls and, if valid, solve them (newest request wins)."""
+        case = self.controls.validate()
+        self._show_error(self.controls.error)
+        self._show_derived()
+        self._generation += 1
+        if case is None:
+            self.state = "invalid"
+            self._progress.active = False
+            self._stage.object = "invalid input: not solved"
+            return
+        gen = self._generation
+        log.info("session %s: request %d %s", self._sid(), gen, _brief(case))
+        self.state = "running"
+        self._progress.param.update(value=0, active=True)
+        self._stage.object = STAGES["queued"]
+        self._future = executor().submit(self._solve, gen, case)
+
+    def _sid(self) -> str:
+        ctx = self._doc.session_context if self._doc is not None else None
+        return ctx.id[:8] if ctx is not None else "local"
+
+    def wait(self, timeout: float | None = 60.0):
+        """Block until the newest request has finished (tests, notebooks)."""
+        if self._future is not None:
+            self._future.result(timeout)
+        return self.result
+
+    def _schedule(self, fn) -> None:
+        """Run fn on the session's thread (the document lock), or now if unserved."""
+        if self._served():
+            self._doc.add_next_tick_callback(fn)
+        else:
+            fn()
+
+    def _schedule_view(self, fn) -> None:
+        """Worker thread: fn on the session's thread once the page has loaded."""
+        self._schedule(partial(self._when_loaded, fn))
+
+    def _solve(self, gen: int, case) -> None:
+        """Worker thread: solve, prepare the plot columns, hand them to the session."""
+        if gen != self._generation:
+            log.info("session %s: request %d superseded in the queue", self._sid(), gen)
+            return
+        last = [None]
+
+        def progress(stage, fraction):
+            if gen != self._generation:
+                raise Superseded
+            lo, hi = STAGE_SPAN.get(stage, (0, 100))
+            pct = int(lo + (hi - lo) * min(max(float(fraction), 0.0), 1.0))
+            if (stage, pct) != last[0]:
+                last[0] = (stage, pct)
+                self._schedule(partial(self._show_progress, gen, stage, pct))
+
+        start = time.perf_counter()
+        try:
+            result = self._service.solve(case, progress=progress)
+            data = figure_data(result, case)
+        except Superseded:
+            log.info(
+                "session %s: request %d superseded while solving", self._sid(), gen
+            )
+            return
+        except ParameterError as exc:  # e.g. a length too short for the transition
+            self._schedule_view(partial(self._fail, gen, str(exc), "invalid"))
+            return
+        except Exception as exc:  # keep the session alive; the log has the trace
+            log.exception("solve failed")
+            message = f"the solve failed: {exc}"
+            self._schedule_view(partial(self._fail, gen, message, "failed"))
+            return
+        wall = time.perf_counter() - start
+        self._schedule_view(partial(self._apply, gen, case, result, data, wall))
+
+    def _show_progress(self, gen, stage, pct) -> None:
+        # callbacks queued before the session started run in no set order: a
+        # report that arrives after its result has been shown is dropped
+        if gen == self._generation and self.state == "running":
+            self._progress.value = pct
+            self._stage.object = f"{STAGES.get(stage, stage)} {pct} %"
+
+    def _fail(self, gen, message, state) -> None:
+        if gen != self._generation:
+            return
+        self.controls.error = message
+        self._show_error(message)
+        self._progress.active = False
+        self._stage.object = "not solved"
+        self.state = state
+
+    def _apply(self, gen, case, result, data, wall=None) -> None:
+        """Session thread: show the newest result (an older one is dropped)."""
+        if gen != self._generation:
+            log.info("session %s: result %d dropped (newer request)", self._sid(), gen)
+            return
+        log.info("session %s: result %d shown (%.2f s)", self._sid(), gen, wall or 0.0)
+        self.result, self.case = result, case
+        s = result.summary
+        update_sources(self.sources, data)
+        self._plots.visible = True
+        self._waiting.visible = False
+        self._wheel.param.update(
+            start=0.0, end=float(s["length"]), value=float(s["x_tc"]), disabled=False
+        )
+        self.wall_s = wall
+        self._keys.object = key_figures_markdown(result, wall)
+        status = s.get("status", result.status)
+        self._banner.param.update(
+            object=f"**Status {status!r}** of the oscillator run: "
+            f"{s.get('message', result.message)}",
+            alert_type="danger" if status in ("unstable", "diverged") else "warning",
+            visible=status != "ok",
+        )
+        self._show_derived()
+        self._download.disabled = False
+        self._name_download()
+        self._progress.param.update(value=100, active=False)
+        hit = "cache hit" if s.get("cache_hit") else "computed"
+        self._stage.object = f"done in {_fmt(wall, '.2f', 's')} ({hit})"
+        self.state = "done"
+
+    # -------------------------------------------------------------- views
+
+    def _show_error(self, message: str) -> None:
+        field = error_field(message)
+        for name, alert in self._field_errors.items():
+            on = bool(message) and field == name
+            alert.param.update(object=message if on else "", visible=on)
+        general = bool(message) and field not in self._field_errors
+        self._error.param.update(
+            object=f"**Not solved**: {message}" if general else "", visible=general
+        )
+        if message and field in self._field_errors:
+            self._advanced.collapsed = False
+
+    def _show_derived(self) -> None:
+        summary = self.result.summary if self.result is not None else None
+        d = derived_quantities(self.controls, summary)
+        self._derived.object = derived_markdown(d, self.controls)
+
+    def _name_download(self) -> None:
+        c = self.controls
+        self._download.filename = (
+            f"transzone_{c.direction}_p{float(c.p):g}_v{float(c.v_ratio):g}_"
+            f"lt{float(c.lt):g}_M{float(c.M):g}_{c.load}.csv"
+        )
+
+    def _csv(self):
+        buf = io.StringIO()
+        if self.result is not None:
+            write_csv(buf, self.result.columns(self.controls.load))
+        buf.seek(0)
+        return buf
+
+
+def create_app(service: SolverService | None = None) -> Dashboard:
+    """A new session's dashboard; its case is synced with the URL when served."""
+    controls = CaseControls()
+    note = []
+    location = pn.state.location if pn.state.curdoc is not None else None
+    if location is not None:
+
+        def on_error(values):  # URL values that the controls refuse
+            note.append(values)
+
+        location.sync(controls, {n: n for n in URL_PARAMETERS}, on_error=on_error)
+    dash = Dashboard(controls=controls, service=service)
+    if note:
+        dash._error.param.update(
+            object=f"Ignored URL parameters (out of range): {note[0]}", visible=True
+        )
+    return dash
+
+
+if pn.state.served:
+    create_app().servable(title=TITLE)

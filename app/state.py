@@ -1,0 +1,276 @@
+"""The dashboard's case model: `CaseControls`, its URL form and the paper's presets.
+
+`CaseControls` mirrors `cache.service.Case` (SI units, Table 1 defaults, the
+dashboard's reduced resolution) and converts to it with `to_case`. The bounds of the
+slider parameters are the ranges offered in the UI; the advanced parameters carry
+no bounds of their own, so that the solver's validation (`solver.params`) is the
+only judge and its message is what the user reads. No Panel import here: the model
+is tested, and reused, without a server.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Mapping
+
+import param
+
+from cache.service import Case
+from solver.params import DIRECTIONS, Numerics, ParameterError, Track, Transition
+from solver.params import Vehicle
+
+AUTO = "auto"  # URL and input spelling of "placed automatically" (None)
+
+# Dashboard resolution: a cold solve takes ~1 s (the paper's is dx 0.05, 8 kHz).
+DASHBOARD_DX = 0.1
+DASHBOARD_F_MAX = 2000.0
+
+# controls parameter -> (Case part, field of that part's dataclass)
+CASE_FIELDS: dict[str, tuple[str, str]] = {
+    "EI": ("track", "EI"),
+    "rho": ("track", "rho"),
+    "k_soft": ("track", "k_soft"),
+    "zeta": ("track", "zeta"),
+    "p": ("transition", "p"),
+    "lt": ("transition", "lt"),
+    "direction": ("transition", "direction"),
+    "x_tc": ("transition", "x_tc"),
+    "v_ratio": ("vehicle", "v_ratio"),
+    "M": ("vehicle", "M"),
+    "Q0": ("vehicle", "Q0"),
+    "C_H": ("vehicle", "C_H"),
+    "dx": ("numerics", "dx"),
+    "f_max": ("numerics", "f_max"),
+    "length": ("numerics", "length"),
+}
+CASE_PARAMETERS = tuple(CASE_FIELDS)
+MAIN_PARAMETERS = ("p", "v_ratio", "lt", "M", "direction")
+ADVANCED_PARAMETERS = tuple(p for p in CASE_PARAMETERS if p not in MAIN_PARAMETERS)
+URL_PARAMETERS = (*CASE_PARAMETERS, "load")
+
+_PARTS = {"track": Track, "transition": Transition, "vehicle": Vehicle}
+
+
+class OptionalLength(param.Number):
+    """A length [m], or None for "placed automatically" (written 'auto' in URLs)."""
+
+    @classmethod
+    def serialize(cls, value):
+        return AUTO if value is None else value
+
+    @classmethod
+    def deserialize(cls, value):
+        if value is None:
+            return None
+        if isinstance(value, str):
+            text = value.strip().lower()
+            if text in (AUTO, "null", "none", ""):
+                return None
+            return float(text)
+        return value
+
+
+class CaseControls(param.Parameterized):
+    """Every input of one run, as the dashboard's widgets edit them (SI units)."""
+
+    # -- the sliders
+    p = param.Number(
+        5.0, bounds=(1.0, 20.0), step=0.1, doc="Stiffness ratio stiff/soft p [-]."
+    )
+    v_ratio = param.Number(
+        0.9,
+        bounds=(0.1, 1.2),
+        step=0.01,
+        doc="Speed v / c_ph,min of the soft domain [-].",
+    )
+    lt = param.Number(
+        0.1,
+        bounds=(0.0, 10.0),
+        softbounds=(0.1, 10.0),
+        step=0.1,
+        doc="Length of the sine-squared transition l_t [m]; 0 is an abrupt jump.",
+    )
+    M = param.Number(750.0, bounds=(100.0, 2000.0), step=10.0, doc="Wheel mass M [kg].")
+    direction = param.Selector(
+        default="soft-to-stiff",
+        objects=list(DIRECTIONS),
+        doc="Direction of travel; the wheel always moves in +x.",
+    )
+    # -- advanced: no bounds here, the solver validates (Table 1 defaults)
+    EI = param.Number(6.42e6, doc="Bending stiffness of the rail EI [N m^2].")
+    rho = param.Number(268.33, doc="Mass of the rail per unit length rho [kg/m].")
+    k_soft = param.Number(
+        83.33e6, doc="Foundation stiffness of the soft domain k [N/m^2]."
+    )
+    zeta = param.Number(0.25, doc="Foundation damping ratio zeta [-] (Eq. 36).")
+    Q0 = param.Number(80e3, doc="Dead load Q0 [N] (pushes the beam down).")
+    C_H = param.Number(1.1864e11, doc="Hertz constant C_H [N/m^1.5] (Eq. 3).")
+    f_max = param.Number(
+        DASHBOARD_F_MAX, doc="Truncation frequency f_max [Hz]; dt = 1/(2 f_max)."
+    )
+    dx = param.Number(DASHBOARD_DX, doc="Grid step dx [m].")
+    x_tc = OptionalLength(
+        19.0,
+        allow_None=True,
+        doc="Centre of the transition x_tc [m]; None places it where the initial "
+        "eigenfield has decayed.",
+    )
+    length = OptionalLength(
+        None,
+        allow_None=True,
+        doc="Computational length L [m]; None extends it until the wheel settles.",
+    )
+    # -- output
+    load = param.Selector(
+        default="oscillator",
+        objects=["oscillator", "constant"],
+        doc="Which load's histories the CSV download holds (the plots show both).",
+    )
+    # -- feedback
+    error = param.String(
+        default="", doc="The solver's message for invalid inputs, '' when valid."
+    )
+
+    def to_case(self) -> Case:
+        """The solver's Case of these values (raises solver.params.ParameterError)."""
+        kwargs: dict[str, dict] = {part: {} for part in (*_PARTS, "numerics")}
+        for name, (part, field) in CASE_FIELDS.items():
+            kwargs[part][field] = _plain(getattr(self, name))
+        numerics = Numerics(**kwargs.pop("numerics"))
+        parts = {part: cls(**kwargs[part]) for part, cls in _PARTS.items()}
+        return Case(numerics=numerics, **parts)
+
+    def validate(self) -> Case | None:
+        """The Case, or None with the solver's message in `error`."""
+        try:
+            case = self.to_case()
+        except ParameterError as exc:
+            self.error = str(exc)
+            return None
+        self.error = ""
+        return case
+
+    def values(self) -> dict:
+        """The URL-synced values (case parameters and load) as a plain dict."""
+        return {name: getattr(self, name) for name in URL_PARAMETERS}
+
+    def reset(self) -> None:
+        """Back to Table 1 and the dashboard resolution (the Fig. 6 case)."""
+        self.param.update(**defaults())
+
+    def apply_preset(self, key: str) -> None:
+        """Load one of PRESETS (every other value back to its default)."""
+        self.param.update(**preset_values(key))
+
+
+def _plain(value):
+    """Python float for numbers (a whole-number slider value comes back as int)."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    return float(value)
+
+
+def defaults() -> dict:
+    """The default value of every URL parameter."""
+    return {name: CaseControls.param[name].default for name in URL_PARAMETERS}
+
+
+def error_field(message: str) -> str | None:
+    """The parameter named in a solver message (`name` in backticks), if any."""
+    match = re.search(r"`([A-Za-z_]+)`", message or "")
+    if match is None:
+        return None
+    name = match.group(1)
+    # the solver's field names equal the controls' names
+    return name if name in CASE_FIELDS else None
+
+
+# ------------------------------------------------------------------ URL form
+
+
+def to_query(values: Mapping) -> dict[str, str]:
+    """Query-string values of URL parameters, as `pn.state.location.sync` writes them.
+
+    Numbers as JSON (``5.0``, ``83330000.0``), strings as they are, None as 'auto';
+    unknown names are left out.
+    """
+    query = {}
+    for name, value in values.items():
+        if name not in URL_PARAMETERS:
+            continue
+        value = CaseControls.param[name].serialize(value)
+        if value is None:
+            continue
+        query[name] = value if isinstance(value, str) else json.dumps(value)
+    return query
+
+
+def from_query(query: Mapping) -> dict:
+    """Parameter values from query values (strings, or numbers already parsed).
+
+    The inverse of `to_query`; unknown names are ignored. Raises ValueError naming
+    the parameter when a value is not a number where one is expected; the
+    bounds are checked when the values are applied to a CaseControls.
+    """
+    values = {}
+    for name, raw in query.items():
+        if name not in URL_PARAMETERS:
+            continue
+        par = CaseControls.param[name]
+        if isinstance(par, param.Selector):
+            values[name] = str(raw)
+            continue
+        try:
+            value = par.deserialize(raw)
+            if isinstance(value, str):
+                value = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"query parameter {name!r} = {raw!r} is not a number"
+            ) from None
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"query parameter {name!r} = {raw!r} is not finite")
+        values[name] = value
+    return values
+
+
+# ------------------------------------------------------------------- presets
+
+# key -> (label, values that differ from the defaults); all at dashboard resolution.
+PRESETS: dict[str, tuple[str, dict]] = {
+    "fig6-soft-to-stiff": (
+        "Fig. 6 soft-to-stiff",
+        {"p": 5.0, "direction": "soft-to-stiff", "x_tc": 19.0},
+    ),
+    "fig6-stiff-to-soft": (
+        "Fig. 6 stiff-to-soft",
+        {"p": 5.0, "direction": "stiff-to-soft", "x_tc": 11.0},
+    ),
+    "fig8-soft-to-stiff": (
+        "Fig. 8 soft-to-stiff",
+        {"p": 10.0, "direction": "soft-to-stiff", "x_tc": 26.0},
+    ),
+    "fig8-stiff-to-soft": (
+        "Fig. 8 stiff-to-soft",
+        {"p": 10.0, "direction": "stiff-to-soft", "x_tc": 15.0},
+    ),
+    "fig4-validation": (
+        "Fig. 4 validation",
+        {
+            "p": 5.0,
+            "lt": 0.0,
+            "x_tc": 10.0,
+            "v_ratio": 0.95,
+            "length": 20.0,
+            "load": "constant",
+        },
+    ),
+}
+
+
+def preset_values(key: str) -> dict:
+    """Every URL parameter's value for the preset `key` (KeyError if unknown)."""
+    _, changes = PRESETS[key]
+    return {**defaults(), **changes}

@@ -1,0 +1,455 @@
+"""The dashboard without a browser: the case model, its URL form, presets, the
+figure builders and the session logic (worker thread, newest request wins)."""
+
+import io
+import math
+import threading
+import urllib.parse
+
+import numpy as np
+import pytest
+from bokeh.document import Document
+from bokeh.models import ColumnDataSource, HoverTool
+
+from app import figures, state
+from app.dashboard import Dashboard, derived_quantities, key_figures_markdown
+from app.serve import add_arguments, websocket_origins
+from app.state import CaseControls, error_field, from_query, to_query
+from cache.service import Case, SolverService
+from solver.dispersion import c_ph_min, cutoff_frequency
+from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
+
+DASH = Numerics(dx=0.1, f_max=2000.0)
+SMALL = {"x_tc": 8.0, "length": 20.0}  # a ~0.1 s solve at dashboard resolution
+
+
+def small_case(**changes) -> Case:
+    values = {**state.defaults(), **SMALL, **changes}
+    return CaseControls(**values).to_case()
+
+
+@pytest.fixture(scope="module")
+def fig8_result(tmp_path_factory):
+    """Fig. 8's soft-to-stiff physics (p 10) on a short domain at dashboard
+    resolution (~1 s): two loss-of-contact events."""
+    values = {**state.preset_values("fig8-soft-to-stiff"), "x_tc": 8.0, "length": 18.0}
+    case = CaseControls(**values).to_case()
+    service = SolverService(directory=tmp_path_factory.mktemp("fig8-cache"))
+    return case, service.solve(case)
+
+
+# ----------------------------------------------------------------- the model
+
+
+def test_slider_bounds_are_the_issue_ranges():
+    p = CaseControls.param
+    assert p.p.bounds == (1.0, 20.0)
+    assert p.v_ratio.bounds == (0.1, 1.2)
+    assert p.lt.bounds == (0.0, 10.0)  # 0: the abrupt jump of Fig. 4
+    assert p.M.bounds == (100.0, 2000.0)
+    assert p.direction.objects == ["soft-to-stiff", "stiff-to-soft"]
+    c = CaseControls()
+    for name, bad in (("p", 20.5), ("v_ratio", 0.05), ("lt", -0.1), ("M", 50.0)):
+        with pytest.raises(ValueError, match=name):
+            setattr(c, name, bad)
+    for name in CaseControls.param:
+        if name != "name":
+            assert CaseControls.param[name].doc, f"{name} has no doc"
+
+
+def test_defaults_are_table_1_at_dashboard_resolution():
+    expected = Case(
+        Track(),
+        Transition(p=5.0, lt=0.1, direction="soft-to-stiff", x_tc=19.0),
+        Vehicle(v_ratio=0.9, M=750.0, Q0=80e3, C_H=1.1864e11),
+        Numerics(dx=0.1, f_max=2000.0),
+    )
+    assert CaseControls().to_case() == expected
+    # the advanced defaults are the solver's own Table 1 defaults
+    c = CaseControls()
+    for name, (part, field) in state.CASE_FIELDS.items():
+        if part in ("track", "vehicle"):
+            assert getattr(c, name) == getattr(expected, part).__dict__[field]
+
+
+def test_to_case_converts_every_field():
+    c = CaseControls(
+        p=7,  # a whole-number slider value arrives as int
+        v_ratio=0.5,
+        lt=2.5,
+        M=500,
+        direction="stiff-to-soft",
+        EI=5e6,
+        rho=300.0,
+        k_soft=1e8,
+        zeta=0.1,
+        Q0=1e5,
+        C_H=1e11,
+        f_max=4000.0,
+        dx=0.05,
+        x_tc=None,
+        length=60.0,
+    )
+    case = c.to_case()
+    assert case == Case(
+        Track(EI=5e6, rho=300.0, k_soft=1e8, zeta=0.1),
+        Transition(p=7.0, lt=2.5, direction="stiff-to-soft", x_tc=None),
+        Vehicle(v_ratio=0.5, M=500.0, Q0=1e5, C_H=1e11),
+        Numerics(dx=0.05, f_max=4000.0, length=60.0),
+    )
+    assert isinstance(case.transition.p, float) and isinstance(case.vehicle.M, float)
+
+
+@pytest.mark.parametrize(
+    "name, value, build",
+    [
+        ("zeta", 0.99, lambda: Track(zeta=0.99)),
+        ("EI", -1.0, lambda: Track(EI=-1.0)),
+        ("dx", 2.0, lambda: Numerics(dx=2.0)),
+        ("f_max", 50.0, lambda: Numerics(f_max=50.0)),
+        ("x_tc", 0.01, lambda: Transition(lt=0.1, x_tc=0.01)),
+    ],
+)
+def test_invalid_advanced_value_gives_the_solvers_message(name, value, build):
+    with pytest.raises(ParameterError) as expected:
+        build()
+    c = CaseControls()
+    setattr(c, name, value)  # the advanced parameters have no bounds of their own
+    with pytest.raises(ParameterError):
+        c.to_case()
+    assert c.validate() is None
+    assert c.error == str(expected.value)
+    assert error_field(c.error) == name
+    setattr(c, name, CaseControls.param[name].default)
+    assert c.validate() == CaseControls().to_case() and c.error == ""
+
+
+def test_reset_restores_the_defaults():
+    c = CaseControls(p=12.0, M=1500.0, zeta=0.4, x_tc=None, length=40.0)
+    c.reset()
+    assert c.values() == state.defaults()
+
+
+# ------------------------------------------------------------------ the URL
+
+
+URL_CASES = [
+    state.defaults(),
+    {**state.defaults(), "p": 7.5, "x_tc": None, "length": 62.5, "M": 1000},
+    state.preset_values("fig4-validation"),
+    state.preset_values("fig8-stiff-to-soft"),
+]
+
+
+@pytest.mark.parametrize("values", URL_CASES)
+def test_url_round_trip(values):
+    query = to_query(values)
+    assert all(isinstance(v, str) for v in query.values())
+    assert from_query(query) == values
+    # through a real query string, parsed the way Panel parses the browser's URL
+    from panel.util import parse_query
+
+    search = "?" + urllib.parse.urlencode(query)
+    assert from_query(parse_query(search)) == values
+    c = CaseControls(**from_query(parse_query(search)))
+    assert c.values() == values
+
+
+def test_url_auto_and_bad_values():
+    assert to_query({"x_tc": None, "length": None}) == {
+        "x_tc": "auto",
+        "length": "auto",
+    }
+    assert from_query({"x_tc": "auto", "length": "null", "unknown": "1"}) == {
+        "x_tc": None,
+        "length": None,
+    }
+    assert from_query({"p": "7.5", "direction": "stiff-to-soft"}) == {
+        "p": 7.5,
+        "direction": "stiff-to-soft",
+    }
+    with pytest.raises(ValueError, match="'p'"):
+        from_query({"p": "abc"})
+    with pytest.raises(ValueError, match="'M'"):
+        from_query({"M": "nan"})
+    with pytest.raises(ValueError, match="p"):  # out of the slider's bounds
+        CaseControls(**from_query({"p": "50"}))
+
+
+def test_panel_location_sync_uses_the_same_form():
+    """pn.state.location.sync (what the served app does) reads and writes the URL
+    in the form of to_query/from_query, 'auto' included."""
+    from panel.io.location import Location
+
+    loc = Location(search="?p=7.5&x_tc=auto&direction=stiff-to-soft")
+    c = CaseControls()
+    loc.sync(c, {n: n for n in state.URL_PARAMETERS})
+    assert (c.p, c.x_tc, c.direction) == (7.5, None, "stiff-to-soft")
+    c.param.update(lt=2.5, length=None, x_tc=12.0)
+    query = dict(urllib.parse.parse_qsl(loc.search[1:]))
+    assert {k: query[k] for k in ("p", "lt", "x_tc")} == to_query(
+        {"p": 7.5, "lt": 2.5, "x_tc": 12.0}
+    )
+    assert from_query(query) == {k: c.values()[k] for k in query}
+
+
+# ------------------------------------------------------------------ presets
+
+
+@pytest.mark.parametrize("key", list(state.PRESETS))
+def test_presets_are_valid_dashboard_cases(key):
+    c = CaseControls(M=500.0, zeta=0.3)
+    c.apply_preset(key)
+    assert c.M == 750.0 and c.zeta == 0.25  # everything else back to Table 1
+    case = c.to_case()
+    assert (case.numerics.dx, case.numerics.f_max) == (DASH.dx, DASH.f_max)
+    assert case.track == Track()
+
+
+def test_preset_values_are_the_papers():
+    expect = {
+        "fig6-soft-to-stiff": (5.0, "soft-to-stiff", 19.0, 0.1, 0.9, None),
+        "fig6-stiff-to-soft": (5.0, "stiff-to-soft", 11.0, 0.1, 0.9, None),
+        "fig8-soft-to-stiff": (10.0, "soft-to-stiff", 26.0, 0.1, 0.9, None),
+        "fig8-stiff-to-soft": (10.0, "stiff-to-soft", 15.0, 0.1, 0.9, None),
+        "fig4-validation": (5.0, "soft-to-stiff", 10.0, 0.0, 0.95, 20.0),
+    }
+    assert set(expect) == set(state.PRESETS)
+    for key, (p, direction, x_tc, lt, v, length) in expect.items():
+        case = CaseControls(**state.preset_values(key)).to_case()
+        assert (
+            case.transition.p,
+            case.transition.direction,
+            case.transition.x_tc,
+            case.transition.lt,
+            case.vehicle.v_ratio,
+            case.numerics.length,
+        ) == (p, direction, x_tc, lt, v, length)
+    assert state.preset_values("fig4-validation")["load"] == "constant"
+
+
+# ------------------------------------------------------------------ figures
+
+
+def test_figure_sources_hold_the_result_arrays(fig8_result):
+    case, res = fig8_result
+    figs = figures.build_figures(res, case)
+    assert tuple(figs) == figures.FIGURES
+    doc = Document()
+    for fig in figs.values():
+        doc.add_root(fig)
+    src = {name: doc.get_model_by_name(name) for name in figures.SOURCES}
+    assert all(isinstance(s, ColumnDataSource) for s in src.values())
+    for name in figures.FIGURES:
+        assert doc.get_model_by_name(name) is figs[name]
+
+    hist = src["src_history"].data
+    for name in ("t", "x", "Q", "w", "u", "w_dot", "u_dot", "P", "P_const"):
+        np.testing.assert_array_equal(hist[name], getattr(res, name))
+    np.testing.assert_array_equal(hist["w_const"], res.w_const)
+    q0 = res.summary["Q0"]
+    np.testing.assert_allclose(hist["Q_ratio"], res.Q / q0, rtol=1e-15)
+    np.testing.assert_allclose(hist["w_mm"], res.w * 1e3, rtol=1e-15)
+    np.testing.assert_allclose(hist["P_kW"], res.P * 1e-3, rtol=1e-15)
+
+    losses = res.summary["contact_loss"]
+    assert len(losses) == 2  # Fig. 8: two loss-of-contact events
+    loss = src["src_contact_loss"].data
+    np.testing.assert_array_equal(loss["t0"], [a for a, _ in losses])
+    np.testing.assert_allclose(
+        loss["x1"], [res.summary["v"] * b for _, b in losses], rtol=1e-15
+    )
+    f, amp = res.power_spectrum()
+    np.testing.assert_array_equal(src["src_spectrum"].data["f"], f)
+    np.testing.assert_array_equal(src["src_spectrum"].data["amp"], amp)
+    np.testing.assert_allclose(
+        src["src_cutoff"].data["f"],
+        [
+            cutoff_frequency(Track().rho, Track().k_soft),
+            cutoff_frequency(Track().rho, 10 * Track().k_soft),
+        ],
+        rtol=1e-12,
+    )
+    stiff = src["src_stiffness"].data
+    assert stiff["x"][0] == 0.0 and stiff["x"][-1] == res.summary["length"]
+    np.testing.assert_allclose(stiff["k"][[0, -1]], [83.33e6, 833.3e6], rtol=1e-12)
+    assert src["src_wheel"].data["x"] == [8.0]  # at the transition centre
+
+
+def test_figures_have_units_hover_and_linked_x_ranges():
+    figs = figures.build_figures()  # empty, as the dashboard starts
+    for name, fig in figs.items():
+        assert "[" in fig.xaxis[0].axis_label and "[" in fig.yaxis[0].axis_label
+        assert any(isinstance(t, HoverTool) for t in fig.tools), name
+        assert fig.legend[0].items, name
+    x_range = figs["fig_force"].x_range
+    for name in (*figures.HISTORY_FIGURES, "fig_stiffness"):
+        assert figs[name].x_range is x_range
+    assert figs["fig_spectrum"].x_range is not x_range
+
+
+def test_abrupt_jump_profile_is_sharp():
+    case = CaseControls(**state.preset_values("fig4-validation")).to_case()
+    data = figures.stiffness_data(case, {"x_tc": 10.0, "length": 20.0})
+    k = data["k"]
+    left, right = data["x"] < 10.0 - 1e-6, data["x"] > 10.0 + 1e-6
+    assert np.all(k[left] == 83.33e6) and np.all(k[right] == 5 * 83.33e6)
+
+
+# ---------------------------------------------------------------- dashboard
+
+
+def test_derived_quantities():
+    c = CaseControls(p=10.0, v_ratio=0.5)
+    d = derived_quantities(c)
+    t = Track()
+    assert d["c_soft"] == pytest.approx(c_ph_min(t.EI, t.rho, t.k_soft))
+    assert d["c_soft"] == pytest.approx(415.2, abs=0.1)
+    assert d["c_stiff"] == pytest.approx(c_ph_min(t.EI, t.rho, 10 * t.k_soft))
+    assert d["v"] == pytest.approx(0.5 * d["c_soft"])
+    assert d["q"] == pytest.approx(10**0.75)
+    assert d["f_soft"] == pytest.approx(cutoff_frequency(t.rho, t.k_soft))
+    assert d["x_tc"] == 19.0 and d["length"] is None
+    assert derived_quantities(c, {"x_tc": 19.0, "length": 49.5})["length"] == 49.5
+    c.EI = -1.0  # invalid: dashes, and no RuntimeWarning from a square root
+    assert derived_quantities(c)["c_soft"] is None
+
+
+def test_dashboard_shows_the_services_result():
+    service = SolverService()
+    dash = Dashboard(controls=CaseControls(**{**state.defaults(), **SMALL}))
+    res = dash.wait()
+    assert dash.state == "done"
+    expected = service.solve(small_case())
+    np.testing.assert_allclose(dash.sources["src_history"].data["Q"], expected.Q)
+    assert f"{expected.summary['q_max_ratio']:.3f}" in dash._keys.object
+    assert res.summary["x_tc"] == 8.0
+
+    dash.controls.p = 3.0
+    dash.wait()
+    expected = service.solve(small_case(p=3.0))
+    np.testing.assert_allclose(dash.sources["src_history"].data["Q"], expected.Q)
+    # a non-ok run raises the banner with the solver's message
+    assert expected.status != "ok"
+    assert dash._banner.visible and expected.message in dash._banner.object
+
+    text = dash._csv().getvalue().splitlines()
+    assert text[0] == "t,x,Q,w,u,w_dot,u_dot,P,P_const"
+    assert len(text) == len(expected.t) + 1
+    dash.controls.load = "constant"
+    row = dash._csv().getvalue().splitlines()[1].split(",")
+    assert float(row[2]) == 80e3 and math.isnan(float(row[4]))
+    assert dash._download.filename.endswith("_constant.csv")
+
+
+def test_dashboard_invalid_input_is_not_solved():
+    dash = Dashboard(controls=CaseControls(**{**state.defaults(), **SMALL}))
+    dash.wait()
+    before = dash.result
+    dash.controls.zeta = 0.99
+    assert dash.state == "invalid"
+    alert = dash._field_errors["zeta"]
+    assert alert.visible and "`zeta` = 0.99" in alert.object
+    assert dash.result is before
+    dash.controls.zeta = 0.25
+    dash.wait()
+    assert dash.state == "done" and not alert.visible
+    # a length too short is found by the solver at run time: same path
+    dash.controls.length = 8.5
+    dash.wait()
+    assert dash.state == "invalid"
+    assert dash._field_errors["length"].visible
+    assert "`length`" in dash._field_errors["length"].object
+
+
+class BlockingService:
+    """Holds every solve at its first progress report until `release` is set."""
+
+    def __init__(self, result):
+        self.result = result
+        self.release = threading.Event()
+        self.started = []
+        self.finished = []
+        self.lock = threading.Lock()
+
+    def solve(self, case, progress=None):
+        with self.lock:
+            self.started.append(case)
+        assert self.release.wait(30)
+        progress("green", 0.5)  # raises when a newer request has arrived
+        with self.lock:
+            self.finished.append(case)
+        return self.result
+
+
+def test_newest_request_wins(fig8_result):
+    case, res = fig8_result
+    service = BlockingService(res)
+    dash = Dashboard(
+        controls=CaseControls(**state.preset_values("fig8-soft-to-stiff")),
+        service=service,
+    )
+    first = dash._future
+    for p in (10.5, 11.0, 12.0):
+        dash.controls.p = p
+    service.release.set()
+    dash.wait()
+    first.result(30)
+    # at most the two pool workers started; only the newest case finished
+    assert len(service.started) <= 3
+    assert [c.transition.p for c in service.finished] == [12.0]
+    assert dash.state == "done" and dash.case.transition.p == 12.0
+
+
+def test_wheel_slider_moves_the_wheel(fig8_result):
+    case, res = fig8_result
+    dash = Dashboard(
+        controls=CaseControls(**state.preset_values("fig8-soft-to-stiff")),
+        service=BlockingService(res),
+    )
+    dash._service.release.set()
+    dash.wait()
+    assert dash._wheel.end == res.summary["length"] and not dash._wheel.disabled
+    dash._wheel.value = 15.0
+    data = dash.sources["src_wheel"].data
+    assert data["x"] == [15.0]
+    assert data["k_MN"] == [pytest.approx(833.3)]
+
+
+def test_key_figures_text(fig8_result):
+    _, res = fig8_result
+    text = key_figures_markdown(res, 0.5)
+    assert "2 event(s)" in text and f"{res.summary['q_max_ratio']:.3f}" in text
+    assert key_figures_markdown(None) == "*no result yet*"
+
+
+def test_serve_options():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args([])
+    assert (args.address, args.port, args.num_threads, args.num_procs) == (
+        "127.0.0.1",
+        5006,
+        None,
+        1,
+    )
+    assert websocket_origins("127.0.0.1", 5006) == ["localhost:5006", "127.0.0.1:5006"]
+    assert websocket_origins("0.0.0.0", 80, ["example.org"]) == ["example.org"]
+    assert "my-host:5006" in websocket_origins("my-host", 5006)
+
+
+def test_csv_is_the_cli_format(fig8_result):
+    from app.cli import CSV_COLUMNS
+
+    case, res = fig8_result
+    dash = Dashboard(
+        controls=CaseControls(**state.preset_values("fig8-soft-to-stiff")),
+        service=BlockingService(res),
+    )
+    dash._service.release.set()
+    dash.wait()
+    data = np.loadtxt(io.StringIO(dash._csv().getvalue()), delimiter=",", skiprows=1)
+    assert data.shape == (len(res.t), len(CSV_COLUMNS))
+    np.testing.assert_allclose(data[:, 2], res.Q, rtol=1e-8)
