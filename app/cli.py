@@ -302,8 +302,15 @@ def add_cache_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="MIB",
         help="size limit of the track-response layer [MiB] (default: "
-        "$TRANSZONE_CACHE_SIZE_MB or 4096; results: $TRANSZONE_CACHE_RESULTS_MB "
-        "or 1024)",
+        "$TRANSZONE_CACHE_SIZE_MB or 4096)",
+    )
+    c.add_argument(
+        "--cache-results-size",
+        type=_number,
+        default=None,
+        metavar="MIB",
+        help="size limit of the finished-results layer [MiB] (default: "
+        "$TRANSZONE_CACHE_RESULTS_MB or 1024)",
     )
 
 
@@ -314,6 +321,7 @@ def service_from_args(args: argparse.Namespace):
     return SolverService(
         directory=getattr(args, "cache_dir", None),
         responses_mb=getattr(args, "cache_size", None),
+        results_mb=getattr(args, "cache_results_size", None),
         enabled=not getattr(args, "no_cache", False),
     )
 

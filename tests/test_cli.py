@@ -316,3 +316,22 @@ def test_import_does_not_load_gui_or_solver():
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+def test_cache_size_flags_set_each_layer(tmp_path, capsys):
+    rc = cli.main(
+        [
+            "cache",
+            "info",
+            "--cache-dir",
+            str(tmp_path / "c"),
+            "--cache-size",
+            "7",
+            "--cache-results-size",
+            "5",
+        ]
+    )
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["responses"]["size_limit_bytes"] == 7 * 2**20
+    assert doc["results"]["size_limit_bytes"] == 5 * 2**20
