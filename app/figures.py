@@ -249,6 +249,47 @@ def _hover(renderer, tooltips):
     return HoverTool(renderers=[renderer], tooltips=tooltips, mode="vline")
 
 
+def _pair_figure(
+    name, title, ylabel, x_range, kw, sources, base, cols, labels, tips, fmt
+):
+    """Beam under the constant load (dashed), wheel and beam under the oscillator."""
+    hist = sources["src_history"]
+    fig = _figure(name, title, ylabel, x_range, **dict(kw))
+    _context(fig, sources)
+    const, wheel, beam = cols
+    fig.line(
+        "x",
+        const,
+        source=hist,
+        line_color=COLORS["constant"],
+        line_dash="dashed",
+        legend_label=labels[0],
+    )
+    fig.line(
+        "x",
+        wheel,
+        source=hist,
+        line_color=COLORS["wheel"],
+        line_width=1.2,
+        legend_label=labels[1],
+    )
+    r = fig.line(
+        "x",
+        beam,
+        source=hist,
+        line_color=COLORS["oscillator"],
+        line_width=1.5,
+        legend_label=labels[2],
+    )
+    tip = [
+        (tips[2], f"@{beam}{fmt}"),
+        (tips[1], f"@{wheel}{fmt}"),
+        (tips[0], f"@{const}{fmt}"),
+    ]
+    fig.add_tools(_hover(r, [*base, *tip]))
+    return fig
+
+
 def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure]:
     """The named figures of FIGURES, drawing from `sources`; the history figures
     and the stiffness profile share one x range (position along the track)."""
@@ -287,93 +328,32 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
     force.add_tools(_hover(r, [*base, ("Q/Q0", "@Q_ratio{0.0000}"), ("Q", "@Q{0} N")]))
     _legend(force)
 
-    disp = _figure(
+    disp = _pair_figure(
         "fig_displacement",
         "Displacement at the contact point (positive upward)",
         "displacement [mm]",
         x_range,
-        **dict(kw),
-    )
-    _context(disp, sources)
-    disp.line(
-        "x",
-        "w_const_mm",
-        source=hist,
-        line_color=COLORS["constant"],
-        line_dash="dashed",
-        legend_label="beam w, constant load",
-    )
-    disp.line(
-        "x",
-        "u_mm",
-        source=hist,
-        line_color=COLORS["wheel"],
-        line_width=1.2,
-        legend_label="wheel u",
-    )
-    r = disp.line(
-        "x",
-        "w_mm",
-        source=hist,
-        line_color=COLORS["oscillator"],
-        line_width=1.5,
-        legend_label="beam w",
-    )
-    disp.add_tools(
-        _hover(
-            r,
-            [
-                *base,
-                ("w", "@w_mm{0.0000} mm"),
-                ("u", "@u_mm{0.0000} mm"),
-                ("w (constant load)", "@w_const_mm{0.0000} mm"),
-            ],
-        )
+        kw,
+        sources,
+        base,
+        ("w_const_mm", "u_mm", "w_mm"),
+        ("beam w, constant load", "wheel u", "beam w"),
+        ("w (constant load)", "u", "w"),
+        "{0.0000} mm",
     )
     _legend(disp, "bottom_right")
-
-    vel = _figure(
+    vel = _pair_figure(
         "fig_velocity",
         "Velocity at the contact point (positive upward)",
         "velocity [m/s]",
         x_range,
-        **dict(kw),
-    )
-    _context(vel, sources)
-    vel.line(
-        "x",
-        "w_dot_const",
-        source=hist,
-        line_color=COLORS["constant"],
-        line_dash="dashed",
-        legend_label="beam dw/dt, constant load",
-    )
-    vel.line(
-        "x",
-        "u_dot",
-        source=hist,
-        line_color=COLORS["wheel"],
-        line_width=1.2,
-        legend_label="wheel du/dt",
-    )
-    r = vel.line(
-        "x",
-        "w_dot",
-        source=hist,
-        line_color=COLORS["oscillator"],
-        line_width=1.5,
-        legend_label="beam dw/dt",
-    )
-    vel.add_tools(
-        _hover(
-            r,
-            [
-                *base,
-                ("dw/dt", "@w_dot{0.0000} m/s"),
-                ("du/dt", "@u_dot{0.0000} m/s"),
-                ("dw/dt (constant load)", "@w_dot_const{0.0000} m/s"),
-            ],
-        )
+        kw,
+        sources,
+        base,
+        ("w_dot_const", "u_dot", "w_dot"),
+        ("beam dw/dt, constant load", "wheel du/dt", "beam dw/dt"),
+        ("dw/dt (constant load)", "du/dt", "dw/dt"),
+        "{0.0000} m/s",
     )
     _legend(vel)
 
