@@ -23,7 +23,7 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def band_inverse_imag(l1, l2, u0, W, out):
     """Im Z[p + d, p], d = -2..W, of Z = A^{-1} for A = L D L^T (see
     `SymmetricBandLU.inverse_band`), for every frequency f (last axis).
@@ -65,7 +65,7 @@ def band_inverse_imag(l1, l2, u0, W, out):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
     """G[n, m] by curvature-corrected bilinear interpolation of T[j, m, b].
 
@@ -108,7 +108,7 @@ def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
     return G
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def march_kernel(C, w_ic, dt, M, Q0, C_H, u0, u0_dot, rtol, maxiter):
     """Step-by-step Hertz solve of `contact.march` (same arithmetic, compiled)."""
     nt, M2 = C.shape
@@ -151,7 +151,7 @@ def march_kernel(C, w_ic, dt, M, Q0, C_H, u0, u0_dot, rtol, maxiter):
     return Q, w, u, ud, its
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def band_factor(d2, d1, d0, l1, l2, u0, u1):
     """L D L^T-type factorisation of `operator.SymmetricBandLU`, one frequency per
     thread (columns of the (n, F) diagonal arrays); fills l1, l2, u0, u1."""
@@ -172,7 +172,7 @@ def band_factor(d2, d1, d0, l1, l2, u0, u1):
             u1[i, f] = d1[i, f] - l1[i, f] * d2[i - 1, f] if i >= 1 else d1[i, f]
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def band_solve(l1, l2, u0, u1, u2, b, x):
     """Forward and back substitution of `SymmetricBandLU.solve` into x."""
     n, F = u0.shape
