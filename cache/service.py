@@ -174,11 +174,13 @@ class SolverService:
         self.__dict__.update(state)
         self._lock = threading.Lock()
 
-    def solve(self, case: Case, progress=None) -> Result:
+    def solve(self, case: Case, progress=None, stream=None) -> Result:
         """The result of `case`; summary['cache_hit'] and ['cache_layer'] say how.
 
         cache_layer is 'result' (the finished result was stored), 'response' (the
         track's response was stored: only the march ran) or None (computed).
+        progress(stage, fraction) and stream(n0, cols) as in `solver.simulate`
+        (stream is called only when the march runs, not for a stored result).
         """
         responses, results = self._stores()
         if not self.enabled:
@@ -188,6 +190,7 @@ class SolverService:
                 case.vehicle,
                 case.numerics,
                 progress=progress,
+                stream=stream,
             )
             res.summary.update(cache_hit=False, cache_layer=None)
             return res
@@ -219,6 +222,7 @@ class SolverService:
             case.numerics,
             progress=progress,
             provider=provider,
+            stream=stream,
         )
         hit = bool(hits) and hits[-1]
         res.summary.update(cache_hit=hit, cache_layer="response" if hit else None)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import march_kernel
+from .kernels import march_steps
 
 NEWTON_RTOL = 1e-13
 NEWTON_MAXITER = 60
@@ -61,6 +61,16 @@ def convolve(C: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return out
 
 
+def convolve_rows(C: np.ndarray, Q: np.ndarray, n0: int, n1: int) -> np.ndarray:
+    """Rows n0 .. n1 - 1 of `convolve(C, Q)` (needs Q[: n1] only: causal)."""
+    M2 = C.shape[1]
+    out = np.zeros(n1 - n0)
+    for m in range(min(M2, n1)):
+        lo = max(n0, m)
+        out[lo - n0 :] += C[lo:n1, m] * Q[lo - m : n1 - m]
+    return out
+
+
 @dataclass
 class MarchResult:
     Q: np.ndarray  # contact force [N]
@@ -70,21 +80,50 @@ class MarchResult:
     newton_iterations: int
 
 
-def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:
-    """Solve Eq. (23) step by step for the contact force (compiled kernel)."""
-    Q, w, u, ud, its = march_kernel(
-        np.ascontiguousarray(C, dtype=float),
-        np.ascontiguousarray(w_ic, dtype=float),
-        float(dt),
-        float(M),
-        float(Q0),
-        float(C_H),
-        float(u0),
-        float(u0_dot),
-        NEWTON_RTOL,
-        NEWTON_MAXITER,
+def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0, chunk=None, on_chunk=None):
+    """Solve Eq. (23) step by step for the contact force (compiled kernel).
+
+    With `on_chunk`, the march runs in blocks of `chunk` steps and calls
+    on_chunk(n0, n1, state) after each (steps n0 .. n1 - 1 are final in the
+    MarchResult `state`, the first block starts at n0 = 0); the result is the same.
+    """
+    C = np.ascontiguousarray(C, dtype=float)
+    w_ic = np.ascontiguousarray(w_ic, dtype=float)
+    nt = C.shape[0]
+    st = MarchResult(
+        Q=np.zeros(nt),
+        w=np.zeros(nt),
+        u=np.zeros(nt),
+        u_dot=np.zeros(nt),
+        newton_iterations=0,
     )
-    return MarchResult(Q=Q, w=w, u=u, u_dot=ud, newton_iterations=int(its))
+    st.Q[0], st.w[0], st.u[0], st.u_dot[0] = Q0, w_ic[0], u0, u0_dot
+    step = nt if on_chunk is None or not chunk else max(int(chunk), 1)
+    n0 = 0
+    while n0 < nt:
+        n1 = min(n0 + step, nt)
+        st.newton_iterations += int(
+            march_steps(
+                C,
+                w_ic,
+                float(dt),
+                float(M),
+                float(Q0),
+                float(C_H),
+                st.Q,
+                st.w,
+                st.u,
+                st.u_dot,
+                max(n0, 1),
+                n1,
+                NEWTON_RTOL,
+                NEWTON_MAXITER,
+            )
+        )
+        if on_chunk is not None:
+            on_chunk(n0, n1, st)
+        n0 = n1
+    return st
 
 
 def march_python(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:

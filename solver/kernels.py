@@ -109,20 +109,14 @@ def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
 
 
 @numba.njit(cache=True, nogil=True)
-def march_kernel(C, w_ic, dt, M, Q0, C_H, u0, u0_dot, rtol, maxiter):
-    """Step-by-step Hertz solve of `contact.march` (same arithmetic, compiled)."""
-    nt, M2 = C.shape
-    Q = np.zeros(nt)
-    w = np.zeros(nt)
-    u = np.zeros(nt)
-    ud = np.zeros(nt)
-    Q[0] = Q0
-    u[0] = u0
-    ud[0] = u0_dot
-    w[0] = w_ic[0]
+def march_steps(C, w_ic, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
+    """Steps n0 .. n1 - 1 (n0 >= 1) of the Hertz solve of `contact.march`, in place
+    on the state arrays Q, w, u, ud (filled up to n0 - 1); returns the number of
+    Newton iterations. Same arithmetic as `contact.march_python`."""
+    M2 = C.shape[1]
     kmass = dt * dt / (6.0 * M)
     its = 0
-    for n in range(1, nt):
+    for n in range(n0, n1):
         mm = min(n, M2 - 1)
         hist = 0.0
         for m in range(1, mm + 1):
@@ -148,7 +142,7 @@ def march_kernel(C, w_ic, dt, M, Q0, C_H, u0, u0_dot, rtol, maxiter):
         w[n] = w_pred - C[n, 0] * q
         u[n] = u_pred + kmass * q
         ud[n] = ud[n - 1] + dt / M * ((Q[n - 1] + q) / 2.0 - Q0)
-    return Q, w, u, ud, its
+    return its
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .contact import convolve, march
+from .contact import convolve, convolve_rows, march
 from .dispersion import c_ph_min, eigenfield
 from .energy import (
     contact_loss_intervals,
@@ -204,12 +204,15 @@ def simulate(
     *,
     progress=None,
     provider=None,
+    stream=None,
 ) -> Result:
     """Run the case and return a Result (never raises for a physical failure: the
     status says 'ok', 'unsettled', 'unstable', 'unresolved' or 'diverged').
 
     progress(stage, fraction) is called during the long stages ('green', 'initial',
-    'march'). provider(track, transition, v_ratio, numerics, x_tc, length, v,
+    'march'). stream(n0, cols) receives the time histories while the march runs
+    (see `vehicle_run`; an automatic length extension re-runs it from n0 = 0).
+    provider(track, transition, v_ratio, numerics, x_tc, length, v,
     progress) -> TrackResponse replaces the computation of the vehicle-independent
     stage (the cached service passes one). Invalid parameters raise ParameterError
     when the objects are built.
@@ -253,7 +256,7 @@ def simulate(
         resp = provider(
             track, transition, vehicle.v_ratio, numerics, x_tc, length, v, progress
         )
-        res = vehicle_run(resp, vehicle, progress)
+        res = vehicle_run(resp, vehicle, progress, stream)
         tries += 1
         if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
             break
@@ -331,8 +334,20 @@ def compute_response(
     )
 
 
-def vehicle_run(resp: TrackResponse, vehicle: Vehicle, progress=None) -> Result:
-    """The march for one wheel on a computed track response (cheap)."""
+STREAM_CHUNKS = 25  # blocks of the march handed to a `stream` callback
+STREAM_MIN_STEPS = 8
+
+
+def vehicle_run(
+    resp: TrackResponse, vehicle: Vehicle, progress=None, stream=None
+) -> Result:
+    """The march for one wheel on a computed track response (cheap).
+
+    stream(n0, cols), if given, receives the time histories block by block while
+    the march runs: cols maps HISTORY names (t, x, Q, w, u, w_dot, u_dot, P,
+    P_const, w_const, w_dot_const; SI units, signs as in Result) to 1-D arrays of
+    the steps n0 .. n0 + len - 1, in order; n0 = 0 starts a new run.
+    """
     t0 = time.perf_counter()
     Q0, M_w, C_H = vehicle.Q0, vehicle.M, vehicle.C_H
     dt, t, x = resp.dt, resp.t, resp.x
@@ -342,13 +357,31 @@ def vehicle_run(resp: TrackResponse, vehicle: Vehicle, progress=None) -> Result:
     w_c = w_ic - convolve(C, ones)
     w_dot_c = w_ic_t - convolve(Ct, ones)
     u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + Q0 * resp.we1
-    mr = march(C, w_ic, dt, M_w, Q0, C_H, u0)
+    P_c = power_input(Q0, w_dot_c)
+    on_chunk = None
+    if stream is not None:
+        const = dict(t=t, x=x, P_const=P_c, w_const=w_c, w_dot_const=w_dot_c)
+
+        def on_chunk(n0, n1, st):
+            wd = w_ic_t[n0:n1] - convolve_rows(Ct, st.Q, n0, n1)
+            cols = {k: v[n0:n1].copy() for k, v in const.items()}
+            cols.update(
+                Q=st.Q[n0:n1].copy(),
+                w=st.w[n0:n1].copy(),
+                u=st.u[n0:n1].copy(),
+                u_dot=st.u_dot[n0:n1].copy(),
+                w_dot=wd,
+                P=power_input(st.Q[n0:n1], wd),
+            )
+            stream(n0, cols)
+
+    chunk = max(t.size // STREAM_CHUNKS + 1, STREAM_MIN_STEPS)
+    mr = march(C, w_ic, dt, M_w, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk)
     w_dot = w_ic_t - convolve(Ct, mr.Q)
     t_march = time.perf_counter() - t0
     if progress is not None:
         progress("march", 1.0)
     P = power_input(mr.Q, w_dot)
-    P_c = power_input(Q0, w_dot_c)
     arrays = dict(
         Q=mr.Q,
         w=mr.w,

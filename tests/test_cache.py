@@ -534,6 +534,27 @@ def test_progress_cold_and_warm(svc):
     assert events == [("march", 1.0)]  # response hit: only the march ran
 
 
+def test_stream_delivers_the_histories_of_the_result(svc):
+    """Streamed blocks, concatenated, are the result's arrays, bit for bit; a
+    stored result streams nothing; a response hit streams (the march runs)."""
+    for case, layer in ((BASE, None), (BASE.replace(M=500.0), "response")):
+        blocks = []
+        res = svc.solve(case, stream=lambda n0, cols, b=blocks: b.append((n0, cols)))
+        assert res.summary["cache_layer"] == layer
+        starts = [n0 for n0, _ in blocks]
+        assert starts[0] == 0 and len(blocks) > 5
+        last = max(i for i, n0 in enumerate(starts) if n0 == 0)  # last (re)start
+        run = blocks[last:]
+        for name in ARRAYS:
+            got = np.concatenate([cols[name] for _, cols in run])
+            assert np.array_equal(got, getattr(res, name)), name
+        sizes = np.cumsum([0] + [len(cols["t"]) for _, cols in run[:-1]])
+        assert [n0 for n0, _ in run] == list(sizes)
+    stored = []
+    svc.solve(BASE, stream=lambda n0, cols: stored.append(n0))
+    assert stored == []
+
+
 # 8. field snapshots from cached results ----------------------------------------
 
 

@@ -154,3 +154,22 @@ def test_march_satisfies_hertz_law_and_mass_equation():
     Qf = np.interp(tf, t, r.Q)
     u_end = -Q0 * t[-1] ** 2 / (2 * Mw) + simpson((t[-1] - tf) * Qf, x=tf) / Mw + r.u[0]
     assert r.u[-1] == pytest.approx(u_end, rel=1e-6)
+
+
+def test_march_in_blocks_equals_one_march():
+    """Streaming blocks (on_chunk) cover the steps once, in order, same numbers."""
+    nt, M, dt = 333, 40, 3e-5
+    lag = np.arange(M + 1)
+    G = np.broadcast_to(2e-6 * np.sqrt(lag) * np.exp(-lag / 15.0), (nt, M + 1))
+    C = march_coefficients(np.ascontiguousarray(G), dt)
+    w_ic = -8.6e-4 + 3e-4 * np.sin(np.arange(nt) / 9.0)
+    args = (C, w_ic, dt, 750.0, 80e3, 1.1864e11, -9.4e-4)
+    whole = march(*args)
+    blocks = []
+    r = march(*args, chunk=50, on_chunk=lambda a, b, st: blocks.append((a, b)))
+    assert blocks[0][0] == 0 and blocks[-1][1] == nt
+    assert all(b0[1] == b1[0] for b0, b1 in zip(blocks[:-1], blocks[1:], strict=True))
+    assert len(blocks) == 7
+    for name in ("Q", "w", "u", "u_dot"):
+        assert np.array_equal(getattr(r, name), getattr(whole, name))
+    assert r.newton_iterations == whole.newton_iterations
