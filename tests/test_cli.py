@@ -335,3 +335,66 @@ def test_cache_size_flags_set_each_layer(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["responses"]["size_limit_bytes"] == 7 * 2**20
     assert doc["results"]["size_limit_bytes"] == 5 * 2**20
+
+
+@pytest.fixture
+def serve_args(monkeypatch):
+    """The options `transzone serve` hands to app.serve.run (the server not started)."""
+    import app.serve
+
+    for name in (
+        "TRANSZONE_PORT",
+        "TRANSZONE_ALLOW_WEBSOCKET_ORIGIN",
+        "TRANSZONE_NUM_THREADS",
+        "TRANSZONE_NUM_PROCS",
+    ):
+        monkeypatch.delenv(name, raising=False)
+    seen = []
+    monkeypatch.setattr(app.serve, "run", lambda args: seen.append(args) or 0)
+    return seen
+
+
+def test_serve_defaults_without_environment(serve_args):
+    assert cli.main(["serve"]) == 0
+    (args,) = serve_args
+    assert (args.port, args.num_procs, args.num_threads) == (5006, 1, None)
+    assert args.allow_websocket_origin is None
+
+
+def test_serve_settings_from_environment(serve_args, monkeypatch):
+    monkeypatch.setenv("TRANSZONE_PORT", "7001")
+    monkeypatch.setenv("TRANSZONE_ALLOW_WEBSOCKET_ORIGIN", "tz.example:80, *")
+    monkeypatch.setenv("TRANSZONE_NUM_THREADS", "4")
+    monkeypatch.setenv("TRANSZONE_NUM_PROCS", "2")
+    assert cli.main(["serve"]) == 0
+    (args,) = serve_args
+    assert (args.port, args.num_procs, args.num_threads) == (7001, 2, 4)
+    assert args.allow_websocket_origin == ["tz.example:80", "*"]
+
+
+def test_serve_flags_win_over_environment(serve_args, monkeypatch):
+    monkeypatch.setenv("TRANSZONE_PORT", "7001")
+    monkeypatch.setenv("TRANSZONE_ALLOW_WEBSOCKET_ORIGIN", "tz.example:80")
+    monkeypatch.setenv("TRANSZONE_NUM_PROCS", "2")
+    argv = ["serve", "--port", "5006", "--num-procs", "1"]
+    assert cli.main([*argv, "--allow-websocket-origin", "a:1"]) == 0
+    (args,) = serve_args
+    assert (args.port, args.num_procs) == (5006, 1)
+    assert args.allow_websocket_origin == ["a:1"]
+
+
+@pytest.mark.parametrize(
+    "name, value",
+    [
+        ("TRANSZONE_PORT", "0"),
+        ("TRANSZONE_NUM_PROCS", "two"),
+        ("TRANSZONE_NUM_THREADS", "0"),
+    ],
+)
+def test_serve_invalid_environment_names_the_variable(
+    serve_args, monkeypatch, capsys, name, value
+):
+    monkeypatch.setenv(name, value)
+    assert cli.main(["serve"]) == cli.EXIT_INVALID
+    assert name in capsys.readouterr().err
+    assert serve_args == []
