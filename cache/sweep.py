@@ -348,6 +348,39 @@ def _service_for(config: dict) -> SolverService:
     return svc
 
 
+# glibc's malloc tuning for the solver's large temporary arrays (see _tune_malloc)
+MMAP_THRESHOLD_BYTES = 32 * 2**20
+TRIM_THRESHOLD_BYTES = 128 * 2**20
+_MALLOC_TUNED = False
+
+
+def _tune_malloc() -> bool:
+    """Undo, in a Dask worker, the malloc setting that slows the solver by ~30 %.
+
+    Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536 (to hand freed
+    memory back to the OS). Setting any malloc threshold turns off glibc's dynamic
+    mmap threshold, so every array above 128 KiB is then a fresh mmap whose pages
+    fault in on first touch: a case took 155-190 ms in a worker against 115-130 ms
+    in a plain process. A fixed 32 MiB mmap threshold (and 128 MiB trim threshold)
+    lets malloc reuse freed heap memory again. Only where that variable is set,
+    once per process; True when applied.
+    """
+    global _MALLOC_TUNED
+    if _MALLOC_TUNED or "MALLOC_TRIM_THRESHOLD_" not in os.environ:
+        return _MALLOC_TUNED
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:  # not glibc
+        return False
+    M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # <malloc.h>
+    ok = libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES) == 1
+    ok = libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES) == 1 and ok
+    _MALLOC_TUNED = ok
+    return ok
+
+
 def _set_numba_threads(n) -> None:
     if not n:
         return
@@ -392,6 +425,7 @@ def run_cases(config: dict, cases: Sequence[Case]) -> list[dict]:
     Exceptions are recorded in the row, never raised.
     """
     _set_numba_threads(config.get("numba_threads"))
+    _tune_malloc()
     service = _service_for(config)
     memo: dict = {}
 

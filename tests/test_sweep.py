@@ -9,6 +9,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import io
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -368,6 +369,12 @@ def cluster():
         yield c
 
 
+def _worker_malloc_state():
+    import cache.sweep as mod
+
+    return "MALLOC_TRIM_THRESHOLD_" in os.environ, mod._MALLOC_TUNED
+
+
 def test_distributed_local_cluster_equals_local(cluster, tmp_path):
     import distributed
 
@@ -379,6 +386,10 @@ def test_distributed_local_cluster_equals_local(cluster, tmp_path):
     with distributed.Client(cluster) as client:
         again = sweep(BASE, axes, executor=client, service=SolverService(enabled=False))
         assert client.status == "running"  # a given client is left open
+        # the nanny's MALLOC_TRIM_THRESHOLD_ was countered on every worker that ran
+        # a task (cache.sweep._tune_malloc; its benefit: benchmarks/bench_sweep.py)
+        tuned = client.run(_worker_malloc_state)
+        assert any(env and done for env, done in tuned.values()), tuned
     for ds in (remote, again):
         assert ds.sizes == local.sizes
         assert (ds["status"].values == local["status"].values).all()
