@@ -32,18 +32,23 @@ ENV PATH=/opt/venv/bin:$PATH \
 # A CA bundle for pip, only where PyPI is reached through a TLS-inspecting proxy:
 #   buildah bud -v /etc/ssl/certs/ca-certificates.crt:/run/build-ca.crt:ro \
 #     --build-arg PIP_CA_BUNDLE=/run/build-ca.crt ...
-# (a bind mount of the build: nothing of it stays in the image).
+# (a bind mount of the build, given to pip and its build environments as PIP_CERT:
+# nothing of it stays in the image).
 ARG PIP_CA_BUNDLE=
 
-# The dependencies first, from pyproject.toml alone, so that a change of the code
-# rebuilds only the small layers below.
-COPY pyproject.toml README.md /src/
-RUN pip install ${PIP_CA_BUNDLE:+--cert "$PIP_CA_BUNDLE"} /src \
+# The dependencies first, from pyproject.toml alone (README.md, which it names, as an
+# empty stand-in), so that a change of the code or the README rebuilds only the small
+# layers below.
+COPY pyproject.toml /src/
+RUN if [ -n "$PIP_CA_BUNDLE" ]; then export PIP_CERT="$PIP_CA_BUNDLE"; fi \
+    && touch /src/README.md \
+    && pip install /src \
     && pip uninstall -y transzone \
     && rm -rf /src/build /src/*.egg-info
 
 COPY . /src
-RUN pip install ${PIP_CA_BUNDLE:+--cert "$PIP_CA_BUNDLE"} --no-deps /src \
+RUN if [ -n "$PIP_CA_BUNDLE" ]; then export PIP_CERT="$PIP_CA_BUNDLE"; fi \
+    && pip install --no-deps /src \
     && rm -rf /src
 
 ENV TRANSZONE_CACHE_DIR=/data/cache \
