@@ -21,12 +21,27 @@ import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from functools import partial
 
+import numpy as np
 import panel as pn
 import param
 
 from app.cli import write_csv
-from app.figures import figure_data, make_figures, make_sources
-from app.figures import update_sources, wheel_data
+from app.figures import (
+    FRAME_JS,
+    FRAMES,
+    figure_data,
+    frame_range,
+    frame_times,
+    frame_title,
+    frame_view,
+    frames_data,
+    history_columns,
+    make_figures,
+    make_sources,
+    set_abscissa,
+    update_sources,
+)
+from app.streaming import ChunkBuffer
 from app.state import (
     ADVANCED_PARAMETERS,
     CASE_PARAMETERS,
@@ -42,7 +57,9 @@ from solver.params import ParameterError
 log = logging.getLogger(__name__)
 
 TITLE = "transzone: a wheel crossing a track-stiffness transition"
-SOLVER_THREADS = 2  # the machine's cores; the numba kernels hold the GIL anyway
+SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
+FRAME_CHUNK = 10  # snapshots per field solve: a newer request stops it in between
+PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
 RESOLUTION_NOTE = (
     "Dashboard resolution dx = 0.1 m, f_max = 2 kHz by default (the paper's is "
     "0.05 m, 8 kHz: set them in the advanced card; a cold solve then takes seconds). "
@@ -54,6 +71,7 @@ STAGES = {
     "initial": "initial-condition response",
     "march": "contact-force march",
     "cache": "read from the cache",
+    "frames": "snapshots of w(x, t) for the animation",
 }
 # share of the progress bar before each stage (the Green's function dominates)
 STAGE_SPAN = {"green": (0, 70), "initial": (70, 90), "march": (90, 100)}
@@ -229,6 +247,7 @@ class Dashboard(pn.viewable.Viewer):
         self.wall_s = None
         self.sources = make_sources()
         self.figures = make_figures(self.sources)
+        self._stream = ChunkBuffer()  # histories streamed while the march runs
         self._build()
         self.controls.param.watch(self._on_case, list(CASE_PARAMETERS))
         self.controls.param.watch(self._on_csv_load, ["load"])
@@ -322,17 +341,40 @@ class Dashboard(pn.viewable.Viewer):
         self._keys = pn.pane.Markdown(
             key_figures_markdown(None), sizing_mode="stretch_width"
         )
-        self._wheel = pn.widgets.FloatSlider(
-            label="wheel position x [m]",
-            start=0.0,
-            end=50.0,
-            step=0.05,
-            value=19.0,
-            format="0.00",
-            sizing_mode="stretch_width",
+        # the animation's play/pause and time scrubber: the frame changes in the
+        # browser (FRAME_JS), without a round trip to the server
+        self._player = pn.widgets.Player(
+            label="frame of the animation",
+            start=0,
+            end=FRAMES - 1,
+            value=0,
+            interval=PLAYER_INTERVAL_MS,
+            loop_policy="loop",
+            show_value=False,
             disabled=True,
+            sizing_mode="stretch_width",
+            css_classes=["tz-player"],
         )
-        self._wheel.param.watch(self._on_wheel, "value")
+        src, figs = self.sources, self.figures
+        self._player.jscallback(
+            args={
+                "frames": src["src_frames"],
+                "info": src["src_frame_times"],
+                "field": src["src_frame"],
+                "wheel_a": src["src_frame_wheel"],
+                "wheel": src["src_wheel"],
+                "fig": figs["fig_deflection"],
+            },
+            value=FRAME_JS,
+        )
+        self._frames = None  # (frames, info) of the animation on show
+        self._abscissa = pn.widgets.RadioButtonGroup(
+            label="history plots against",
+            options={"position x [m]": "x", "time t [s]": "t"},
+            value="x",
+            css_classes=["tz-abscissa"],
+        )
+        self._abscissa.param.watch(self._on_abscissa, "value")
         panes = {
             name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
             for name, fig in self.figures.items()
@@ -370,8 +412,11 @@ class Dashboard(pn.viewable.Viewer):
         )
         self._plot_panes = [
             panes["fig_force"],
-            pn.Column(panes["fig_stiffness"], self._wheel, sizing_mode="stretch_width"),
+            panes["fig_stiffness"],
             panes["fig_displacement"],
+            pn.Column(
+                panes["fig_deflection"], self._player, sizing_mode="stretch_width"
+            ),
             panes["fig_velocity"],
             panes["fig_power"],
             panes["fig_spectrum"],
@@ -388,6 +433,10 @@ class Dashboard(pn.viewable.Viewer):
             self._banner,
             numbers,
             self._waiting,
+            pn.Row(
+                pn.pane.Markdown("History plots against the", margin=(8, 5, 0, 10)),
+                self._abscissa,
+            ),
             plots,
             sizing_mode="stretch_width",
         )
@@ -418,15 +467,20 @@ class Dashboard(pn.viewable.Viewer):
     def _on_csv_load(self, *events) -> None:
         self._name_download()
 
-    def _on_wheel(self, event) -> None:
-        if self.result is not None:
-            data = wheel_data(self.case, self.result.summary, event.new)
-            # a handler may run on Panel's thread pool (--num-threads): models are
-            # changed on the session's thread only
-            self._schedule(partial(self._set_source, "src_wheel", data))
+    def _on_abscissa(self, event) -> None:
+        # a handler may run on Panel's thread pool (--num-threads): models are
+        # changed on the session's thread only
+        self._schedule(partial(set_abscissa, self.figures, event.new))
 
-    def _set_source(self, name, data) -> None:
-        self.sources[name].data = data
+    def show_frame(self, i: int) -> None:
+        """Session thread: show frame i of the animation (what FRAME_JS does in
+        the browser when the player moves)."""
+        if self._frames is None:
+            return
+        frames, info = self._frames
+        i = int(min(max(i, 0), len(info["t"]) - 1))
+        update_sources(self.sources, frame_view(frames, info, i))
+        self.figures["fig_deflection"].title.text = frame_title(info["t"][i])
 
     def _served(self) -> bool:
         return self._doc is not None and self._doc.session_context is not None
@@ -508,9 +562,17 @@ class Dashboard(pn.viewable.Viewer):
                 last[0] = (stage, pct)
                 self._schedule(partial(self._show_progress, gen, stage, pct))
 
+        q0 = float(case.vehicle.Q0)
+
+        def stream(n0, cols):
+            if gen != self._generation:
+                raise Superseded  # stops the march; nothing more is streamed
+            if self._stream.put(gen, n0, history_columns(cols, q0)):
+                self._schedule_view(self._flush_stream)
+
         start = time.perf_counter()
         try:
-            result = self._service.solve(case, progress=progress)
+            result = self._service.solve(case, progress=progress, stream=stream)
             data = figure_data(result, case)
         except Superseded:
             log.info(
@@ -527,6 +589,83 @@ class Dashboard(pn.viewable.Viewer):
             return
         wall = time.perf_counter() - start
         self._schedule_view(partial(self._apply, gen, case, result, data, wall))
+        self._solve_frames(gen, case, result)
+
+    def _solve_frames(self, gen: int, case, result) -> None:
+        """Worker thread: the snapshots of w(x, t) for the animation, FRAME_CHUNK
+        at a time (a newer request stops them in between)."""
+        times = frame_times(result)
+        parts = []
+        try:
+            for i in range(0, len(times), FRAME_CHUNK):
+                if gen != self._generation:
+                    return
+                parts.append(result.field(times[i : i + FRAME_CHUNK]))
+                pct = int(100 * min(i + FRAME_CHUNK, len(times)) / len(times))
+                self._schedule(partial(self._show_frames_progress, gen, pct))
+        except Exception:  # the histories stand; the log has the trace
+            log.exception("the animation's field failed")
+            self._schedule_view(partial(self._frames_failed, gen))
+            return
+        x = parts[0][0]
+        t_used = np.concatenate([p[1] for p in parts])
+        w = np.concatenate([p[2] for p in parts])
+        data = frames_data(result, case, field=(x, t_used, w))
+        self._schedule_view(partial(self._apply_frames, gen, data))
+
+    def _flush_stream(self) -> None:
+        """Session thread: push the streamed histories buffered since the last
+        push (at most one push per ChunkBuffer.interval; one callback pending)."""
+        wait = self._stream.wait()
+        if wait > 0 and self._served():
+            self._doc.add_timeout_callback(self._flush_stream, math.ceil(wait * 1e3))
+            return
+        taken = self._stream.take()
+        if taken is None:
+            return
+        gen, restart, cols = taken
+        if gen != self._generation or self.state != "running":
+            return  # superseded, or the final result is already shown
+        src = self.sources["src_history"]
+        if restart:
+            src.data = cols
+            self.sources["src_contact_loss"].data = {
+                c: [] for c in ("t0", "t1", "x0", "x1")
+            }
+        else:
+            src.stream(cols)
+        n = len(src.data["t"])
+        self._plots.visible = True
+        self._waiting.visible = False
+        self._stage.object = f"{STAGES['march']}: {n} steps streamed"
+
+    def _show_frames_progress(self, gen, pct) -> None:
+        if gen == self._generation and self._frames is None:
+            self.figures[
+                "fig_deflection"
+            ].title.text = f"Beam deflection w(x, t): computing the snapshots ({pct} %)"
+
+    def _frames_failed(self, gen) -> None:
+        if gen == self._generation:
+            self.figures[
+                "fig_deflection"
+            ].title.text = "Beam deflection w(x, t): the snapshots failed (see the log)"
+
+    def _apply_frames(self, gen, data) -> None:
+        """Session thread: the animation of the newest result, at the frame where
+        the wheel is nearest the transition centre."""
+        if gen != self._generation or self.result is None:
+            return
+        frames, info = data["src_frames"], data["src_frame_times"]
+        update_sources(self.sources, data)
+        self._frames = (frames, info)
+        lo, hi = frame_range(frames)
+        self.figures["fig_deflection"].y_range.update(start=lo, end=hi)
+        x_tc = float(self.result.summary["x_tc"])
+        i = int(np.argmin(np.abs(np.asarray(info["x"]) - x_tc)))
+        self._player.param.update(end=len(info["t"]) - 1, disabled=False)
+        self._player.value = i
+        self.show_frame(i)
 
     def _show_progress(self, gen, stage, pct) -> None:
         # callbacks queued before the session started run in no set order: a
@@ -552,12 +691,22 @@ class Dashboard(pn.viewable.Viewer):
         log.info("session %s: result %d shown (%.2f s)", self._sid(), gen, wall or 0.0)
         self.result, self.case = result, case
         s = result.summary
+        self._stream.close(gen)  # the full result replaces the streamed histories
         update_sources(self.sources, data)
         self._plots.visible = True
         self._waiting.visible = False
-        self._wheel.param.update(
-            start=0.0, end=float(s["length"]), value=float(s["x_tc"]), disabled=False
-        )
+        # the animation of the previous result is stale: hidden until the new
+        # snapshots arrive (the wheel stands at the transition centre meanwhile)
+        self._frames = None
+        empty = {c: [] for c in ("x", "w_mm")}
+        update_sources(self.sources, {"src_frame": empty})
+        self.sources["src_frame_wheel"].data = {
+            c: [] for c in ("x", "t", "w_mm", "u_mm")
+        }
+        self._player.disabled = True
+        self.figures[
+            "fig_deflection"
+        ].title.text = "Beam deflection w(x, t): computing the snapshots ..."
         self.wall_s = wall
         self._keys.object = key_figures_markdown(result, wall)
         status = s.get("status", result.status)

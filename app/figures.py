@@ -48,10 +48,19 @@ SOURCES: dict[str, tuple[str, ...]] = {
     "src_contact_loss": ("t0", "t1", "x0", "x1"),
     "src_spectrum": ("f", "amp"),
     "src_cutoff": ("f", "domain"),
-    "src_stiffness": ("x", "k", "k_MN"),
-    "src_transition": ("x0", "x1", "x_tc"),
+    "src_stiffness": ("x", "t", "k", "k_MN"),
+    "src_transition": ("x0", "x1", "x_tc", "t0", "t1", "t_tc"),
     "src_wheel": ("x", "t", "k_MN"),
+    # the w(x, t) animation: every frame's deflection [mm] as columns w0, w1, ...
+    # of src_frames, the frames' times and wheel data in src_frame_times, and the
+    # frame on show in src_frame / src_frame_wheel
+    "src_frames": ("x",),
+    "src_frame_times": ("t", "x", "k_MN", "w_mm", "u_mm"),
+    "src_frame": ("x", "w_mm"),
+    "src_frame_wheel": ("x", "t", "w_mm", "u_mm"),
 }
+# the animation's frames: read by FRAME_JS (the player's callback), drawn by none
+FRAME_STORES = ("src_frames", "src_frame_times")
 FIGURES = (
     "fig_force",
     "fig_displacement",
@@ -59,12 +68,19 @@ FIGURES = (
     "fig_power",
     "fig_spectrum",
     "fig_stiffness",
+    "fig_deflection",
 )
 HISTORY_FIGURES = FIGURES[:4]
+# figures whose abscissa is the wheel's position x or, toggled, the time t
+ABSCISSA_FIGURES = (*HISTORY_FIGURES, "fig_stiffness")
+# column of a position -> column of the same instant as a time (t = x / v)
+TIME_COLUMNS = {"x": "t", "x0": "t0", "x1": "t1", "x_tc": "t_tc"}
+ABSCISSA_LABELS = {"x": "wheel position x = v t [m]", "t": "time t = x / v [s]"}
+FRAMES = 40  # snapshots of w(x, t) in the animation (~40 ms each to compute)
 
 TOOLS = "pan,xwheel_zoom,box_zoom,reset,save"
 SPECTRUM_F_END = 1000.0  # Hz shown at first: the cut-offs lie below 400 Hz for p <= 20
-X_LABEL = "wheel position x = v t [m]"
+X_LABEL = ABSCISSA_LABELS["x"]
 STIFFNESS_SAMPLES = 2001
 
 COLORS = {
@@ -85,13 +101,19 @@ def empty_data() -> dict[str, dict]:
 # ------------------------------------------------------------------- data
 
 
+HISTORY_SI = SOURCES["src_history"][:11]  # t, x, Q, ... as the Result holds them
+
+
 def history_data(result) -> dict:
     """The contact-point histories: the Result's SI arrays plus display columns."""
-    q0 = float(result.summary["Q0"])
-    cols = {
-        name: np.asarray(getattr(result, name), dtype=float)
-        for name in SOURCES["src_history"][:11]
-    }
+    cols = {name: getattr(result, name) for name in HISTORY_SI}
+    return history_columns(cols, float(result.summary["Q0"]))
+
+
+def history_columns(cols: dict, q0: float) -> dict:
+    """src_history's columns from the SI arrays of HISTORY_SI (a whole run or a
+    streamed chunk of it); q0 [N] is the dead load."""
+    cols = {name: np.asarray(cols[name], dtype=float) for name in HISTORY_SI}
     cols.update(
         Q_ratio=cols["Q"] / q0,
         Q_const_ratio=np.ones_like(cols["t"]),
@@ -141,13 +163,22 @@ def stiffness_data(case, summary: dict) -> dict:
     x = np.unique(np.concatenate((x, bps - eps, bps + eps)))
     x = x[(x >= 0.0) & (x <= float(summary["length"]))]
     k = np.asarray(found.k(x), dtype=float)
-    return {"x": x, "k": k, "k_MN": k * 1e-6}
+    return {"x": x, "t": x / float(summary["v"]), "k": k, "k_MN": k * 1e-6}
 
 
 def transition_data(case, summary: dict) -> dict:
-    """The transition zone [x_tc - lt/2, x_tc + lt/2] [m]."""
-    x_tc, lt = float(summary["x_tc"]), float(case.transition.lt)
-    return {"x0": [x_tc - lt / 2], "x1": [x_tc + lt / 2], "x_tc": [x_tc]}
+    """The transition zone [x_tc - lt/2, x_tc + lt/2] [m] (and when the wheel
+    passes it [s])."""
+    x_tc, lt, v = float(summary["x_tc"]), float(case.transition.lt), summary["v"]
+    x0, x1 = x_tc - lt / 2, x_tc + lt / 2
+    return {
+        "x0": [x0],
+        "x1": [x1],
+        "x_tc": [x_tc],
+        "t0": [x0 / v],
+        "t1": [x1 / v],
+        "t_tc": [x_tc / v],
+    }
 
 
 def wheel_data(case, summary: dict, x: float) -> dict:
@@ -158,6 +189,113 @@ def wheel_data(case, summary: dict, x: float) -> dict:
         "t": [float(x) / float(summary["v"])],
         "k_MN": [float(found.k(x)) * 1e-6],
     }
+
+
+def frame_times(result, n_frames: int = FRAMES) -> np.ndarray:
+    """Times [s] of the animation's snapshots: n_frames from 0 to the end of the
+    march, on the time grid."""
+    dt = float(result.summary["dt"])
+    steps = np.unique(np.rint(np.linspace(0.0, result.t[-1], n_frames) / dt))
+    return steps * dt
+
+
+def frames_data(result, case, times=None, field=None) -> dict[str, dict]:
+    """w(x, t) [mm] at `times` (default `frame_times`) for src_frames (columns x,
+    w0, w1, ...) and the wheel at those times for src_frame_times (position [m],
+    stiffness under it [MN/m^2], beam and wheel displacement [mm] at the contact
+    point). `field` is (x, t, w) as `Result.field` returns it, if already
+    computed. Runs the field solves: call it in a worker thread."""
+    if field is None:
+        times = frame_times(result) if times is None else times
+        field = result.field(times)
+    x_nodes, t_used, w = field
+    s = result.summary
+    found = make_foundation(case.track, case.transition, s["x_tc"])
+    x_wheel = np.minimum(float(s["v"]) * t_used, float(s["length"]))
+    frames = {"x": np.asarray(x_nodes, dtype=float)}
+    for i, row in enumerate(w):
+        frames[f"w{i}"] = row * 1e3
+    info = {
+        "t": np.asarray(t_used, dtype=float),
+        "x": x_wheel,
+        "k_MN": np.asarray(found.k(x_wheel), dtype=float) * 1e-6,
+        "w_mm": np.interp(t_used, result.t, result.w) * 1e3,
+        "u_mm": np.interp(t_used, result.t, result.u) * 1e3,
+    }
+    return {"src_frames": frames, "src_frame_times": info}
+
+
+def frame_view(frames: dict, info: dict, i: int) -> dict[str, dict]:
+    """The sources that show frame i of `frames_data`: the deflection, the wheel
+    on it and the wheel on the stiffness profile. FRAME_JS does the same in the
+    browser (the animation's player runs there, without a round trip)."""
+    i = int(min(max(i, 0), len(info["t"]) - 1))
+    x, t = float(info["x"][i]), float(info["t"][i])
+    return {
+        "src_frame": {"x": frames["x"], "w_mm": frames[f"w{i}"]},
+        "src_frame_wheel": {
+            "x": [x],
+            "t": [t],
+            "w_mm": [float(info["w_mm"][i])],
+            "u_mm": [float(info["u_mm"][i])],
+        },
+        "src_wheel": {"x": [x], "t": [t], "k_MN": [float(info["k_MN"][i])]},
+    }
+
+
+def frame_title(t: float) -> str:
+    return f"Beam deflection w(x, t) at t = {1e3 * t:.2f} ms (positive upward)"
+
+
+# args: frames, info (src_frames, src_frame_times), field, wheel_a, wheel (the
+# sources of frame_view), fig (fig_deflection); cb_obj.value is the frame
+FRAME_JS = """
+const n = info.data.t.length;
+if (n === 0) { return; }
+const i = Math.min(Math.max(Math.round(cb_obj.value), 0), n - 1);
+const I = info.data;
+const w = frames.data['w' + i];
+if (w === undefined) { return; }
+field.data = {x: frames.data.x, w_mm: w};
+wheel_a.data = {x: [I.x[i]], t: [I.t[i]], w_mm: [I.w_mm[i]], u_mm: [I.u_mm[i]]};
+wheel.data = {x: [I.x[i]], t: [I.t[i]], k_MN: [I.k_MN[i]]};
+fig.title.text = 'Beam deflection w(x, t) at t = ' + (1e3 * I.t[i]).toFixed(2)
+  + ' ms (positive upward)';
+"""
+
+
+def frame_range(frames: dict) -> tuple[float, float]:
+    """(start, end) [mm] that holds every frame's deflection, padded."""
+    cols = [v for k, v in frames.items() if k != "x"]
+    if not cols:
+        return -1.0, 1.0
+    lo = float(min(np.min(c) for c in cols))
+    hi = float(max(np.max(c) for c in cols))
+    pad = 0.08 * max(hi - lo, 1e-3)
+    return lo - pad, hi + pad
+
+
+def set_abscissa(figs: dict, mode: str) -> None:
+    """Plot the ABSCISSA_FIGURES against the wheel's position ('x') or the time
+    ('t'): every glyph's position column is swapped for its TIME_COLUMNS twin."""
+    if mode not in ABSCISSA_LABELS:
+        raise ValueError(f"abscissa must be 'x' or 't', got {mode!r}")
+    swap = TIME_COLUMNS if mode == "t" else {v: k for k, v in TIME_COLUMNS.items()}
+    for name in ABSCISSA_FIGURES:
+        fig = figs[name]
+        for r in fig.renderers:
+            glyph = getattr(r, "glyph", None)
+            for prop in ("x", "x0", "x1"):
+                col = getattr(glyph, prop, None) if glyph is not None else None
+                if isinstance(col, str) and col in swap:
+                    setattr(glyph, prop, swap[col])
+        fig.xaxis[0].axis_label = ABSCISSA_LABELS[mode]
+
+
+def abscissa(figs: dict) -> str:
+    """'x' or 't': what the history figures are plotted against."""
+    glyph = figs["fig_force"].renderers[-1].glyph
+    return "t" if glyph.x == "t" else "x"
 
 
 def figure_data(result, case, wheel_x: float | None = None) -> dict[str, dict]:
@@ -181,7 +319,7 @@ def figure_data(result, case, wheel_x: float | None = None) -> dict[str, dict]:
 
 def make_sources(data: dict[str, dict] | None = None) -> dict[str, ColumnDataSource]:
     """One named ColumnDataSource per entry of SOURCES (empty unless data given)."""
-    data = empty_data() if data is None else data
+    data = {**empty_data(), **(data or {})}
     return {
         name: ColumnDataSource(data=dict(data[name]), name=name) for name in SOURCES
     }
@@ -243,6 +381,20 @@ def _context(fig, sources, wheel=True):
             line_alpha=0.35,
             line_width=1,
         )
+
+
+def _wheel_marker(fig, source, y, label, size=18):
+    """The wheel as a red triangle pointing down at (x, y) of `source`."""
+    return fig.scatter(
+        "x",
+        y,
+        source=source,
+        marker="inverted_triangle",
+        size=size,
+        fill_color=COLORS["wheel"],
+        line_color="black",
+        legend_label=label,
+    )
 
 
 def _hover(renderer, tooltips):
@@ -429,18 +581,34 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         line_width=2,
         legend_label="foundation stiffness k(x)",
     )
-    stiff.scatter(
-        "x",
-        "k_MN",
-        source=sources["src_wheel"],
-        marker="inverted_triangle",
-        size=16,
-        fill_color=COLORS["wheel"],
-        line_color="black",
-        legend_label="wheel",
-    )
+    _wheel_marker(stiff, sources["src_wheel"], "k_MN", "wheel", size=16)
     stiff.add_tools(_hover(r, [("x", "@x{0.000} m"), ("k", "@k_MN{0.00} MN/m^2")]))
     _legend(stiff, "top_left")
+
+    defl = _figure(
+        "fig_deflection",
+        frame_title(0.0),
+        "deflection w [mm]",
+        DataRange1d(name="x_range_deflection", range_padding=0.02),
+        x_label="position along the track x [m]",
+        y_range=Range1d(-1.0, 1.0, name="y_range_deflection"),
+        **dict(kw),
+    )
+    _context(defl, sources, wheel=False)
+    r = defl.line(
+        "x",
+        "w_mm",
+        source=sources["src_frame"],
+        line_color=COLORS["oscillator"],
+        line_width=2,
+        legend_label="beam deflection w(x, t)",
+        name="line_deflection",
+    )
+    _wheel_marker(
+        defl, sources["src_frame_wheel"], "u_mm", "wheel (at its displacement u)"
+    )
+    defl.add_tools(_hover(r, [("x", "@x{0.000} m"), ("w", "@w_mm{0.0000} mm")]))
+    _legend(defl, "bottom_left")
     return {
         "fig_force": force,
         "fig_displacement": disp,
@@ -448,6 +616,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         "fig_power": power,
         "fig_spectrum": spec,
         "fig_stiffness": stiff,
+        "fig_deflection": defl,
     }
 
 

@@ -4,6 +4,7 @@ figure builders and the session logic (worker thread, newest request wins)."""
 import io
 import math
 import threading
+import time
 import urllib.parse
 
 import numpy as np
@@ -15,6 +16,7 @@ from app import figures, state
 from app.dashboard import Dashboard, derived_quantities, key_figures_markdown
 from app.serve import add_arguments, websocket_origins
 from app.state import CaseControls, error_field, from_query, to_query
+from app.streaming import ChunkBuffer
 from cache.service import Case, SolverService
 from solver.dispersion import c_ph_min, cutoff_frequency
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
@@ -238,7 +240,8 @@ def test_figure_sources_hold_the_result_arrays(fig8_result):
     doc = Document()
     for fig in figs.values():
         doc.add_root(fig)
-    src = {name: doc.get_model_by_name(name) for name in figures.SOURCES}
+    drawn = [n for n in figures.SOURCES if n not in figures.FRAME_STORES]
+    src = {name: doc.get_model_by_name(name) for name in drawn}
     assert all(isinstance(s, ColumnDataSource) for s in src.values())
     for name in figures.FIGURES:
         assert doc.get_model_by_name(name) is figs[name]
@@ -290,7 +293,7 @@ def test_figures_have_units_hover_and_linked_x_ranges():
 
 def test_abrupt_jump_profile_is_sharp():
     case = CaseControls(**state.preset_values("fig4-validation")).to_case()
-    data = figures.stiffness_data(case, {"x_tc": 10.0, "length": 20.0})
+    data = figures.stiffness_data(case, {"x_tc": 10.0, "length": 20.0, "v": 394.4})
     k = data["k"]
     left, right = data["x"] < 10.0 - 1e-6, data["x"] > 10.0 + 1e-6
     assert np.all(k[left] == 83.33e6) and np.all(k[right] == 5 * 83.33e6)
@@ -372,7 +375,7 @@ class BlockingService:
         self.finished = []
         self.lock = threading.Lock()
 
-    def solve(self, case, progress=None):
+    def solve(self, case, progress=None, stream=None):
         with self.lock:
             self.started.append(case)
         assert self.release.wait(30)
@@ -401,19 +404,93 @@ def test_newest_request_wins(fig8_result):
     assert dash.state == "done" and dash.case.transition.p == 12.0
 
 
-def test_wheel_slider_moves_the_wheel(fig8_result):
+FIG8_SHORT = {**state.preset_values("fig8-soft-to-stiff"), "x_tc": 8.0, "length": 18.0}
+
+
+def released(res) -> BlockingService:
+    service = BlockingService(res)
+    service.release.set()
+    return service
+
+
+def test_animation_frames_are_the_solvers_snapshots(fig8_result):
+    """The animation holds Result.field at FRAMES times from 0 to the end of the
+    march; a frame shows that snapshot, the wheel at x = v t on it and on k(x)."""
     case, res = fig8_result
-    dash = Dashboard(
-        controls=CaseControls(**state.preset_values("fig8-soft-to-stiff")),
-        service=BlockingService(res),
-    )
-    dash._service.release.set()
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=released(res))
     dash.wait()
-    assert dash._wheel.end == res.summary["length"] and not dash._wheel.disabled
-    dash._wheel.value = 15.0
-    data = dash.sources["src_wheel"].data
-    assert data["x"] == [15.0]
-    assert data["k_MN"] == [pytest.approx(833.3)]
+    times = figures.frame_times(res)
+    assert len(times) == figures.FRAMES
+    assert times[0] == 0.0 and times[-1] == pytest.approx(res.t[-1], abs=1e-12)
+    x, t_used, w = res.field(times)
+    frames = dash.sources["src_frames"].data
+    np.testing.assert_array_equal(frames["x"], x)
+    for i in range(len(times)):  # mm; the dashboard solves them 10 at a time
+        np.testing.assert_allclose(frames[f"w{i}"], w[i] * 1e3, rtol=0, atol=1e-12)
+    info = dash.sources["src_frame_times"].data
+    v = res.summary["v"]
+    np.testing.assert_allclose(info["x"], v * t_used, rtol=1e-12)
+    # the player starts where the wheel is nearest the transition centre
+    p = dash._player
+    assert (p.start, p.end, p.disabled) == (0, len(times) - 1, False)
+    assert abs(info["x"][p.value] - 8.0) <= v * (times[1] - times[0]) / 2 + 1e-9
+    k = 31
+    dash.show_frame(k)
+    np.testing.assert_array_equal(dash.sources["src_frame"].data["w_mm"], w[k] * 1e3)
+    wheel = dash.sources["src_frame_wheel"].data
+    assert wheel["x"] == [pytest.approx(v * t_used[k])]
+    assert wheel["u_mm"] == [pytest.approx(1e3 * np.interp(t_used[k], res.t, res.u))]
+    assert dash.sources["src_wheel"].data["k_MN"] == [pytest.approx(833.3)]  # stiff
+    assert f"{1e3 * t_used[k]:.2f} ms" in dash.figures["fig_deflection"].title.text
+    lo, hi = figures.frame_range(frames)
+    y = dash.figures["fig_deflection"].y_range
+    assert (y.start, y.end) == (lo, hi) and lo < 1e3 * w.min() and hi > 1e3 * w.max()
+
+
+def test_frame_js_mirrors_frame_view():
+    """FRAME_JS (the browser side of show_frame) sets the same columns."""
+    view = figures.frame_view(
+        {"x": [0.0, 1.0], "w0": [1.0, 2.0]},
+        {"t": [0.0], "x": [0.0], "k_MN": [83.33], "w_mm": [1.0], "u_mm": [0.5]},
+        0,
+    )
+    for name, cols in view.items():
+        target = {"src_frame": "field", "src_frame_wheel": "wheel_a"}.get(name, "wheel")
+        for col in cols:
+            assert f"{col}:" in figures.FRAME_JS.split(f"{target}.data =")[1][:120]
+
+
+def test_history_plots_against_time_or_position(fig8_result):
+    case, res = fig8_result
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=released(res))
+    dash.wait()
+
+    def fields():
+        out = []
+        for name in figures.ABSCISSA_FIGURES:
+            for r in dash.figures[name].renderers:
+                out += [getattr(r.glyph, a, None) for a in ("x", "x0", "x1")]
+        return [f for f in out if isinstance(f, str)]
+
+    before = fields()
+    assert set(before) <= {"x", "x0", "x1", "x_tc"} and "x" in before
+    dash._abscissa.value = "t"
+    assert figures.abscissa(dash.figures) == "t"
+    assert set(fields()) <= {"t", "t0", "t1", "t_tc"} and len(fields()) == len(before)
+    for name in figures.ABSCISSA_FIGURES:
+        assert dash.figures[name].xaxis[0].axis_label == "time t = x / v [s]"
+    # every time column holds the same instant as its position twin: t = x / v
+    v = res.summary["v"]
+    tr = dash.sources["src_transition"].data
+    assert tr["t_tc"] == [pytest.approx(tr["x_tc"][0] / v)]
+    st = dash.sources["src_stiffness"].data
+    np.testing.assert_allclose(st["t"], st["x"] / v, rtol=1e-14)
+    loss = dash.sources["src_contact_loss"].data
+    np.testing.assert_allclose(loss["x0"], v * np.asarray(loss["t0"]), rtol=1e-14)
+    # the animation stays in position
+    assert dash.figures["fig_deflection"].renderers[-1].glyph.x == "x"
+    dash._abscissa.value = "x"
+    assert fields() == before
 
 
 def test_key_figures_text(fig8_result):
@@ -444,12 +521,195 @@ def test_csv_is_the_cli_format(fig8_result):
     from app.cli import CSV_COLUMNS
 
     case, res = fig8_result
-    dash = Dashboard(
-        controls=CaseControls(**state.preset_values("fig8-soft-to-stiff")),
-        service=BlockingService(res),
-    )
-    dash._service.release.set()
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=released(res))
     dash.wait()
     data = np.loadtxt(io.StringIO(dash._csv().getvalue()), delimiter=",", skiprows=1)
     assert data.shape == (len(res.t), len(CSV_COLUMNS))
     np.testing.assert_allclose(data[:, 2], res.Q, rtol=1e-8)
+
+
+# ---------------------------------------------------------------- streaming
+
+
+def chunk(n0, n, value=1.0):
+    return {"t": np.arange(n0, n0 + n, dtype=float), "Q": np.full(n, value)}
+
+
+def test_chunk_buffer_coalesces_restarts_and_drops():
+    now = [100.0]
+    buf = ChunkBuffer(interval=0.1, clock=lambda: now[0])
+    # the first chunk asks for a flush; the next ones wait for it
+    assert buf.put(1, 0, chunk(0, 3)) is True
+    assert [buf.put(1, n0, chunk(n0, 3)) for n0 in (3, 6, 9)] == [False] * 3
+    assert buf.scheduled and buf.wait() == 0.0
+    gen, restart, cols = buf.take()
+    assert (gen, restart) == (1, True)
+    np.testing.assert_array_equal(cols["t"], np.arange(12.0))
+    assert buf.take() is None and not buf.scheduled
+    # within the interval of the last push: wait, then an append (no restart)
+    assert buf.put(1, 12, chunk(12, 2)) is True
+    now[0] += 0.04
+    assert buf.wait() == pytest.approx(0.06)
+    now[0] += 0.06
+    assert buf.wait() == 0.0
+    gen, restart, cols = buf.take()
+    assert not restart and list(cols["t"]) == [12.0, 13.0]
+    # n0 = 0 again (the march re-run after a length extension): a replacement
+    buf.put(1, 14, chunk(14, 2))
+    buf.put(1, 0, chunk(0, 4, 2.0))
+    gen, restart, cols = buf.take()
+    assert restart and list(cols["t"]) == [0.0, 1.0, 2.0, 3.0]
+    assert list(cols["Q"]) == [2.0] * 4
+    # a newer generation replaces; an older one is dropped
+    assert buf.put(2, 0, chunk(0, 2, 3.0)) is True
+    assert buf.put(1, 4, chunk(4, 2)) is False
+    assert buf.take()[:2] == (2, True)
+    # closed: the final result is shown, late chunks are dropped
+    buf.put(2, 2, chunk(2, 2))
+    buf.close(2)
+    assert buf.take() is None
+    assert buf.put(2, 4, chunk(4, 2)) is False and buf.take() is None
+    assert buf.pushes == 4
+
+
+class FakeDoc:
+    """A served session's document: callbacks are queued, the test runs them."""
+
+    def __init__(self):
+        self.session_context = type("Ctx", (), {"id": "fake-session"})()
+        self.ticks = []
+        self.timeouts = []
+        self.lock = threading.Lock()
+
+    def add_next_tick_callback(self, fn):
+        with self.lock:
+            self.ticks.append(fn)
+
+    def add_timeout_callback(self, fn, ms):
+        with self.lock:
+            self.timeouts.append((fn, ms))
+
+    def run(self) -> int:
+        """Run the queued next-tick callbacks (in order); their number."""
+        with self.lock:
+            ticks, self.ticks = self.ticks, []
+        for fn in ticks:
+            fn()
+        return len(ticks)
+
+
+class StreamingService:
+    """Streams a real result's histories block by block like the march does.
+
+    The second call (the first served request) streams `first` blocks, pauses at
+    `gate`, then restarts at n0 = 0 (as after a length extension) and streams
+    every block. Later calls wait for `hold`, then stream every block.
+    `delivered[call]` lists the n0 of the blocks the dashboard accepted."""
+
+    HIST = figures.HISTORY_SI
+
+    def __init__(self, result, first=12, blocks=25):
+        self.result = result
+        self.first, self.blocks = first, blocks
+        self.at_gate, self.gate, self.hold = (threading.Event() for _ in range(3))
+        self.delivered = {}
+        self.calls = 0
+        self.lock = threading.Lock()
+
+    def _blocks(self):
+        n = len(self.result.t)
+        size = n // self.blocks + 1
+        for n0 in range(0, n, size):
+            cols = {k: getattr(self.result, k)[n0 : n0 + size] for k in self.HIST}
+            yield n0, cols
+
+    def solve(self, case, progress=None, stream=None):
+        with self.lock:
+            self.calls += 1
+            call = self.calls
+        got = self.delivered.setdefault(call, [])
+        blocks = list(self._blocks())
+        if call == 2:
+            for n0, cols in blocks[: self.first]:
+                stream(n0, cols)
+                got.append(n0)
+            self.at_gate.set()
+            assert self.gate.wait(30)
+        elif call > 2:
+            assert self.hold.wait(30)
+        if call > 1:
+            for n0, cols in blocks:
+                stream(n0, cols)  # raises once a newer request has arrived
+                got.append(n0)
+        return self.result
+
+
+def served_dashboard(res):
+    """A dashboard whose first (unserved) request is done, now 'served' by a
+    FakeDoc, with a clock the test moves."""
+    service = StreamingService(res)
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=service)
+    dash.wait()
+    dash._doc = FakeDoc()
+    now = [0.0]
+    dash._stream = ChunkBuffer(clock=lambda: now[0])
+    return dash, service, now
+
+
+def test_streamed_histories_grow_then_the_result_replaces_them(fig8_result):
+    case, res = fig8_result
+    dash, service, now = served_dashboard(res)
+    doc, src = dash._doc, dash.sources["src_history"]
+    dash.controls.M = 760.0  # a new request (the service still returns res)
+    assert service.at_gate.wait(30)
+    # twelve blocks arrived, coalesced: one flush waits on the document's thread
+    assert len(doc.ticks) == 1 and doc.run() == 1
+    size = len(res.t) // service.blocks + 1
+    n = service.first * size
+    assert len(src.data["t"]) == n
+    np.testing.assert_array_equal(src.data["Q"], res.Q[:n])
+    np.testing.assert_allclose(src.data["Q_ratio"], res.Q[:n] / 80e3, rtol=1e-15)
+    np.testing.assert_array_equal(src.data["w_dot"], res.w_dot[:n])
+    assert dash.state == "running" and "streamed" in dash._stage.object
+    now[0] += 1.0
+    service.gate.set()  # the march restarts at n0 = 0 and runs to the end
+    dash.wait()
+    # the second flush, the final result and the animation's callbacks
+    flush = doc.ticks[0]
+    flush()
+    np.testing.assert_array_equal(src.data["t"], res.t)  # replaced, not appended
+    np.testing.assert_array_equal(src.data["Q"], res.Q)
+    # no pile-up: two flushes for 12 + 25 blocks
+    assert dash._stream.pushes == 2
+    doc.run()
+    assert dash.state == "done"
+    for name in figures.HISTORY_SI:
+        np.testing.assert_array_equal(src.data[name], getattr(res, name))
+
+
+def test_superseded_request_stops_streaming(fig8_result):
+    case, res = fig8_result
+    dash, service, now = served_dashboard(res)
+    doc, src = dash._doc, dash.sources["src_history"]
+    shown = dict(src.data)
+    dash.controls.M = 760.0
+    superseded = dash._future
+    assert service.at_gate.wait(30)
+    assert len(doc.ticks) == 1  # the flush of twelve streamed blocks
+    dash.controls.M = 770.0  # newer, before that flush has run
+    doc.run()
+    # the superseded request's blocks never reached the plots
+    assert src.data["t"] is shown["t"] and src.data["Q"] is shown["Q"]
+    service.gate.set()  # its march goes on: the next block stops it
+    superseded.result(30)
+    service.hold.set()
+    deadline = time.monotonic() + 30
+    while dash.state != "done" or doc.ticks:
+        doc.run()
+        assert time.monotonic() < deadline, dash.state
+        time.sleep(0.01)
+    blocks = len(list(service._blocks()))
+    assert service.delivered[2] == [n0 for n0, _ in service._blocks()][: service.first]
+    assert len(service.delivered[3]) == blocks
+    assert dash.case.vehicle.M == 770.0
+    np.testing.assert_array_equal(src.data["Q"], res.Q)
