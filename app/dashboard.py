@@ -18,7 +18,7 @@ import logging
 import math
 import threading
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from functools import partial
 
 import numpy as np
@@ -29,6 +29,7 @@ from app.cli import write_csv
 from app.figures import (
     FRAME_JS,
     FRAMES,
+    HISTORY_FIGURES,
     figure_data,
     frame_range,
     frame_times,
@@ -41,7 +42,8 @@ from app.figures import (
     set_abscissa,
     update_sources,
 )
-from app.streaming import ChunkBuffer
+from app.streaming import ChunkBuffer, shared_pool
+from app.sweep_view import SweepView
 from app.state import (
     ADVANCED_PARAMETERS,
     CASE_PARAMETERS,
@@ -94,26 +96,19 @@ ADVANCED_LABELS = {
     "length": "computational length L [m] (empty: auto)",
 }
 
-_executor: ThreadPoolExecutor | None = None
-_executor_lock = threading.Lock()
+_services_lock = threading.Lock()
 _services: dict[str, SolverService] = {}
 
 
-def executor() -> ThreadPoolExecutor:
+def executor():
     """The process-wide pool that runs the solves of every session."""
-    global _executor
-    with _executor_lock:
-        if _executor is None:
-            _executor = ThreadPoolExecutor(
-                max_workers=SOLVER_THREADS, thread_name_prefix="transzone-solve"
-            )
-        return _executor
+    return shared_pool("transzone-solve", SOLVER_THREADS)
 
 
 def default_service() -> SolverService:
     """One cached solver service per cache directory (TRANSZONE_CACHE_DIR)."""
     directory = str(default_directory())
-    with _executor_lock:
+    with _services_lock:
         if directory not in _services:
             _services[directory] = SolverService(directory=directory)
         return _services[directory]
@@ -351,6 +346,7 @@ class Dashboard(pn.viewable.Viewer):
             interval=PLAYER_INTERVAL_MS,
             loop_policy="loop",
             show_value=False,
+            show_loop_controls=False,
             disabled=True,
             sizing_mode="stretch_width",
             css_classes=["tz-player"],
@@ -375,9 +371,12 @@ class Dashboard(pn.viewable.Viewer):
             css_classes=["tz-abscissa"],
         )
         self._abscissa.param.watch(self._on_abscissa, "value")
-        panes = {
-            name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
-            for name, fig in self.figures.items()
+        # A figure goes into its pane once its sources have data: BokehJS warns
+        # that it "could not set initial ranges" for every empty figure it draws
+        # (a hidden one too).
+        self._panes = panes = {
+            name: pn.pane.Bokeh(None, sizing_mode="stretch_width")
+            for name in self.figures
         }
         sidebar = pn.Column(
             pn.pane.Markdown("### Paper cases"),
@@ -410,21 +409,23 @@ class Dashboard(pn.viewable.Viewer):
             ),
             sizing_mode="stretch_width",
         )
-        self._plot_panes = [
-            panes["fig_force"],
+        # the histories from the first streamed chunk on; the track, the
+        # animation and the spectrum with the result
+        self._plots = plots = pn.GridBox(
+            *(panes[name] for name in HISTORY_FIGURES),
+            ncols=2,
+            sizing_mode="stretch_width",
+            visible=False,
+        )
+        self._track = pn.GridBox(
             panes["fig_stiffness"],
-            panes["fig_displacement"],
             pn.Column(
                 panes["fig_deflection"], self._player, sizing_mode="stretch_width"
             ),
-            panes["fig_velocity"],
-            panes["fig_power"],
             panes["fig_spectrum"],
-        ]
-        # hidden until the first result: empty axes would only make Bokeh warn
-        # that it cannot set their ranges
-        self._plots = plots = pn.GridBox(
-            *self._plot_panes, ncols=2, sizing_mode="stretch_width", visible=False
+            ncols=2,
+            sizing_mode="stretch_width",
+            visible=False,
         )
         self._waiting = pn.pane.Markdown("*Computing the first result ...*")
         main = pn.Column(
@@ -438,9 +439,22 @@ class Dashboard(pn.viewable.Viewer):
                 self._abscissa,
             ),
             plots,
+            self._track,
             sizing_mode="stretch_width",
         )
-        self._layout = pn.Row(sidebar, main, sizing_mode="stretch_width")
+        self.sweeps = SweepView(
+            self.controls,
+            self._service,
+            schedule=self._schedule_view,
+            on_load=self._on_sweep_load,
+        )
+        self._tabs = pn.Tabs(
+            ("Time histories", main),
+            ("Sweeps", self.sweeps),
+            dynamic=False,
+            sizing_mode="stretch_width",
+        )
+        self._layout = pn.Row(sidebar, self._tabs, sizing_mode="stretch_width")
         self._show_derived()
 
     def __panel__(self):
@@ -504,6 +518,11 @@ class Dashboard(pn.viewable.Viewer):
 
     def _on_destroyed(self, session_context) -> None:
         self._generation += 1  # stops a running solve at its next progress report
+        self.sweeps.destroy()  # and a running sweep at its next cell
+
+    def _on_sweep_load(self, values) -> None:
+        """A sweep's cell was loaded into the controls: show its histories."""
+        self._tabs.active = 0
 
     # ------------------------------------------------------------- solving
 
@@ -635,9 +654,17 @@ class Dashboard(pn.viewable.Viewer):
         else:
             src.stream(cols)
         n = len(src.data["t"])
-        self._plots.visible = True
+        self._show_figures(HISTORY_FIGURES)
         self._waiting.visible = False
         self._stage.object = f"{STAGES['march']}: {n} steps streamed"
+
+    def _show_figures(self, names) -> None:
+        """Session thread: put these figures (with data now) into their panes."""
+        for name in names:
+            if self._panes[name].object is None:
+                self._panes[name].object = self.figures[name]
+        self._plots.visible = True
+        self._track.visible = self._panes["fig_stiffness"].object is not None
 
     def _show_frames_progress(self, gen, pct) -> None:
         if gen == self._generation and self._frames is None:
@@ -693,7 +720,8 @@ class Dashboard(pn.viewable.Viewer):
         s = result.summary
         self._stream.close(gen)  # the full result replaces the streamed histories
         update_sources(self.sources, data)
-        self._plots.visible = True
+        self.figures["fig_deflection"].x_range.update(start=0.0, end=float(s["length"]))
+        self._show_figures(self.figures)
         self._waiting.visible = False
         # the animation of the previous result is stale: hidden until the new
         # snapshots arrive (the wheel stands at the transition centre meanwhile)

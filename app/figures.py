@@ -589,7 +589,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         "fig_deflection",
         frame_title(0.0),
         "deflection w [mm]",
-        DataRange1d(name="x_range_deflection", range_padding=0.02),
+        Range1d(0.0, 50.0, name="x_range_deflection"),  # [0, L] of the result
         x_label="position along the track x [m]",
         y_range=Range1d(-1.0, 1.0, name="y_range_deflection"),
         **dict(kw),
@@ -608,7 +608,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         defl, sources["src_frame_wheel"], "u_mm", "wheel (at its displacement u)"
     )
     defl.add_tools(_hover(r, [("x", "@x{0.000} m"), ("w", "@w_mm{0.0000} mm")]))
-    _legend(defl, "bottom_left")
+    _legend(defl, "top_right")
     return {
         "fig_force": force,
         "fig_displacement": disp,

@@ -10,7 +10,8 @@ everything buffered as one chunk. A chunk starting at n0 = 0 (a new run, or the
 march re-run after an automatic length extension) discards what was buffered and
 makes the next push a replacement instead of an append. Chunks of an older
 generation (a superseded request) and of a closed one (its final result is shown)
-are dropped. No Panel or Bokeh here.
+are dropped. `Coalescer` is the same for any items (the sweep's streamed rows).
+No Panel or Bokeh here.
 """
 
 from __future__ import annotations
@@ -19,14 +20,34 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 STREAM_INTERVAL_S = 0.1  # at most one push to the browser per this many seconds
 
+_pools: dict[str, ThreadPoolExecutor] = {}
+_pools_lock = threading.Lock()
 
-class ChunkBuffer:
-    """Thread-safe buffer of streamed column chunks for one session."""
+
+def shared_pool(prefix: str, workers: int) -> ThreadPoolExecutor:
+    """The process-wide thread pool named `prefix` (made on first use), shared by
+    the sessions of a server; the compiled kernels release the GIL."""
+    with _pools_lock:
+        if prefix not in _pools:
+            _pools[prefix] = ThreadPoolExecutor(
+                max_workers=workers, thread_name_prefix=prefix
+            )
+        return _pools[prefix]
+
+
+class Coalescer:
+    """Thread-safe buffer of items from a computing thread for one session.
+
+    put(gen, item) from the computing thread; wait() and take() -> (gen, restart,
+    items) on the document thread. `restart` is True for the first take of a
+    generation and after a put with restart=True (what was buffered is dropped).
+    """
 
     def __init__(
         self,
@@ -36,27 +57,27 @@ class ChunkBuffer:
         self.interval = float(interval)
         self._clock = clock
         self._lock = threading.Lock()
-        self._gen = None  # generation of the chunks held
+        self._gen = None  # generation of the items held
         self._closed = None  # newest generation whose final result is shown
-        self._chunks: list[dict] = []
+        self._items: list = []
         self._restart = False
         self._scheduled = False
         self._last = -math.inf  # clock of the last take
         self.pushes = 0  # takes that returned data (for tests and logs)
 
-    def put(self, gen: int, n0: int, cols: dict) -> bool:
-        """Computing thread: buffer a chunk of steps n0 ...; True when the caller
-        must schedule a flush on the document thread (none is outstanding)."""
+    def put(self, gen: int, item, restart: bool = False) -> bool:
+        """Computing thread: buffer an item; True when the caller must schedule
+        a flush on the document thread (none is outstanding)."""
         with self._lock:
             if self._closed is not None and gen <= self._closed:
                 return False
             if self._gen is None or gen > self._gen:
-                self._gen, self._chunks, self._restart = gen, [], True
+                self._gen, self._items, self._restart = gen, [], True
             elif gen < self._gen:
                 return False
-            if n0 == 0:
-                self._chunks, self._restart = [], True
-            self._chunks.append(cols)
+            if restart:
+                self._items, self._restart = [], True
+            self._items.append(item)
             if self._scheduled:
                 return False
             self._scheduled = True
@@ -68,33 +89,48 @@ class ChunkBuffer:
             return max(0.0, self._last + self.interval - self._clock())
 
     def take(self):
-        """Document thread: (gen, restart, cols) of everything buffered as one
-        chunk (columns concatenated in order), or None if there is nothing."""
+        """Document thread: (gen, restart, items) of everything buffered, in
+        order, or None if there is nothing."""
         with self._lock:
             self._scheduled = False
-            if not self._chunks:
+            if not self._items:
                 return None
-            chunks, self._chunks = self._chunks, []
+            items, self._items = self._items, []
             restart, self._restart = self._restart, False
             self._last = self._clock()
             self.pushes += 1
-            gen = self._gen
-        if len(chunks) == 1:
-            cols = dict(chunks[0])
-        else:
-            cols = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
-        return gen, restart, cols
+            return self._gen, restart, items
 
     def close(self, gen: int) -> None:
-        """The final result of `gen` replaces the streamed data: drop its chunks
-        (and those of older generations) from now on."""
+        """The final result of `gen` is shown: drop its items (and those of older
+        generations) from now on."""
         with self._lock:
             self._closed = gen if self._closed is None else max(self._closed, gen)
             if self._gen is not None and self._gen <= self._closed:
-                self._chunks, self._restart = [], False
+                self._items, self._restart = [], False
 
     @property
     def scheduled(self) -> bool:
         """A flush is outstanding."""
         with self._lock:
             return self._scheduled
+
+
+class ChunkBuffer(Coalescer):
+    """Chunks of streamed columns (`stream(n0, cols)`): n0 = 0 restarts; take()
+    concatenates the buffered chunks into one."""
+
+    def put(self, gen: int, n0: int, cols: dict) -> bool:
+        return super().put(gen, cols, restart=n0 == 0)
+
+    def take(self):
+        """(gen, restart, cols) with the buffered chunks concatenated, or None."""
+        taken = super().take()
+        if taken is None:
+            return None
+        gen, restart, chunks = taken
+        if len(chunks) == 1:
+            cols = dict(chunks[0])
+        else:
+            cols = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+        return gen, restart, cols
