@@ -5,15 +5,20 @@
     write_table("out/fig06.csv", {"x": x, "Q": Q})
 
 PNGs go through `bokeh.io.export_png` with a Selenium Chrome driver on
-/usr/bin/chromium and /usr/bin/chromedriver (headless, and --no-sandbox, as root
-needs). The driver is started on first use, reused for all figures of the
-Exporter and guarded by a lock (a driver is not thread-safe). A PNG is the
-layout's CSS size times `scale` pixels: a figure exported with width W and
-height H at scale s is (W s) x (H s) pixels; layouts (grids of panels) keep the
-sizes of their figures. The toolbar is hidden for publication.
+/usr/bin/chromium and /usr/bin/chromedriver (or $TRANSZONE_CHROMIUM and
+$TRANSZONE_CHROMEDRIVER; headless, and --no-sandbox, as root needs). The
+driver is started on first use, reused for all figures of the Exporter and
+guarded by a lock (a driver is not thread-safe). A PNG is the layout's CSS size
+times `scale` pixels: a figure exported with width W and height H at scale s is
+(W s) x (H s) pixels; layouts (grids of panels) keep the sizes of their
+figures. The toolbar is hidden for publication.
 
 Missing browser pieces raise `BrowserMissing`, whose one-line message names
 the Debian package to install (`chromium`, `chromium-driver`).
+
+Jobs of `transzone export` (each returns a `Written` record): `export_paper_figure`
+(app.paper_figures), `export_case` (the dashboard's figures of app.figures plus
+the field snapshots) and `export_sweep` (app.sweep_figures of a saved sweep).
 
 Depends on bokeh and selenium (imported when a PNG is made); no Panel.
 """
@@ -31,6 +36,8 @@ import numpy as np
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
+# elsewhere: TRANSZONE_CHROMIUM, TRANSZONE_CHROMEDRIVER (read when an Exporter is made)
+ENV_CHROMIUM, ENV_CHROMEDRIVER = "TRANSZONE_CHROMIUM", "TRANSZONE_CHROMEDRIVER"
 # the network is closed and the user may be root: no sandbox, no background fetches
 CHROME_ARGS = (
     "--headless=new",
@@ -65,8 +72,11 @@ def check_browser(chromium: str = CHROMIUM, chromedriver: str = CHROMEDRIVER):
             )
 
 
-def make_driver(chromium: str = CHROMIUM, chromedriver: str = CHROMEDRIVER):
-    """A headless Selenium Chrome driver on Debian's Chromium."""
+def make_driver(
+    chromium: str = CHROMIUM, chromedriver: str = CHROMEDRIVER, scale: float = 1.0
+):
+    """A headless Selenium Chrome driver on Debian's Chromium whose device pixel
+    ratio is `scale` (what export_png's scale_factor requires)."""
     check_browser(chromium, chromedriver)
     from selenium import webdriver
     from selenium.common.exceptions import WebDriverException
@@ -76,6 +86,7 @@ def make_driver(chromium: str = CHROMIUM, chromedriver: str = CHROMEDRIVER):
     opts.binary_location = chromium
     for arg in CHROME_ARGS:
         opts.add_argument(arg)
+    opts.add_argument(f"--force-device-scale-factor={float(scale):g}")
     try:
         return webdriver.Chrome(service=Service(chromedriver), options=opts)
     except WebDriverException as exc:
@@ -109,13 +120,16 @@ class Exporter:
     def __init__(
         self,
         scale: float = 1.0,
-        chromium: str = CHROMIUM,
-        chromedriver: str = CHROMEDRIVER,
+        chromium: str | None = None,
+        chromedriver: str | None = None,
     ):
         if not scale > 0:
             raise ValueError(f"`scale` must be positive, got {scale!r}")
         self.scale = float(scale)
-        self.chromium, self.chromedriver = chromium, chromedriver
+        self.chromium = chromium or os.environ.get(ENV_CHROMIUM) or CHROMIUM
+        self.chromedriver = (
+            chromedriver or os.environ.get(ENV_CHROMEDRIVER) or CHROMEDRIVER
+        )
         self._driver = None
         self._lock = threading.Lock()
 
@@ -132,7 +146,7 @@ class Exporter:
 
     def _get_driver(self):
         if self._driver is None:
-            self._driver = make_driver(self.chromium, self.chromedriver)
+            self._driver = make_driver(self.chromium, self.chromedriver, self.scale)
         return self._driver
 
     def png(self, obj, path, width=None, height=None) -> tuple[int, int]:
@@ -269,6 +283,14 @@ def export_paper_figure(
     return done
 
 
+def _case_figures() -> tuple[str, ...]:
+    """The dashboard's figures of one run that a case export draws (app.figures;
+    not the deflection animation, whose frames a static export does not fill)."""
+    from app.figures import FIGURES
+
+    return tuple(name for name in FIGURES if name != "fig_deflection")
+
+
 # wheel positions of the field snapshots, relative to the transition centre [m]
 CASE_FIELD_OFFSETS = (-5.0, 0.0, 2.0, 5.0)
 
@@ -279,7 +301,7 @@ def case_field_figure(x, t, W, v, width=560, height=320):
 
     fig = figure(
         name="fig_field",
-        title="Beam displacement w(x, t) (positive upward) at the wheel positions",
+        title="Beam displacement w(x, t), positive upward",
         width=width,
         height=height,
         x_axis_label="x [m]",
@@ -353,6 +375,7 @@ def export_case(
         figs = build_figures(
             result, case, sizing_mode="fixed", width=width, height=height
         )
+        figs = {name: figs[name] for name in _case_figures()}
         figs["fig_field"] = case_field_figure(x, t_used, W, v, width, height)
         for name, fig in figs.items():
             path = base / f"case_{name[4:]}.png"

@@ -822,7 +822,7 @@ def paper_figure(
         raise ValueError(f"figure {number} is not reproduced: {NOT_REPRODUCED[number]}")
     if number not in FIGURES:
         raise ValueError(
-            f"figure {number}: the paper's figures are {', '.join(map(str, FIGURES))}"
+            f"figure {number}: the reproduced figures are {', '.join(map(str, FIGURES))}"
         )
     if resolution not in RESOLUTIONS:
         raise ValueError(f"resolution {resolution!r}: one of {', '.join(RESOLUTIONS)}")

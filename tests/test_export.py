@@ -1,0 +1,392 @@
+"""Headless figure export (`transzone export`, app.export, app.paper_figures,
+app.sweep_figures) at draft resolution.
+
+Stored values: tests/data/paper_figures_draft.json holds, for every reproduced
+figure at draft resolution, the facts it reports (maximum contact force,
+loss-of-contact events, errors against the benchmark, sweep curves) and a
+summary of each drawn curve (length, min, max, mean, eleven samples). The run is
+deterministic; the comparison allows 1e-5 relative (1e-9 absolute) for BLAS and
+thread round-off. Regenerate them after an intended change of the numerics with
+
+    python3 tests/test_export.py --regenerate
+
+PNG checks need Debian's chromium and chromium-driver (as the dashboard's browser
+tests do).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+DATA = Path(__file__).parent / "data" / "paper_figures_draft.json"
+RTOL, ATOL = 1e-5, 1e-9
+SAMPLES = 11
+HAVE_BROWSER = os.path.exists("/usr/bin/chromium") and os.path.exists(
+    "/usr/bin/chromedriver"
+)
+needs_browser = pytest.mark.skipif(
+    not HAVE_BROWSER, reason="needs Debian's chromium and chromium-driver"
+)
+
+
+def _summary(y) -> dict:
+    y = np.asarray(y, dtype=float)
+    idx = np.linspace(0, y.size - 1, SAMPLES).astype(int)
+    return {
+        "n": int(y.size),
+        "min": float(np.nanmin(y)),
+        "max": float(np.nanmax(y)),
+        "mean": float(np.nanmean(y)),
+        "samples": [float(v) for v in y[idx]],
+    }
+
+
+def reference_values(fig) -> dict:
+    """What is stored for a figure: its facts and a summary of each curve."""
+    out = {"facts": json.loads(json.dumps(fig.facts, default=float))}
+    out["curves"] = {
+        f"{p.key}/{c.label}": _summary(c.y)
+        for p in fig.panels
+        for c in p.curves
+        if c.kind == "line"
+    }
+    out["statuses"] = [r["status"] for r in fig.runs]
+    return out
+
+
+def _compare(got, want, path="") -> list[str]:
+    """Differences between two JSON-like values (floats with RTOL/ATOL)."""
+    if isinstance(want, dict):
+        if not isinstance(got, dict) or set(got) != set(want):
+            return [f"{path}: keys {sorted(got)} != {sorted(want)}"]
+        return [d for k in want for d in _compare(got[k], want[k], f"{path}/{k}")]
+    if isinstance(want, list):
+        if not isinstance(got, list) or len(got) != len(want):
+            return [f"{path}: {got!r} != {want!r}"]
+        return [
+            d
+            for i, (g, w) in enumerate(zip(got, want, strict=True))
+            for d in _compare(g, w, f"{path}[{i}]")
+        ]
+    if isinstance(want, float) or isinstance(got, float):
+        if want is None or got is None:
+            return [] if got is want else [f"{path}: {got!r} != {want!r}"]
+        g, w = float(got), float(want)
+        if math.isnan(w) and math.isnan(g):
+            return []
+        if math.isclose(g, w, rel_tol=RTOL, abs_tol=ATOL):
+            return []
+        return [f"{path}: {g!r} != stored {w!r}"]
+    return [] if got == want else [f"{path}: {got!r} != stored {want!r}"]
+
+
+def _nan_to_none(obj):
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_nan_to_none(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _draft_figures(service):
+    from app.paper_figures import FIGURES, paper_figure
+
+    sweeps: dict = {}
+    return {n: paper_figure(n, "draft", service, sweeps=sweeps) for n in FIGURES}
+
+
+@pytest.fixture(scope="module")
+def service(tmp_path_factory):
+    from cache.service import SolverService
+
+    # the session's cache (conftest points TRANSZONE_CACHE_DIR there too)
+    return SolverService(directory=tmp_path_factory.getbasetemp() / "cache")
+
+
+@pytest.fixture(scope="module")
+def draft(service):
+    return _draft_figures(service)
+
+
+def _png_pixels(path):
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def assert_not_blank(path):
+    px = _png_pixels(path)
+    colours = np.unique(px.reshape(-1, 3), axis=0)
+    assert len(colours) > 10, f"{path}: {len(colours)} colours"
+    assert px.astype(float).var() > 100.0, f"{path}: pixel variance too small"
+    # something dark (lines, text) on the light background
+    assert (px.sum(axis=2) < 200).mean() > 1e-3, f"{path}: no dark pixels"
+
+
+# ------------------------------------------------------------------ data
+
+
+def test_stored_values_cover_every_reproduced_figure():
+    from app.paper_figures import FIGURES, NOT_REPRODUCED
+
+    stored = json.loads(DATA.read_text())
+    assert sorted(int(k) for k in stored) == list(FIGURES)
+    assert 5 not in FIGURES and 5 in NOT_REPRODUCED
+
+
+@pytest.mark.parametrize("number", [2, 3, 4, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15])
+def test_figure_data_matches_stored_values(draft, number):
+    stored = json.loads(DATA.read_text())[str(number)]
+    got = _nan_to_none(json.loads(json.dumps(reference_values(draft[number]))))
+    diffs = _compare(got, stored)
+    assert not diffs, "\n".join(diffs[:10])
+
+
+def test_paper_behaviour_visible_at_draft_resolution(draft):
+    """Independent of the stored values: what the paper reports is there already
+    at draft resolution (Fig. 6 / 8: soft-to-stiff Q_max well above stiff-to-
+    soft, loss of contact only soft-to-stiff; Fig. 3: error decreases in f_max;
+    Fig. 10: Q_max falls with l_t soft-to-stiff)."""
+    f6, f8 = draft[6].facts, draft[8].facts
+    assert f6["soft-to-stiff"]["q_max_ratio"] > 2.0 * 1.0
+    assert f6["stiff-to-soft"]["q_max_ratio"] < 1.4
+    assert f8["soft-to-stiff"]["contact_loss_events"] >= 1
+    assert f8["stiff-to-soft"]["contact_loss_events"] == 0
+    err = draft[3].facts["error_A"]
+    assert err["2000"]["max_after_start_pct"] < err["1000"]["max_after_start_pct"]
+    curves = draft[10].facts["curves"]["soft-to-stiff"]
+    for curve in curves.values():
+        y = np.asarray(curve["y"], dtype=float)
+        assert np.all(np.diff(y) < 0)
+
+
+def test_figure_table_holds_every_curve(draft):
+    fig = draft[6]
+    table = fig.table()
+    n = sum(len(c.x) for p in fig.panels for c in p.curves)
+    assert len(table["x"]) == len(table["y"]) == len(table["panel"]) == n
+    # the contact force of panel (c) is the run's Q / Q0
+    sel = np.array(table["panel"]) == "c"
+    r_curve = next(c for c in fig.panels[2].curves)
+    assert np.array_equal(np.asarray(table["y"])[sel], r_curve.y)
+
+
+def test_figure_5_and_unknown_figures_are_refused(service):
+    from app.paper_figures import paper_figure
+
+    with pytest.raises(ValueError, match="Ang and Dai"):
+        paper_figure(5, "draft", service)
+    with pytest.raises(ValueError, match="reproduced"):
+        paper_figure(1, "draft", service)
+
+
+# ------------------------------------------------------------------ sweep figures
+
+
+def test_heatmap_source_is_filled_cell_by_cell_from_streamed_rows():
+    from app.sweep_figures import heatmap_figure, heatmap_patch, heatmap_source
+
+    axes = {"v_ratio": [0.5, 0.9], "lt": [0.1, 1.0, 5.0]}
+    src = heatmap_source(axes, "contact_loss_duration")
+    assert src.name == "src_sweep_heatmap"
+    assert list(src.data["status"]) == ["pending"] * 6
+    # cells tile the uneven axis: edges half-way between the values
+    assert np.allclose(src.data["width"][:3], [0.9, 2.45, 4.0])
+    assert np.allclose(src.data["xc"][:3], [0.1, 1.775, 5.0])
+    row = {"contact_loss_duration": 2.5e-4, "status": "ok", "message": ""}
+    src.patch(heatmap_patch(src, (1, 2), row))  # v 0.9, lt 5
+    assert src.data["value"][5] == pytest.approx(0.25)  # ms
+    assert src.data["status"][5] == "ok" and np.isnan(src.data["value"][0])
+    fig = heatmap_figure(src)
+    assert fig.name == "fig_sweep_heatmap"
+    assert fig.xaxis[0].axis_label == "transition length l_t [m]"
+    assert "[ms]" in fig.right[0].title
+
+
+def test_lines_and_maxima_follow_the_dataset(draft):
+    from app.sweep_figures import build_lines, lines_data, maxima_data
+
+    ds = draft[12].sweep
+    sel = ds.sel(direction="soft-to-stiff")
+    data = lines_data(
+        ds, "q_max_ratio", "v_ratio", "lt", {"direction": "soft-to-stiff"}
+    )
+    assert data["label"] == ["l_t = 0.1 m", "l_t = 6 m"]
+    assert np.array_equal(data["ys"][0], sel["q_max_ratio"].sel(lt=0.1).values)
+    peaks = maxima_data(data)
+    assert peaks["y"][0] == pytest.approx(float(sel["q_max_ratio"].sel(lt=0.1).max()))
+    fig = build_lines(
+        ds, "q_max_ratio", "v_ratio", "lt", {"direction": "stiff-to-soft"}
+    )
+    assert fig.name == "fig_sweep_lines"
+    with pytest.raises(ValueError, match="direction"):
+        lines_data(ds, "q_max_ratio", "v_ratio", "lt")
+
+
+# ------------------------------------------------------------------ PNG, CLI
+
+
+def test_missing_chromium_or_driver_is_one_line_naming_the_package(
+    tmp_path, monkeypatch, capsys
+):
+    from app import cli
+
+    for env, package in (
+        ("TRANSZONE_CHROMIUM", "`chromium`"),
+        ("TRANSZONE_CHROMEDRIVER", "`chromium-driver`"),
+    ):
+        monkeypatch.setenv(env, str(tmp_path / "missing"))
+        code = cli.main(["export", "--figure", "2", "--out", str(tmp_path / "o")])
+        err = capsys.readouterr().err
+        monkeypatch.delenv(env)
+        assert code == cli.EXIT_BROWSER
+        lines = [line for line in err.splitlines() if line.strip()]
+        assert len(lines) == 1 and package in lines[0], err
+        assert "Traceback" not in err
+        assert not (tmp_path / "o" / "fig02.png").exists()
+
+
+@needs_browser
+def test_png_pixel_size_scale_and_not_blank(draft, tmp_path):
+    from app.export import Exporter, png_size
+
+    with Exporter(scale=1) as ex:
+        size = ex.png(draft[6].layout(300, 200), tmp_path / "a.png")
+        single = ex.png(draft[2].layout(300, 200), tmp_path / "b.png")
+    assert size == (600, 400) == png_size(tmp_path / "a.png")  # 2 x 2 panels
+    assert single == (300, 200)
+    with Exporter(scale=2) as ex:
+        assert ex.png(draft[10].layout(300, 200), tmp_path / "c.png") == (1200, 400)
+    for name in ("a", "b", "c"):
+        assert_not_blank(tmp_path / f"{name}.png")
+
+
+@needs_browser
+def test_cli_exports_paper_figures_with_their_data(draft, service, tmp_path, capsys):
+    from app import cli
+    from cache.sweep import load_sweep
+
+    out = tmp_path / "figs"
+    args = ["export", "--figure", "2", "--figure", "14", "--resolution", "draft"]
+    args += ["--out", str(out), "--width", "320", "--height", "240"]
+    args += ["--cache-dir", str(service.directory)]
+    code = cli.main(args)
+    printed = capsys.readouterr()
+    assert code in (cli.EXIT_OK, cli.EXIT_NOT_OK), printed.err
+    for name in ("fig02.png", "fig02.csv", "fig02.json", "fig14.png", "fig14.nc"):
+        assert (out / name).is_file(), name
+    assert "fig14 png=640x240px" in printed.out
+    assert_not_blank(out / "fig14.png")
+    # the NetCDF and the CSV are the sweep behind the figure
+    ds = load_sweep(out / "fig14.nc")
+    want = draft[14].sweep
+    assert np.allclose(ds["q_max_ratio"].values, want["q_max_ratio"].values)
+    meta = json.loads((out / "fig14.json").read_text())
+    assert meta["resolution"] == "draft" and meta["facts"]["metric"] == "q_max_ratio"
+    if code == cli.EXIT_NOT_OK:
+        assert "did not finish 'ok'" in printed.err
+    assert cli.main(args[:1] + ["--figure", "5", "--out", str(out)]) == 2
+    assert "Ang and Dai" in capsys.readouterr().err
+
+
+@needs_browser
+def test_case_csv_equals_what_the_service_returns(service, tmp_path, capsys):
+    from app import cli
+    from cache.service import Case
+    from solver.params import Numerics, Track, Transition, Vehicle
+
+    flags = ["--p", "5", "--x-tc", "8", "--v-ratio", "0.8", "--dx", "0.1"]
+    flags += ["--f-max", "2000"]
+    out = tmp_path / "case"
+    code = cli.main(
+        ["export", "--case", *flags, "--out", str(out), "--width", "300"]
+        + ["--height", "200", "--scale", "1", "--cache-dir", str(service.directory)]
+    )
+    printed = capsys.readouterr()
+    assert code in (cli.EXIT_OK, cli.EXIT_NOT_OK), printed.err
+    case = Case(
+        Track(),
+        Transition(p=5.0, lt=0.1, x_tc=8.0),
+        Vehicle(v_ratio=0.8),
+        Numerics(dx=0.1, f_max=2000.0),
+    )
+    res = service.solve(case)
+    header = (out / "case.csv").read_text().splitlines()[0].split(",")
+    assert header == list(cli.CSV_COLUMNS)
+    data = np.loadtxt(out / "case.csv", delimiter=",", skiprows=1)
+    cols = res.columns()
+    for j, name in enumerate(header):
+        assert np.allclose(data[:, j], cols[name], rtol=1e-9, atol=0, equal_nan=True)
+    summary = json.loads((out / "case.json").read_text())
+    assert summary["q_max_ratio"] == pytest.approx(res.summary["q_max_ratio"])
+    spec = np.loadtxt(out / "case_spectrum.csv", delimiter=",", skiprows=1)
+    f, amp = res.power_spectrum()
+    assert np.allclose(spec[:, 0], f) and np.allclose(spec[:, 1], amp, rtol=1e-8)
+    for name in ("force", "displacement", "power", "spectrum", "stiffness", "field"):
+        png = out / f"case_{name}.png"
+        assert _png_pixels(png).shape == (200, 300, 3), name
+        assert_not_blank(png)
+
+
+@needs_browser
+def test_cli_exports_a_saved_sweep(draft, tmp_path, capsys):
+    from app import cli
+    from cache.sweep import sweep_table, sweep_to_file
+
+    ds = draft[10].sweep.sel(direction="soft-to-stiff")
+    path = tmp_path / "lt.nc"
+    sweep_to_file(ds, path)
+    out = tmp_path / "out"
+    code = cli.main(
+        ["export", "--sweep", str(path), "--metric", "q_max_ratio", "--out", str(out)]
+        + ["--width", "300", "--height", "220"]
+    )
+    printed = capsys.readouterr()
+    assert code in (cli.EXIT_OK, cli.EXIT_NOT_OK), printed.err
+    for kind in ("heatmap", "lines"):
+        png = out / f"lt_q_max_ratio_{kind}.png"
+        assert _png_pixels(png).shape == (220, 300, 3)
+        assert_not_blank(png)
+    import pandas as pd
+
+    table = pd.read_csv(out / "lt.csv")
+    want = sweep_table(ds)
+    assert np.allclose(table["q_max_ratio"], want["q_max_ratio"], equal_nan=True)
+    code = cli.main(
+        ["export", "--sweep", str(path), "--metric", "nope", "--out", str(out)]
+    )
+    assert code == cli.EXIT_INVALID and "nope" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ regenerate
+
+
+def regenerate(path: Path = DATA) -> None:
+    import tempfile
+
+    from cache.service import SolverService
+
+    with tempfile.TemporaryDirectory() as tmp:
+        figs = _draft_figures(SolverService(directory=tmp))
+    stored = {str(n): _nan_to_none(reference_values(f)) for n, f in figs.items()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(stored, indent=1, default=float) + "\n")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["--regenerate"]:
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+        regenerate()
+    else:
+        sys.exit("usage: python3 tests/test_export.py --regenerate")
