@@ -257,7 +257,7 @@ def export_paper_figure(
         executor=executor,
     )
     done = Written(fig.name, warnings=list(fig.warnings))
-    done.not_ok = sum(1 for r in fig.runs if r["status"] != "ok")
+    done.not_ok = sum(1 for r in fig.runs if r["checked"] and r["status"] != "ok")
     base = Path(out) / fig.name
     if exporter is not None:
         done.png_size = exporter.png(fig.layout(width, height), f"{base}.png")

@@ -213,6 +213,7 @@ class Panel:
     curves: list[Curve]
     x_range: tuple | None = None
     legend_location: str = "top_right"
+    y_axis_type: str = "linear"  # or 'log'
 
 
 @dataclass
@@ -295,6 +296,7 @@ def panel_figure(panel: Panel, width: int = 560, height: int = 320):
         height=height,
         x_axis_label=panel.x_label,
         y_axis_label=panel.y_label,
+        y_axis_type=panel.y_axis_type,
         tools="pan,wheel_zoom,box_zoom,reset,save",
         toolbar_location=None,
         **kw,
@@ -378,7 +380,16 @@ def _bench_params(track: Track) -> dict:
 
 
 def _run(fig: PaperFigure, label: str, res, expect_ok: bool = True) -> None:
-    fig.runs.append({"label": label, "status": res.status, "message": res.message})
+    """Record a run; `expect_ok` False for runs whose status does not concern the
+    figure (limit case A draws the constant load, not the oscillator)."""
+    fig.runs.append(
+        {
+            "label": label,
+            "status": res.status,
+            "message": res.message,
+            "checked": expect_ok,
+        }
+    )
     if expect_ok and res.status != "ok":
         fig.warnings.append(f"{label}: status {res.status!r}: {res.message}")
 
@@ -468,7 +479,7 @@ def fig03(resolution: str, service: SolverService, progress=None) -> PaperFigure
                 DASHES[i],
             )
         )
-        _run(fig, f"limit case A, f_max {f_max:g} Hz", r)
+        _run(fig, f"limit case A, f_max {f_max:g} Hz", r, expect_ok=False)
     fig.panels.append(
         Panel(
             "a",
@@ -476,7 +487,8 @@ def fig03(resolution: str, service: SolverService, progress=None) -> PaperFigure
             "x = v t [m]",
             "e^A [%]",
             curves,
-            legend_location="top_left",
+            legend_location="bottom_right",
+            y_axis_type="log",
         )
     )
     top = max(res_.f_max_list)
@@ -486,7 +498,7 @@ def fig03(resolution: str, service: SolverService, progress=None) -> PaperFigure
     for i, M in enumerate(LIMIT_MASSES):
         r = service.solve(limit_case(top, res_.dx, M=M), progress=progress)
         e = 100 * np.abs(wb - r.w) / np.abs(wb)
-        steady = (r.x > 3.0) & (r.x < 8.0)
+        steady = (r.x > 1.0) & (r.x < 6.0)  # before the eigenfield meets the jump
         err_b[f"{M:g}"] = {
             "max_pct": float(e.max()),
             "steady_soft_max_pct": float(e[steady].max()),
@@ -501,7 +513,8 @@ def fig03(resolution: str, service: SolverService, progress=None) -> PaperFigure
             "x = v t [m]",
             "e^B [%]",
             curves,
-            legend_location="top_left",
+            legend_location="bottom_right",
+            y_axis_type="log",
         )
     )
     fig.facts = {"error_A": err_a, "error_B": err_b}
@@ -514,7 +527,7 @@ def fig04(resolution: str, service: SolverService, progress=None) -> PaperFigure
     fig = PaperFigure(4, CAPTIONS[4], resolution, ncols=2)
     res_ = RESOLUTIONS[resolution]
     r = service.solve(limit_case(res_.f_max, res_.dx), progress=progress)
-    _run(fig, "limit case A", r)
+    _run(fig, "limit case A", r, expect_ok=False)
     x, t_used, W = r.field(list(FIELD_TIMES), load="constant")
     bench = _bench_params(Track())
     peak, errs = None, []
@@ -782,7 +795,9 @@ def sweep_figure(number, ds, resolution) -> PaperFigure:
     counts = status_counts(ds["status"].values.ravel().tolist())
     bad = counts["cells"] - counts["ok"]
     for st in ds["status"].values.ravel():
-        fig.runs.append({"label": "sweep cell", "status": str(st), "message": ""})
+        fig.runs.append(
+            {"label": "sweep cell", "status": str(st), "message": "", "checked": True}
+        )
     if bad:
         first = next(str(s) for s in ds["status"].values.ravel() if s != "ok")
         fig.warnings.append(
@@ -822,7 +837,8 @@ def paper_figure(
         raise ValueError(f"figure {number} is not reproduced: {NOT_REPRODUCED[number]}")
     if number not in FIGURES:
         raise ValueError(
-            f"figure {number}: the reproduced figures are {', '.join(map(str, FIGURES))}"
+            f"figure {number}: the reproduced figures are "
+            + ", ".join(map(str, FIGURES))
         )
     if resolution not in RESOLUTIONS:
         raise ValueError(f"resolution {resolution!r}: one of {', '.join(RESOLUTIONS)}")

@@ -34,7 +34,8 @@ Line plots in the style of the paper's Figs. 10-15 (``fig_sweep_lines``)::
 
 one line per value of `line` (legend e.g. "v = 0.50 c_ph,min", colour and dash
 cycling as in a black-and-white print), the metric against `x`, and optionally
-a square marker at the maximum of each curve (Figs. 12 and 13). Sources:
+a square marker at the maximum of each curve (Figs. 12 and 13); `build_lines`
+also marks the computed cells with dots. Sources:
 ``src_sweep_lines`` (one row per curve: ``xs``, ``ys`` lists, ``label``,
 ``color``, ``dash``) and ``src_sweep_maxima`` (``x``, ``y``, ``label``).
 `lines_data` / `maxima_data` give the columns alone (numpy only).
@@ -474,7 +475,10 @@ def build_lines(
     peaks = None
     if maxima:
         peaks = ColumnDataSource(maxima_data(data), name="src_sweep_maxima")
-    return lines_figure(lines, peaks, metric, x, **kw)
+    fig = lines_figure(lines, peaks, metric, x, **kw)
+    for xs, ys, color in zip(data["xs"], data["ys"], data["color"], strict=True):
+        fig.scatter(xs, ys, size=4, color=color)  # the computed cells
+    return fig
 
 
 __all__ = [
