@@ -773,7 +773,7 @@ def sweep_figure(number, ds, resolution) -> PaperFigure:
                 select={"direction": direction},
                 maxima=maxima,
                 title=f"({'ab'[i]}) {direction}",
-                legend_location="top_right",
+                legend_location="right",
             )
         )
     facts = {}

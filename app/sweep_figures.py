@@ -400,7 +400,8 @@ def lines_figure(
     legend_location="top_right",
     **kw,
 ) -> figure:
-    """`fig_sweep_lines`: the curves of `lines`, square markers at `maxima`."""
+    """`fig_sweep_lines`: the curves of `lines`, square markers at `maxima`;
+    legend_location 'right' puts the legend beside the plot area."""
     qx, qm = quantity(x), quantity(metric)
     kw.setdefault("title", f"{qm.label} versus {qx.label}")
     kw.setdefault("width", 640)
@@ -453,9 +454,12 @@ def lines_figure(
                 ],
             )
         )
-    fig.legend.location = legend_location
     fig.legend.label_text_font_size = "9pt"
     fig.legend.background_fill_alpha = 0.7
+    if legend_location == "right":  # outside the plot area, beside it
+        fig.add_layout(fig.legend[0], "right")
+    else:
+        fig.legend.location = legend_location
     return fig
 
 
