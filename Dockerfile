@@ -9,12 +9,18 @@ FROM docker.io/library/debian:bookworm-slim
 ENV DEBIAN_FRONTEND=noninteractive \
     LANG=C.UTF-8
 
+# libgomp1 gives numba its OpenMP threading layer: without it numba falls back to the
+# workqueue layer, which aborts the server when two sessions solve at once.
 # Chromium and its driver for the PNG export; fonts-liberation is only a recommendation
 # of chromium, but without it the figures' text may be missing. Nothing else that
-# chromium recommends is needed headless.
-RUN apt-get update \
+# chromium recommends is needed headless. No manuals, docs or translations (~100 MB).
+RUN printf 'path-exclude %s\n' '/usr/share/doc/*' '/usr/share/man/*' '/usr/share/info/*' \
+        '/usr/share/locale/*' >/etc/dpkg/dpkg.cfg.d/transzone-excludes \
+    && printf 'path-include %s\n' '/usr/share/doc/*/copyright' \
+        '/usr/share/locale/locale.alias' >>/etc/dpkg/dpkg.cfg.d/transzone-excludes \
+    && apt-get update \
     && apt-get install -y --no-install-recommends \
-        python3 python3-venv tini chromium chromium-driver fonts-liberation \
+        python3 python3-venv libgomp1 tini chromium chromium-driver fonts-liberation \
     && apt-get clean \
     && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /var/log/apt /var/log/dpkg.log
 
@@ -55,6 +61,7 @@ ENV TRANSZONE_CACHE_DIR=/data/cache \
     TRANSZONE_CACHE_SIZE_MB=2048 \
     TRANSZONE_CACHE_RESULTS_MB=512 \
     NUMBA_CACHE_DIR=/opt/numba-cache \
+    NUMBA_THREADING_LAYER=threadsafe \
     TRANSZONE_PORT=5006 \
     TRANSZONE_ALLOW_WEBSOCKET_ORIGIN= \
     TRANSZONE_NUM_PROCS=1 \

@@ -29,15 +29,23 @@ STAGE=setup
 STAGE_START=0
 T_START=$(date +%s.%N)
 TIMINGS=()
+PASSED=0
 WORK=""
 CTR=""
 MNT=""
 SERVER_PID=""
+MARKER="TRANSZONE_CHECK_RUN=$$-$(date +%s%N)"
 
 log() { echo "container-check: $*"; }
 fail() {
   echo "container-check: FAILED in stage '$STAGE': $*" >&2
+  FAILED=1
   exit 1
+}
+FAILED=0
+passed() {
+  PASSED=$((PASSED + 1))
+  log "passed: $*"
 }
 elapsed() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 stage() {
@@ -52,34 +60,41 @@ stage_done() {
   log "-- $STAGE: $t s${1:+ ($1)}"
 }
 
-# Processes running inside the working container: their root is its mount point.
+# Processes started by this check in the container, found by a marker in their
+# environment (they are in another mount namespace, and tini moves the server into a
+# process group of its own, so neither their root nor our process group finds them).
 container_pids() {
-  [ -n "$MNT" ] || return 0
-  local p root
+  local p
   for p in /proc/[0-9]*; do
-    root=$(readlink "$p/root" 2>/dev/null) || continue
-    if [ "$root" = "$MNT" ]; then echo "${p#/proc/}"; fi
+    if { tr '\0' '\n' <"$p/environ"; } 2>/dev/null | grep -qx "$MARKER"; then
+      echo "${p#/proc/}"
+    fi
   done
 }
 
 stop_server() {
-  local left
-  if [ -n "$SERVER_PID" ]; then
-    kill -TERM -- "-$SERVER_PID" 2>/dev/null || true
+  local pids
+  # TERM to tini and the server (as a container stop does), KILL after 10 s
+  pids=$(container_pids)
+  if [ -n "$pids" ]; then
+    # shellcheck disable=SC2086  # a list of pids
+    kill -TERM $pids 2>/dev/null || true
     for _ in $(seq 50); do
-      kill -0 -- "-$SERVER_PID" 2>/dev/null || break
+      [ -n "$(container_pids)" ] || break
       sleep 0.2
     done
-    kill -KILL -- "-$SERVER_PID" 2>/dev/null || true
+    pids=$(container_pids)
+    if [ -n "$pids" ]; then
+      echo "container-check: still running after TERM, killed: $pids" >&2
+      # shellcheck disable=SC2086
+      kill -KILL $pids 2>/dev/null || true
+      sleep 0.5
+    fi
+  fi
+  if [ -n "$SERVER_PID" ]; then # buildah run itself
+    kill -TERM -- "-$SERVER_PID" 2>/dev/null || true
     wait "$SERVER_PID" 2>/dev/null || true
     SERVER_PID=""
-  fi
-  # anything of the container that left the process group (forked server processes)
-  left=$(container_pids)
-  if [ -n "$left" ]; then
-    # shellcheck disable=SC2086  # a list of pids
-    kill -KILL $left 2>/dev/null || true
-    sleep 0.5
   fi
 }
 
@@ -99,13 +114,20 @@ cleanup() {
       rc=1
     }
   fi
-  if [ -n "$WORK" ]; then rm -rf "$WORK"; fi
+  if [ -n "$WORK" ]; then # keep the logs of the last run
+    rm -rf "$CACHE/last-run" && mkdir -p "$CACHE/last-run" &&
+      cp "$WORK"/*.log "$WORK"/out/*.png "$CACHE/last-run/" 2>/dev/null &&
+      log "logs (and PNGs) of this run: $CACHE/last-run/"
+    rm -rf "$WORK"
+  fi
   if ((${#TIMINGS[@]})); then
     echo "container-check: timings"
     printf '%s\n' "${TIMINGS[@]}"
   fi
   printf '  %-34s %8s s\n' "whole script" "$(elapsed "$T_START")"
-  if [ "$rc" -eq 0 ]; then log "OK"; else log "FAILED (exit $rc)"; fi
+  if [ "$rc" -ne 0 ] && [ "$FAILED" -eq 0 ]; then FAILED=1; fi
+  # the closing line CI reads: the checks of this script, like a test runner's
+  echo "container-check: $PASSED passed, $FAILED failed"
   exit "$rc"
 }
 trap cleanup EXIT
@@ -170,7 +192,7 @@ EOF
   fi
   podman import \
     --change 'ENV PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin' \
-    --change 'CMD ["bash"]' - "$BASE" <"$TARBALL" >/dev/null ||
+    --change 'CMD ["bash"]' - "$BASE" <"$TARBALL" >"$CACHE/import.log" 2>&1 ||
     fail "podman import of $TARBALL failed"
   stage_done "$(du -m "$TARBALL" | cut -f1) MiB tarball"
 fi
@@ -184,12 +206,13 @@ if [ -r "$ca" ]; then
   build_args+=(-v "$ca:/run/build-ca.crt:ro" --build-arg PIP_CA_BUNDLE=/run/build-ca.crt)
 fi
 WORK=$(mktemp -d /tmp/transzone-check.XXXXXX)
-buildah bud --isolation chroot --pull=never --layers --format docker \
+buildah bud --isolation chroot --pull=never --layers --force-rm --format docker \
   "${build_args[@]}" -t "$IMAGE" . >"$WORK/build.log" 2>&1 || {
   tail -n 40 "$WORK/build.log" >&2
   fail "buildah bud failed (the end of its log is above)"
 }
 size=$(podman image inspect --format '{{.Size}}' "$IMAGE")
+passed "the image builds from the Dockerfile"
 stage_done "image $((size / 1048576)) MiB"
 
 # ---------------------------------------------------------------- 3. serve
@@ -221,7 +244,9 @@ uid=$(awk -F: -v u="${user%%:*}" '$1 == u { print $3 }' "$MNT/etc/passwd")
 mkdir -p "$WORK/cache" "$WORK/out"
 chown "$uid" "$WORK/cache" "$WORK/out"
 PORT=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-run=(buildah run --isolation chroot --env "TRANSZONE_PORT=$PORT" --env TINI_SUBREAPER=1)
+# (TINI_SUBREAPER: tini is not PID 1 here, no PID namespace; it still reaps orphans)
+run=(buildah run --isolation chroot --env "$MARKER" --env "TRANSZONE_PORT=$PORT"
+  --env TINI_SUBREAPER=1)
 # The image's command as it is, but on loopback only: the container shares this
 # machine's network here, and 0.0.0.0 would listen on all of its interfaces.
 log "serving on 127.0.0.1:$PORT: ${entrypoint[*]} ${cmd[*]} --address 127.0.0.1"
@@ -242,6 +267,7 @@ while :; do
   fi
   sleep 0.5
 done
+passed "the image's command serves, /liveness answers"
 stage_done "port $PORT"
 
 stage "liveness and page"
@@ -256,19 +282,26 @@ grep -qi 'panel' "$WORK/page.html" || fail "the page has no Panel in it"
 grep -q 'transzone' "$WORK/page.html" || fail "the page is not the transzone dashboard"
 log "GET /: $status in $secs s, $(wc -c <"$WORK/page.html") bytes, Bokeh and Panel markers found"
 page_secs=$secs
+passed "the page answers with the dashboard"
 "${run[@]}" "$CTR" -- "${healthcheck[@]}" >"$WORK/healthcheck.log" 2>&1 || {
   cat "$WORK/healthcheck.log" >&2
   fail "the image's HEALTHCHECK command failed"
 }
+passed "the image's HEALTHCHECK command"
 stage_done "liveness ${live_secs} s, page ${page_secs} s, HEALTHCHECK passed"
 
 # ---------------------------------------------------------------- 4. export
 stage "export in the image"
+# exit 3: written, but a case of the figure finished with a non-ok status (its
+# message is in the log); the figure is there all the same
+rc=0
 "${run[@]}" -v "$WORK/out:/out" "$CTR" -- "${entrypoint[@]}" \
-  transzone export --figure 6 --resolution draft --out /out >"$WORK/export.log" 2>&1 || {
-  tail -n 30 "$WORK/export.log" >&2
-  fail "transzone export failed in the image (the end of its log is above)"
-}
+  transzone export --figure 6 --resolution draft --out /out >"$WORK/export.log" 2>&1 ||
+  rc=$?
+cat "$WORK/export.log"
+if [ "$rc" -ne 0 ] && [ "$rc" -ne 3 ]; then
+  fail "transzone export failed in the image (exit $rc; its log is above)"
+fi
 pngs=0
 while IFS= read -r -d '' png; do
   [ -s "$png" ] || fail "$(basename "$png") is empty"
@@ -281,6 +314,7 @@ done < <(find "$WORK/out" -type f -name '*.png' -print0)
   tail -n 30 "$WORK/export.log" >&2
   fail "transzone export wrote no PNG into the mounted folder"
 }
+passed "transzone export writes a PNG into a mounted folder"
 stage_done "$pngs PNG"
 
 # ---------------------------------------------------------------- 5. stop
@@ -289,4 +323,5 @@ stop_server
 [ -z "$(container_pids)" ] || fail "processes of the container still running"
 read -r status _ < <(http_get "http://127.0.0.1:$PORT/liveness" "$WORK/liveness")
 [ "$status" = 0 ] || fail "something still answers on port $PORT after the stop"
+passed "the server stops, nothing of it left running"
 stage_done
