@@ -470,10 +470,12 @@ def export_sweep(
                 for c in _combos(ds, (x, y))
             ]
         for kind, panels in figs.items():
+            t1 = time.perf_counter()
             target = f"{stem}_{m}_{kind}.png"
             grid = gridplot(panels, ncols=min(2, len(panels)), toolbar_location=None)
             item = Written(Path(target).stem, files=[target])
             item.png_size = exporter.png(grid, target, width, height)
+            item.elapsed_s = time.perf_counter() - t1
             results.append(item)
     done.elapsed_s = time.perf_counter() - t0
     return results

@@ -57,6 +57,7 @@ from bokeh.models import (
     ColumnDataSource,
     HoverTool,
     LinearColorMapper,
+    Range1d,
 )
 from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
@@ -301,6 +302,12 @@ def heatmap_figure(source: ColumnDataSource, palette=Viridis256, **kw) -> figure
     kw.setdefault("title", f"{qm.label} over {qx.label} and {qy.label}")
     kw.setdefault("width", 640)
     kw.setdefault("height", 480)
+    d = source.data
+    if len(d["xc"]):  # the cells' extent (known before any value arrives)
+        for axis, c, size in (("x_range", "xc", "width"), ("y_range", "yc", "height")):
+            lo = np.asarray(d[c]) - np.asarray(d[size]) / 2
+            hi = np.asarray(d[c]) + np.asarray(d[size]) / 2
+            kw.setdefault(axis, Range1d(float(lo.min()), float(hi.max())))
     fig = figure(
         name="fig_sweep_heatmap",
         tools=TOOLS,
@@ -341,7 +348,6 @@ def heatmap_figure(source: ColumnDataSource, palette=Viridis256, **kw) -> figure
         )
     )
     fig.grid.visible = False
-    fig.x_range.range_padding = fig.y_range.range_padding = 0.0
     return fig
 
 
