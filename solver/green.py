@@ -27,7 +27,7 @@ from threadpoolctl import threadpool_limits
 
 from .dispersion import wavenumber
 from .inversion import FrequencyGrid, chunks
-from .kernels import band_inverse_imag, gather_path
+from .kernels import band_inverse_imag, gather_path, parallel_section
 from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched factorisation: bounds the band buffers to ~100-200 MB.
@@ -151,7 +151,8 @@ def _band_chunks(
             buffers[s.size] = np.zeros((W + 3, nb, s.size))
         ImE = buffers[s.size]
         t0 = time.perf_counter()
-        band_inverse_imag(lu.l1, lu.l2, lu.u0, W, ImE)
+        with parallel_section:
+            band_inverse_imag(lu.l1, lu.l2, lu.u0, W, ImE)
         t1 = time.perf_counter()
         Kg, Kt = sine_kernels(grid, lags, sl)
         Kplan = np.concatenate([Kg.T, Kt.T])[order]  # (2 R, F)

@@ -19,8 +19,40 @@ if "NUMBA_CACHE_DIR" not in os.environ:  # the install dir may be read-only
         f"transzone-numba-{os.getuid() if hasattr(os, 'getuid') else 0}",
     )
 
+import contextlib  # noqa: E402
+import importlib  # noqa: E402
+import threading  # noqa: E402
+
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
+
+
+def _threadsafe_layer() -> bool:
+    """Whether numba can run parallel kernels from several threads at once.
+
+    Its 'tbb' and 'omp' threading layers can; the 'workqueue' fallback (used when
+    neither libtbb nor libgomp loads, e.g. on a slim image) aborts the whole
+    process when two threads launch parallel kernels concurrently: the dashboard's
+    sessions and threaded Dask workers do exactly that.
+    """
+    layer = numba.config.THREADING_LAYER
+    if layer == "workqueue":
+        return False
+    if layer in ("tbb", "omp", "threadsafe", "safe"):
+        return True
+    for mod in ("numba.np.ufunc.tbbpool", "numba.np.ufunc.omppool"):
+        try:
+            importlib.import_module(mod)
+            return True
+        except (ImportError, OSError):
+            continue
+    return False
+
+
+THREADSAFE = _threadsafe_layer()
+# Serialises the parallel kernels (band_inverse_imag, band_factor, band_solve) when
+# the threading layer is not thread-safe; free otherwise.
+parallel_section = (contextlib.nullcontext if THREADSAFE else threading.Lock)()
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)

@@ -116,7 +116,7 @@ class SymmetricBandLU:
     """
 
     def __init__(self, d2, d1, d0):
-        from .kernels import band_factor
+        from .kernels import band_factor, parallel_section
 
         n, F = d0.shape
         u0 = np.empty((n, F), dtype=complex)
@@ -124,25 +124,27 @@ class SymmetricBandLU:
         l2 = np.zeros((n + 2, F), dtype=complex)  # l2[i] = L[i, i-2]
         u1 = np.zeros((n + 1, F), dtype=complex)  # U[i, i+1]
         d2, d1, d0 = (np.ascontiguousarray(a, dtype=complex) for a in (d2, d1, d0))
-        band_factor(d2, d1, d0, l1, l2, u0, u1)
+        with parallel_section:
+            band_factor(d2, d1, d0, l1, l2, u0, u1)
         self.n, self.F = n, F
         self.u0, self.u1, self.u2, self.l1, self.l2 = u0, u1, d2, l1, l2
         self.pivot_ratio = float(np.min(np.abs(u0) / np.abs(d0)))
 
     def solve(self, b):
         """Solve A x = b for b of shape (N+1, F) (one right-hand side per frequency)."""
-        from .kernels import band_solve
+        from .kernels import band_solve, parallel_section
 
         x = np.empty((self.n, self.F), dtype=complex)
-        band_solve(
-            self.l1,
-            self.l2,
-            self.u0,
-            self.u1,
-            self.u2,
-            np.ascontiguousarray(b, dtype=complex),
-            x,
-        )
+        with parallel_section:
+            band_solve(
+                self.l1,
+                self.l2,
+                self.u0,
+                self.u1,
+                self.u2,
+                np.ascontiguousarray(b, dtype=complex),
+                x,
+            )
         return x
 
     def inverse_band(self, width, out=None):

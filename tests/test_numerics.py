@@ -173,3 +173,55 @@ def test_march_in_blocks_equals_one_march():
     for name in ("Q", "w", "u", "u_dot"):
         assert np.array_equal(getattr(r, name), getattr(whole, name))
     assert r.newton_iterations == whole.newton_iterations
+
+
+CONCURRENT_SOLVES = """
+import threading
+from solver.params import Numerics, Transition
+from solver.simulate import simulate
+import solver.kernels as kernels
+num = Numerics(dx=0.2, f_max=800.0, length=14.0)
+out = {}
+def run(i):
+    for _ in range(3):
+        res = simulate(None, Transition(x_tc=6.0, p=3.0 + i), None, num)
+        out[i] = res.summary["q_max_ratio"]
+threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
+[t.start() for t in threads]
+[t.join() for t in threads]
+print(kernels.THREADSAFE, out[0], out[1])
+"""
+
+
+@pytest.mark.parametrize("layer", ["workqueue", "default"])
+def test_concurrent_solves_on_any_threading_layer(layer):
+    """Two threads solving at once (dashboard sessions) on numba's non-thread-safe
+    'workqueue' layer: the parallel kernels are serialised instead of aborting
+    the process; the results equal a single-threaded solve."""
+    import os
+    import subprocess
+    import sys
+
+    from solver.params import Numerics, Transition
+    from solver.simulate import simulate
+
+    env = dict(os.environ)
+    env.pop("NUMBA_THREADING_LAYER", None)
+    if layer == "workqueue":
+        env["NUMBA_THREADING_LAYER"] = "workqueue"
+    proc = subprocess.run(
+        [sys.executable, "-c", CONCURRENT_SOLVES],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    safe, q0, q1 = proc.stdout.split()
+    import solver.kernels as kernels
+
+    assert safe == str(layer == "default" and kernels.THREADSAFE)
+    num = Numerics(dx=0.2, f_max=800.0, length=14.0)
+    for p, q in ((3.0, q0), (4.0, q1)):
+        ref = simulate(None, Transition(x_tc=6.0, p=p), None, num)
+        assert float(q) == pytest.approx(ref.summary["q_max_ratio"], rel=1e-12)
