@@ -62,6 +62,7 @@ TITLE = "transzone: a wheel crossing a track-stiffness transition"
 SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
 FRAME_CHUNK = 10  # snapshots per field solve: a newer request stops it in between
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
+LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
 RESOLUTION_NOTE = (
     "Dashboard resolution dx = 0.1 m, f_max = 2 kHz by default (the paper's is "
     "0.05 m, 8 kHz: set them in the advanced card; a cold solve then takes seconds). "
@@ -500,13 +501,22 @@ class Dashboard(pn.viewable.Viewer):
         return self._doc is not None and self._doc.session_context is not None
 
     def _on_loaded(self) -> None:
-        """The page has loaded: show a result that arrived before (on the session's
-        thread: with --num-threads this runs on Panel's thread pool)."""
+        """The page has loaded (with --num-threads on Panel's thread pool)."""
+        # Panel drops the model changes made while it processes the load (it
+        # marks the session connected only afterwards), yet later changes that
+        # refer to models added then reach the browser without their definitions
+        # ("reference ... isn't known"): results shown a moment later.
+        self._doc.add_next_tick_callback(
+            lambda: self._doc.add_timeout_callback(self._loaded_now, LOAD_DELAY_MS)
+        )
+
+    def _loaded_now(self) -> None:
+        """Session thread: show what arrived before the page had loaded."""
         with self._loaded_lock:
             self._loaded = True
             pending, self._pending = self._pending, []
         for fn in pending:
-            self._schedule(fn)
+            fn()
 
     def _when_loaded(self, fn) -> None:
         """Session thread: run fn now if the page has loaded, else on load."""

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.figures import FIGURES
+from app.figures import FIGURES, frame_times
 from cache.service import Case, SolverService
 from solver.params import Numerics, Track, Transition, Vehicle
 
@@ -56,6 +56,11 @@ READY = """() => {
   const src = doc && doc.get_model_by_name('src_history');
   return Boolean(src && src.data.Q && src.data.Q.length > 0);
 }"""
+FIGURES_SHOWN = """names => names.every(n => {
+  const doc = Bokeh.documents[0];
+  const fig = doc.get_model_by_name(n);
+  return fig !== null && Bokeh.index.find_one(fig) !== null;
+})"""
 HISTORY = """() => {
   const doc = window.Bokeh && Bokeh.documents[0];
   const src = doc && doc.get_model_by_name('src_history');
@@ -148,6 +153,7 @@ class Session:
         self.context = browser.new_context(viewport={"width": 1500, "height": 1000})
         self.page = self.context.new_page()
         self.errors = []
+        self.warnings = []
         self.console = []  # every message, shown when a test fails
         self.page.on("console", self._on_console)
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
@@ -159,6 +165,8 @@ class Session:
         self.console.append(f"{message.type}: {message.text}")
         if message.type == "error":
             self.errors.append(message.text)
+        elif message.type == "warning":
+            self.warnings.append(message.text)
 
     def history(self) -> dict:
         return self.page.evaluate(HISTORY)
@@ -193,6 +201,11 @@ class Session:
         n = len(data.get("Q", []))
         self.fail(f"the plotted Q ({n} values) never matched the expected solve")
 
+    def assert_clean(self, warnings=False):
+        """No console errors (and no warnings if asked), else fail with them."""
+        if self.errors or (warnings and self.warnings):
+            self.fail(f"console errors {self.errors}, warnings {self.warnings}")
+
     def query(self) -> str:
         return self.page.evaluate("() => window.location.search")
 
@@ -209,15 +222,14 @@ def test_page_loads_without_console_errors(server, browser):
         page = s.page
         for text in ("Paper cases", "Derived quantities", "Key figures"):
             assert page.get_by_text(text).first.is_visible(), text
-        figures = page.evaluate(
-            "names => names.map(n => Bokeh.documents[0].get_model_by_name(n) !== null)",
-            list(FIGURES),
-        )
-        assert all(figures)
+        # every figure is drawn once it has data (the track's with the result)
+        page.wait_for_function(FIGURES_SHOWN, arg=list(FIGURES), timeout=TIMEOUT * 1e3)
         assert page.locator("canvas").count() >= len(FIGURES)
         assert page.get_by_text("415.2 / 620.9 m/s").is_visible()  # c_ph,min
         assert page.get_by_text("2.665").first.is_visible()  # Q_max / Q0 of Fig. 6
-        assert s.errors == []
+        s.assert_clean()
+        # no empty figure is drawn: BokehJS would warn about its ranges
+        assert s.warnings == []
     finally:
         s.close()
 
@@ -239,7 +251,7 @@ def test_slider_and_typed_value_change_the_contact_force(server, browser):
         new = s.wait_for(service.solve(case(p=5.1, M=500.0)))
         assert new["Q"] != data["Q"]
         assert "M=500" in s.query()
-        assert s.errors == []
+        s.assert_clean()
     finally:
         s.close()
 
@@ -259,7 +271,7 @@ def test_preset_loads(server, browser):
         if expected.status != "ok":  # the banner names the status
             banner = s.page.get_by_text(f"Status '{expected.status}'")
             banner.wait_for(timeout=TIMEOUT * 1e3)
-        assert s.errors == []
+        s.assert_clean()
     finally:
         s.close()
 
@@ -277,7 +289,237 @@ def test_concurrent_sessions_each_see_their_own_results(server, browser):
             assert f"p={p}" in s.query()
         assert len(peaks) == len(cases)  # five different results
         for s in sessions.values():
-            assert s.errors == []
+            s.assert_clean()
     finally:
         for s in sessions.values():
             s.close()
+
+
+RECORD = """() => {
+  // every change of the plotted histories, in order: replaced or streamed
+  const src = Bokeh.documents[0].get_model_by_name('src_history');
+  window.__hist = [];
+  const note = how => window.__hist.push(
+    {how, n: src.data.t.length, Q: Array.from(src.data.Q), ms: performance.now()});
+  src.properties.data.change.connect(() => note('data'));
+  src.streaming.connect(() => note('stream'));
+  window.__t0 = performance.now();
+}"""
+
+
+def test_streamed_histories_arrive_before_the_result(server, browser):
+    """A new wheel mass on a known track runs the march only: its histories are
+    streamed, and what was streamed is what the result then shows."""
+    service = SolverService()
+    s = Session(browser, f"{server}/?{SMALL}")
+    try:
+        s.wait_ready()
+        s.wait_for(service.solve(case()))
+        s.page.evaluate(RECORD)
+        box = s.page.locator(".tz-M input")
+        box.fill("640")
+        box.press("Enter")
+        expected = service.solve(case(M=640.0))
+        s.wait_for(expected)
+        s.page.wait_for_timeout(300)  # the animation's updates come after
+        records = s.page.evaluate("() => window.__hist")
+        assert len(records) >= 2, records  # streamed push(es), then the result
+        tol = 1e-6 * Q0
+        for r in records:  # every push is a prefix of the solver's Q
+            n = r["n"]
+            assert 0 < n <= len(expected.Q)
+            np.testing.assert_allclose(r["Q"], expected.Q[:n], rtol=0, atol=tol)
+        assert records[-1]["n"] == len(expected.Q)
+        assert "cache hit" not in s.page.locator(".tz-stage").inner_text()
+        s.assert_clean()
+    finally:
+        s.close()
+
+
+FRAME = """() => {
+  const doc = Bokeh.documents[0];
+  const field = doc.get_model_by_name('src_frame');
+  const wheel = doc.get_model_by_name('src_frame_wheel');
+  const fig = doc.get_model_by_name('fig_deflection');
+  return {w: Array.from(field.data.w_mm || []), x: Array.from(wheel.data.x || []),
+          title: fig.title.text};
+}"""
+FRAMES_READY = """() => {
+  const src = Bokeh.documents[0].get_model_by_name('src_frames');
+  return Boolean(src && src.data.w0 && src.data.w0.length > 0);
+}"""
+ABSCISSA = """() => {
+  const fig = Bokeh.documents[0].get_model_by_name('fig_force');
+  const line = fig.renderers.find(r => r.glyph.y && r.glyph.y.field === 'Q_ratio');
+  return {x: line.glyph.x.field, label: fig.below[0].axis_label,
+          end: fig.x_range.end};
+}"""
+
+
+def test_animation_scrubber_and_time_axis(server, browser):
+    """The player's scrubber shows the solver's snapshot w(x, t) with the wheel
+    at x = v t; play moves it; the history plots switch to time and back."""
+    service = SolverService()
+    s = Session(browser, f"{server}/?{SMALL}")
+    try:
+        s.wait_ready()
+        page = s.page
+        page.wait_for_function(FRAMES_READY, timeout=TIMEOUT * 1e3)
+        res = service.solve(case())
+        times = frame_times(res)
+        _, t_used, w = res.field(times)
+        w_mm = 1e3 * w
+        tol = 1e-6 * np.abs(w_mm).max()  # the same field solve on both sides
+        v = res.summary["v"]
+
+        def frame(k):
+            """Wait until frame k is shown; its data."""
+            deadline = time.monotonic() + TIMEOUT
+            while time.monotonic() < deadline:
+                got = page.evaluate(FRAME)
+                if len(got["w"]) == w.shape[1] and np.allclose(
+                    got["w"], w_mm[k], rtol=0, atol=tol
+                ):
+                    return got
+                time.sleep(0.1)
+            s.fail(f"frame {k} of the solver's snapshots was never shown")
+
+        start = int(np.argmin(np.abs(v * t_used - 8.0)))  # at the transition
+        frame(start)
+        slider = page.locator(".tz-player input[type=range]")
+        slider.focus()
+        for _ in range(3):
+            slider.press("ArrowRight")
+        got = frame(start + 3)
+        assert got["x"] == [pytest.approx(v * t_used[start + 3], rel=1e-12)]
+        assert f"{1e3 * t_used[start + 3]:.2f} ms" in got["title"]
+        slider.press("Home")
+        frame(0)
+        page.locator(".tz-player button.play").click()
+        page.wait_for_function(
+            "() => Bokeh.documents[0].get_model_by_name('src_frame_wheel')"
+            ".data.x[0] > 1.0",
+            timeout=TIMEOUT * 1e3,
+        )
+        page.locator(".tz-player button.pause").click()
+        page.wait_for_timeout(500)
+        paused = page.evaluate(FRAME)
+        page.wait_for_timeout(600)  # 4 frame intervals: nothing moves
+        assert page.evaluate(FRAME)["x"] == paused["x"]
+        k = int(np.argmin(np.abs(v * t_used - paused["x"][0])))
+        np.testing.assert_allclose(paused["w"], w_mm[k], rtol=0, atol=tol)
+
+        assert page.evaluate(ABSCISSA)["x"] == "x"
+        page.locator(".tz-abscissa").get_by_text("time t [s]").click()
+        page.wait_for_function(
+            "() => Bokeh.documents[0].get_model_by_name('fig_force')"
+            ".below[0].axis_label.startsWith('time')",
+            timeout=TIMEOUT * 1e3,
+        )
+        page.wait_for_timeout(300)
+        axis = page.evaluate(ABSCISSA)
+        assert axis["x"] == "t" and axis["label"] == "time t = x / v [s]"
+        assert axis["end"] == pytest.approx(res.t[-1], rel=0.1)  # seconds now
+        page.locator(".tz-abscissa").get_by_text("position x [m]").click()
+        page.wait_for_function(
+            "() => Bokeh.documents[0].get_model_by_name('fig_force')"
+            ".below[0].axis_label.startsWith('wheel position')",
+            timeout=TIMEOUT * 1e3,
+        )
+        s.assert_clean(warnings=True)
+    finally:
+        s.close()
+
+
+HEATMAP = """() => {
+  const src = Bokeh.documents[0].get_model_by_name('src_sweep_heatmap');
+  if (!src) return null;
+  return {x: Array.from(src.data.x), y: Array.from(src.data.y),
+          value: Array.from(src.data.value), status: Array.from(src.data.status),
+          patches: window.__patches || 0};
+}"""
+COUNT_PATCHES = """() => {
+  const src = Bokeh.documents[0].get_model_by_name('src_sweep_heatmap');
+  window.__patches = 0;
+  src.patching.connect(() => { window.__patches += 1; });
+}"""
+CELL_XY = """([x, y]) => {
+  // the page coordinates of the heatmap's point (x, y)
+  const fig = Bokeh.documents[0].get_model_by_name('fig_sweep_heatmap');
+  const view = Bokeh.index.find_one(fig);
+  const box = view.canvas_view.el.getBoundingClientRect();
+  return [box.left + view.frame.x_scale.compute(x),
+          box.top + view.frame.y_scale.compute(y)];
+}"""
+
+
+def test_small_sweep_fills_its_heatmap_and_a_click_loads_the_case(server, browser):
+    service = SolverService()
+    s = Session(browser, f"{server}/?{SMALL}")
+    try:
+        s.wait_ready()
+        page = s.page
+        page.locator(".bk-tab", has_text="Sweeps").click()
+
+        def enter(cls, value):
+            box = page.locator(f".{cls} input")
+            box.fill(value)
+            box.press("Enter")
+
+        def value_of(cls, expected):
+            """Wait until the input shows `expected` (set by the server)."""
+            box = page.locator(f".{cls} input")
+            deadline = time.monotonic() + TIMEOUT
+            while box.input_value() != expected:
+                if time.monotonic() > deadline:
+                    s.fail(f"{cls} shows {box.input_value()!r}, not {expected!r}")
+                time.sleep(0.1)
+
+        # a new axis brings its own range (from the server)
+        page.locator(".tz-sweep-x-axis select").select_option(label="wheel mass M [kg]")
+        value_of("tz-sweep-x-start", "300")
+        page.locator(".tz-sweep-y-axis select").select_option(
+            label="stiffness ratio p [-]"
+        )
+        value_of("tz-sweep-y-start", "2")
+        for cls, value in (
+            ("tz-sweep-x-start", "500"),
+            ("tz-sweep-x-end", "1000"),
+            ("tz-sweep-x-n", "2"),
+            ("tz-sweep-y-start", "3"),
+            ("tz-sweep-y-end", "5"),
+            ("tz-sweep-y-n", "2"),
+        ):
+            enter(cls, value)
+            value_of(cls, value)
+        page.get_by_role("button", name="Run the sweep").click()
+        page.wait_for_function(
+            "() => Bokeh.documents[0].get_model_by_name('src_sweep_heatmap') !== null",
+            timeout=TIMEOUT * 1e3,
+        )
+        page.evaluate(COUNT_PATCHES)
+        deadline = time.monotonic() + TIMEOUT
+        while True:
+            heat = page.evaluate(HEATMAP)
+            if heat and "pending" not in heat["status"]:
+                break
+            if time.monotonic() > deadline:
+                s.fail(f"the heatmap never filled: {heat}")
+            time.sleep(0.2)
+        assert heat["patches"] >= 1  # filled by patches, not replaced
+        cells = list(zip(heat["y"], heat["x"], strict=True))
+        assert cells == [(3.0, 500.0), (3.0, 1000.0), (5.0, 500.0), (5.0, 1000.0)]
+        for k, (p, M) in enumerate(cells):
+            expected = service.solve(case(p=p, M=M)).summary["q_max_ratio"]
+            assert heat["value"][k] == pytest.approx(expected, rel=1e-9)
+        assert page.get_by_text("done: 4 / 4 cells").is_visible()
+        # a click on the cell p = 3, M = 1000 loads it into the time histories
+        px, py = page.evaluate(CELL_XY, [1000.0, 3.0])
+        page.mouse.click(px, py)
+        s.wait_for(service.solve(case(p=3.0, M=1000.0)))
+        query = s.query()  # the URL follows
+        assert "p=3.0" in query and "M=1000.0" in query
+        assert page.get_by_text("Contact force").first.is_visible()
+        s.assert_clean()
+    finally:
+        s.close()
