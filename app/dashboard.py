@@ -265,6 +265,7 @@ class Dashboard(pn.viewable.Viewer):
     def _build(self) -> None:
         c = self.controls
         self._sliders = {}
+        self._slider_watchers = {}
         for name, (label, start, end, step, fmt) in SLIDERS.items():
             w = pn.widgets.EditableFloatSlider(
                 label=label,
@@ -279,8 +280,9 @@ class Dashboard(pn.viewable.Viewer):
                 css_classes=[f"tz-{name}"],
             )
             # solve on release (or Enter in the box), not on every drag step
-            w.param.watch(partial(self._from_slider, name), "value_throttled")
+            watcher = w.param.watch(partial(self._from_slider, name), "value_throttled")
             self._sliders[name] = w
+            self._slider_watchers[name] = watcher
         self._direction = pn.widgets.RadioButtonGroup.from_param(
             c.param.direction, label="direction", sizing_mode="stretch_width"
         )
@@ -527,8 +529,15 @@ class Dashboard(pn.viewable.Viewer):
         fn()
 
     def _on_destroyed(self, session_context) -> None:
+        """The session is gone: stop its work and let go of its results."""
         self._generation += 1  # stops a running solve at its next progress report
         self.sweeps.destroy()  # and a running sweep at its next cell
+        self.result = self.case = self._frames = None
+        # Panel's EditableFloatSlider is never freed (its internal sync
+        # callbacks stay referenced): unhook it, else it keeps the session alive
+        for name, watcher in self._slider_watchers.items():
+            self._sliders[name].param.unwatch(watcher)
+        self._slider_watchers = {}
 
     def _on_sweep_load(self, values) -> None:
         """A sweep's cell was loaded into the controls: show its histories."""

@@ -186,15 +186,13 @@ class SweepView(pn.viewable.Viewer):
         self.axes: dict | None = None  # of the sweep on show
         self.base_values: dict | None = None  # CaseControls values it ran on
         self.rows: dict = {}  # cell index -> row, as they arrived
+        # the models of the sweep on show (new ones for every run: `run` may be
+        # called on Panel's thread pool, where a model of the document must not
+        # be changed)
         self.heatmap_source: ColumnDataSource | None = None
+        self.lines_source: ColumnDataSource | None = None
+        self.maxima_source: ColumnDataSource | None = None
         self._lines_fig = None
-        self.lines_source = ColumnDataSource(
-            {c: [] for c in ("xs", "ys", "label", "color", "dash", "value")},
-            name="src_sweep_lines",
-        )
-        self.maxima_source = ColumnDataSource(
-            {c: [] for c in ("x", "y", "label", "color")}, name="src_sweep_maxima"
-        )
         self._build()
 
     # ---------------------------------------------------------------- layout
@@ -329,8 +327,13 @@ class SweepView(pn.viewable.Viewer):
         rect = fig.renderers[0]
         fig.add_tools(TapTool(renderers=[rect]))
         self.heatmap_source.selected.on_change("indices", self._on_select)
-        self.lines_source.data = {k: [] for k in self.lines_source.data}
-        self.maxima_source.data = {k: [] for k in self.maxima_source.data}
+        self.lines_source = ColumnDataSource(
+            {c: [] for c in ("xs", "ys", "label", "color", "dash", "value")},
+            name="src_sweep_lines",
+        )
+        self.maxima_source = ColumnDataSource(
+            {c: [] for c in ("x", "y", "label", "color")}, name="src_sweep_maxima"
+        )
         lines = sf.lines_figure(
             self.lines_source,
             self.maxima_source,
@@ -379,6 +382,9 @@ class SweepView(pn.viewable.Viewer):
         """The session is gone: stop the sweep and drop its rows."""
         self._run_id += 1
         self.cancel()
+        self.rows = {}
+        self.axes = self.heatmap_source = self._lines_fig = None
+        self.lines_source = self.maxima_source = None
 
     def _sweep(self, run_id, base, axes, cancel) -> None:
         """Sweep thread: iterate the cells, hand each row to the session."""

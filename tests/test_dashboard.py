@@ -1,11 +1,13 @@
 """The dashboard without a browser: the case model, its URL form, presets, the
 figure builders and the session logic (worker thread, newest request wins)."""
 
+import gc
 import io
 import math
 import threading
 import time
 import urllib.parse
+import weakref
 
 import numpy as np
 import pytest
@@ -713,3 +715,18 @@ def test_superseded_request_stops_streaming(fig8_result):
     assert len(service.delivered[3]) == blocks
     assert dash.case.vehicle.M == 770.0
     np.testing.assert_array_equal(src.data["Q"], res.Q)
+
+
+def test_a_destroyed_session_lets_go_of_its_state(fig8_result):
+    case, res = fig8_result
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=released(res))
+    dash.wait()
+    assert dash.result is res and dash._frames is not None
+    gen = dash._generation
+    dash._on_destroyed(None)
+    assert dash._generation == gen + 1  # a running solve stops at its next report
+    assert dash.result is None and dash._frames is None
+    ref = weakref.ref(dash)
+    del dash
+    gc.collect()
+    assert ref() is None  # nothing process-wide (pools, services) holds a session
