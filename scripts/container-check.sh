@@ -290,6 +290,54 @@ passed "the page answers with the dashboard"
 passed "the image's HEALTHCHECK command"
 stage_done "liveness ${live_secs} s, page ${page_secs} s, HEALTHCHECK passed"
 
+stage "two sessions solving at once"
+# a class asks for different tracks at the same time (with numba's workqueue
+# threading layer, when libgomp1 was missing, that aborted the whole server)
+results() {
+  "${run[@]}" -v "$WORK/cache:/data/cache" "$CTR" -- transzone cache info 2>/dev/null |
+    python3 -c 'import json, sys; print(json.load(sys.stdin)["results"]["entries"])' ||
+    echo 0
+}
+n0=$(results)
+pids=()
+for q in p=3.0 p=8.0; do
+  http_get "http://127.0.0.1:$PORT/?$q" "$WORK/page-$q.html" >"$WORK/get-$q" &
+  pids+=($!)
+done
+wait "${pids[@]}"
+for q in p=3.0 p=8.0; do
+  read -r status _ <"$WORK/get-$q"
+  [ "$status" = 200 ] || fail "GET /?$q answered $status"
+done
+deadline=$((SECONDS + 180))
+while :; do
+  if ! kill -0 "$SERVER_PID" 2>/dev/null; then
+    tail -n 30 "$WORK/server.log" >&2
+    fail "the server died while two sessions solved (its log is above)"
+  fi
+  n=$(results)
+  ((n >= n0 + 2)) && break
+  ((SECONDS < deadline)) || fail "the two sessions' results did not reach the cache in 180 s"
+  sleep 1
+done
+read -r status _ < <(http_get "http://127.0.0.1:$PORT/liveness" "$WORK/liveness")
+[ "$status" = 200 ] || fail "/liveness answered $status after the two solves"
+passed "two sessions solve different cases at once, the server stays up"
+# that crash is a race: check the cause directly too
+layer=$("${run[@]}" "$CTR" -- python3 -c '
+import numba, numpy as np
+f = numba.njit(parallel=True)(lambda a: a.sum())
+f(np.ones(4))
+print(numba.threading_layer())' 2>"$WORK/numba.log") || {
+  cat "$WORK/numba.log" >&2
+  fail "numba found no thread-safe threading layer in the image"
+}
+case $layer in
+omp | tbb) passed "numba's threading layer is thread-safe ($layer)" ;;
+*) fail "numba's threading layer is $layer, not omp or tbb" ;;
+esac
+stage_done "$((n - n0)) new results in the cache volume, numba layer $layer"
+
 # ---------------------------------------------------------------- 4. export
 stage "export in the image"
 # exit 3: written, but a case of the figure finished with a non-ok status (its
@@ -302,6 +350,7 @@ cat "$WORK/export.log"
 if [ "$rc" -ne 0 ] && [ "$rc" -ne 3 ]; then
   fail "transzone export failed in the image (exit $rc; its log is above)"
 fi
+if [ "$rc" -eq 3 ]; then log "export exit 3: written, a case not ok (accepted)"; fi
 pngs=0
 while IFS= read -r -d '' png; do
   [ -s "$png" ] || fail "$(basename "$png") is empty"
@@ -325,3 +374,11 @@ read -r status _ < <(http_get "http://127.0.0.1:$PORT/liveness" "$WORK/liveness"
 [ "$status" = 0 ] || fail "something still answers on port $PORT after the stop"
 passed "the server stops, nothing of it left running"
 stage_done
+
+# ---------------------------------------------------------------- 6. tidy
+stage "tidy the containers storage"
+# the images of earlier builds (untagged, unused); the layers of this one stay as the
+# cache of the next run
+podman image prune -f >/dev/null || log "warning: podman image prune failed"
+store=$(podman info --format '{{.Store.GraphRoot}}' 2>/dev/null || echo /var/lib/containers/storage)
+stage_done "$(du -sh "$store" 2>/dev/null | cut -f1) in $store"
