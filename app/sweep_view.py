@@ -291,8 +291,13 @@ class SweepView(pn.viewable.Viewer):
         return self._layout
 
     def _on_view(self, event) -> None:
-        self._heatmap_pane.visible = event.new == "heatmap"
-        self._lines_pane.visible = event.new == "lines"
+        # a Bokeh pane passes visibility (and a new figure) on to its models: on
+        # the session's thread (this handler may run on Panel's thread pool)
+        self._schedule(partial(self._set_view, event.new))
+
+    def _set_view(self, view: str) -> None:
+        self._heatmap_pane.visible = view == "heatmap"
+        self._lines_pane.visible = view == "lines"
         self._show_lines()
 
     def _show_lines(self) -> None:
@@ -341,9 +346,7 @@ class SweepView(pn.viewable.Viewer):
             x,
             sizing_mode="stretch_width",
         )
-        self._heatmap_pane.object = fig
-        self._lines_fig = lines
-        self._lines_pane.object = None
+        self._schedule(partial(self._install, run_id, fig, lines))
         total = int(np.prod([len(v) for v in axes.values()]))
         self._progress.param.update(value=0, max=total, active=True)
         self._status.object = f"running: 0 / {total} cells"
@@ -366,6 +369,15 @@ class SweepView(pn.viewable.Viewer):
         )
         self._thread.start()
         return True
+
+    def _install(self, run_id, heatmap, lines) -> None:
+        """Session thread: the figures of sweep run_id into their panes."""
+        if run_id != self._run_id:
+            return
+        self._heatmap_pane.object = heatmap
+        self._lines_fig = lines
+        self._lines_pane.object = None
+        self._show_lines()
 
     def cancel(self) -> None:
         """Stop submitting cells; what has finished stays."""
