@@ -6,10 +6,13 @@
 #   2. buildah bud --isolation chroot --pull=never --layers (cached layers on a rerun);
 #   3. the image's own ENTRYPOINT + CMD started with buildah run (which shares this
 #      machine's loopback) on a free port: /liveness and the page answer, and so does
-#      the image's HEALTHCHECK command;
+#      the image's HEALTHCHECK command; two sessions solving different cases at once
+#      leave the server up, and numba's threading layer is a thread-safe one;
 #   4. `transzone export --figure 6 --resolution draft --out /out` in the image writes
 #      a PNG into a mounted host folder;
-#   5. the server stopped and the working container removed (trap on EXIT), checked.
+#   5. the server stopped and the working container removed (trap on EXIT), checked;
+#      the images of earlier builds pruned.
+# It ends with "container-check: N passed, N failed" and exits non-zero on a failure.
 # Usage (as root, which also installs debootstrap, buildah and podman if missing):
 #   bash scripts/container-check.sh
 # Environment: TRANSZONE_CHECK_IMAGE (transzone:check), TRANSZONE_CHECK_CACHE
@@ -373,6 +376,9 @@ stop_server
 read -r status _ < <(http_get "http://127.0.0.1:$PORT/liveness" "$WORK/liveness")
 [ "$status" = 0 ] || fail "something still answers on port $PORT after the stop"
 passed "the server stops, nothing of it left running"
+buildah umount "$CTR" >/dev/null
+buildah rm "$CTR" >/dev/null || fail "could not remove the working container $CTR"
+CTR=""
 stage_done
 
 # ---------------------------------------------------------------- 6. tidy
