@@ -73,10 +73,13 @@ WORKDIR /home/transzone
 
 # Compile the numba kernels once at build time (one uncached solve) so that the
 # first student does not wait ~20 s for the compiler. Numba keys its cache by CPU: on
-# another processor the kernels are compiled again, into the same writable folder.
+# another processor the kernels are compiled again, into the same folder, which any
+# user may write (numba refuses to run a cached kernel from a folder it cannot write:
+# `docker run --user` with another uid).
 # The dashboard's resolution; exit code 3 (a non-ok status) would do as well.
 RUN rc=0; transzone solve --no-cache --dx 0.1 --f-max 2000 --out /tmp/prewarm.csv \
-        || rc=$?; rm -f /tmp/prewarm.csv; [ "$rc" -eq 0 ] || [ "$rc" -eq 3 ]
+        || rc=$?; rm -f /tmp/prewarm.csv; [ "$rc" -eq 0 ] || [ "$rc" -eq 3 ] \
+    && find /opt/numba-cache -mindepth 1 -exec chmod a+rwX {} +
 
 VOLUME /data/cache
 EXPOSE 5006
