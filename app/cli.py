@@ -547,7 +547,8 @@ def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="ADDRESS",
         help="run on a Dask cluster: the scheduler's address, e.g. "
-        "tcp://127.0.0.1:8786 (default: a local process pool)",
+        "tcp://127.0.0.1:8786 (default: $TRANSZONE_SCHEDULER if set and --workers "
+        "is not given, else a local process pool)",
     )
     e.add_argument(
         "--workers",
@@ -753,6 +754,10 @@ def _executor_from_args(args):
     """
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers {args.workers}: must be >= 1")
+    if args.scheduler is None and args.workers is None:
+        import os
+
+        args.scheduler = os.environ.get("TRANSZONE_SCHEDULER", "").strip() or None
     if args.scheduler is None:
         if args.workers == 1:
             return "serial", None, None

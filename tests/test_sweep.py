@@ -399,6 +399,34 @@ def test_distributed_local_cluster_equals_local(cluster, tmp_path):
     assert shared.info()["results"]["entries"] == 6
 
 
+def test_cli_sweep_takes_the_scheduler_from_the_environment(
+    cluster, tmp_path, capsys, monkeypatch
+):
+    """TRANSZONE_SCHEDULER (compose.yaml sets it) sends `transzone sweep` to the
+    cluster: the workers fill the shared cache with the same numbers."""
+    import distributed
+
+    monkeypatch.setenv("TRANSZONE_SCHEDULER", cluster.scheduler_address)
+    out, cdir = tmp_path / "s.csv", tmp_path / "c"
+    args = ["sweep", "--p", "5", *TINY_FLAGS, "--x", "lt=0.1:4:2", "--quiet"]
+    with distributed.Client(cluster) as client:
+        before = sum(client.run(_tasks_run).values())
+        rc = cli.main([*args, "--out", str(out), "--cache-dir", str(cdir)])
+        after = sum(client.run(_tasks_run).values())
+    assert rc == 3, capsys.readouterr().err  # tiny domain: 'unsettled'
+    assert after - before >= 1  # the cells ran on the cluster's workers
+    s = direct(Case(transition=Transition(p=5.0, lt=4.0, x_tc=6.0), numerics=TINY))
+    rows = out.read_text().splitlines()
+    assert len(rows) == 3
+    header = rows[0].split(",")
+    last = dict(zip(header, rows[2].split(","), strict=True))
+    assert float(last["q_max_ratio"]) == pytest.approx(s["q_max_ratio"], rel=1e-9)
+
+
+def _tasks_run(dask_worker):
+    return dask_worker.state.executed_count
+
+
 # ---------------------------------------------------------------- files
 
 
