@@ -283,7 +283,7 @@ class PaperFigure:
 
 def panel_figure(panel: Panel, width: int = 560, height: int = 320):
     """A plain Bokeh figure of one Panel (named fig_<key>)."""
-    from bokeh.models import HoverTool, Range1d
+    from bokeh.models import BasicTickFormatter, HoverTool, Range1d
     from bokeh.plotting import figure
 
     kw = {}
@@ -311,6 +311,8 @@ def panel_figure(panel: Panel, width: int = 560, height: int = 320):
             lines.append(fig.line(c.x, c.y, legend_label=c.label, **style))
     if lines:
         fig.add_tools(HoverTool(renderers=lines, tooltips=[("x", "$x"), ("y", "$y")]))
+    if panel.y_axis_type == "linear":  # 0.002, not 2.000e-3 (Fig. 4f)
+        fig.yaxis.formatter = BasicTickFormatter(use_scientific=False)
     fig.legend.location = panel.legend_location
     fig.legend.label_text_font_size = "9pt"
     fig.legend.background_fill_alpha = 0.75
