@@ -2,15 +2,16 @@
 # one disk cache (docs/container.md):
 #   docker compose up --build         # or: podman-compose up
 #   open http://localhost:5006/
-#   docker compose exec app transzone sweep --scheduler tcp://scheduler:8786 \
+#   docker compose exec app transzone sweep \
 #     --x lt=0.1:10:12 --y v-ratio=0.13:1.1:12 --out /data/cache/sweep.nc
 #
-# The scheduler's address reaches the app as TRANSZONE_SCHEDULER. Today only
-# `transzone sweep --scheduler ADDRESS` uses a cluster (as above); the dashboard
-# does not read TRANSZONE_SCHEDULER yet, so its own solves run in the app container.
-# The workers import the same installed package as the app (a Dask requirement: the
-# task functions are in `cache.sweep`, the versions must match), and write into the
-# same cache volume, so a case a sweep has computed is a cache hit in the dashboard.
+# The scheduler's address reaches the app as TRANSZONE_SCHEDULER, the default of
+# `transzone sweep --scheduler`, so sweeps started in the app run on the workers. The
+# dashboard does not read it (yet): its own solves and its sweeps tab run in the app
+# container. The workers import the same installed package as the app (a Dask
+# requirement: the task functions are in `cache.sweep`, the versions must match), and
+# write into the same cache volume, so a case a sweep has computed is a cache hit in
+# the dashboard.
 name: transzone
 
 x-transzone: &transzone
