@@ -19,6 +19,7 @@ import io
 import logging
 import math
 import threading
+import time
 from functools import partial
 
 import numpy as np
@@ -47,6 +48,11 @@ AXIS_DEFAULTS = {
 }
 AXES = tuple(AXIS_DEFAULTS)
 AXIS_DIGITS = 6  # grid values rounded (clean cache keys, readable CSV)
+# Panel writes a pane's new figure to the browser asynchronously: a patch sent
+# right after it can arrive first and be lost. Patches wait this long after the
+# figure, and the finished sweep's columns are sent once more, in full.
+INSTALL_GRACE_S = 0.3
+RESYNC_MS = 500
 
 
 def executor():
@@ -193,6 +199,9 @@ class SweepView(pn.viewable.Viewer):
         self.lines_source: ColumnDataSource | None = None
         self.maxima_source: ColumnDataSource | None = None
         self._lines_fig = None
+        self._to_install = None  # (run id, heatmap, lines) until installed
+        self._installed_at = -math.inf
+        self._doc = pn.state.curdoc  # the session's document when served
         self._build()
 
     # ---------------------------------------------------------------- layout
@@ -346,7 +355,10 @@ class SweepView(pn.viewable.Viewer):
             x,
             sizing_mode="stretch_width",
         )
-        self._schedule(partial(self._install, run_id, fig, lines))
+        # installed on the session's thread before the first patch (a callback
+        # scheduled from within a Panel handler may run after the sweep thread's)
+        self._to_install = (run_id, fig, lines)
+        self._schedule(self._install)
         total = int(np.prod([len(v) for v in axes.values()]))
         self._progress.param.update(value=0, max=total, active=True)
         self._status.object = f"running: 0 / {total} cells"
@@ -370,10 +382,13 @@ class SweepView(pn.viewable.Viewer):
         self._thread.start()
         return True
 
-    def _install(self, run_id, heatmap, lines) -> None:
-        """Session thread: the figures of sweep run_id into their panes."""
-        if run_id != self._run_id:
+    def _install(self) -> None:
+        """Session thread: the newest sweep's figures into their panes (once)."""
+        todo, self._to_install = self._to_install, None
+        if todo is None or todo[0] != self._run_id:
             return
+        _, heatmap, lines = todo
+        self._installed_at = time.monotonic()
         self._heatmap_pane.object = heatmap
         self._lines_fig = lines
         self._lines_pane.object = None
@@ -418,6 +433,9 @@ class SweepView(pn.viewable.Viewer):
 
     def _flush(self) -> None:
         """Session thread: patch the cells buffered since the last push."""
+        self._install()
+        if self._defer(self._flush):
+            return
         taken = self._rows_buffer.take()
         if taken is None:
             return
@@ -429,7 +447,20 @@ class SweepView(pn.viewable.Viewer):
             self.rows[tuple(index)] = row
             for k, v in sf.heatmap_patch(self.heatmap_source, index, row).items():
                 patch[k] += v
-        self.heatmap_source.patch(patch)
+        src = self.heatmap_source
+        if src.document is None:
+            # not in the document yet (Panel adds a pane's new figure on a later
+            # tick): the new columns go with it; a patch would be lost in part
+            data = {
+                k: list(v) if isinstance(v, list) else np.array(v)
+                for k, v in src.data.items()
+            }
+            for col, changes in patch.items():
+                for k, v in changes:
+                    data[col][k] = v
+            src.data = data
+        else:
+            src.patch(patch)
         self._update_lines()
         self._show_lines()
         self._show_counts()
@@ -463,13 +494,39 @@ class SweepView(pn.viewable.Viewer):
         """Session thread: the sweep's thread has ended (done, cancelled, failed)."""
         if run_id != self._run_id:
             return
+        self._install()
+        if self._defer(partial(self._finish, run_id, end)):
+            return
         self._flush()
+        if self._served():
+            self._doc.add_timeout_callback(partial(self._resync, run_id), RESYNC_MS)
         self._progress.active = False
         self._cancel_button.disabled = True
         self.state = "failed" if end.startswith("failed") else end
         if self.state == "failed":
             self._error.param.update(object=f"**The sweep {end}**", visible=True)
         self._show_counts(end)
+
+    def _served(self) -> bool:
+        return self._doc is not None and self._doc.session_context is not None
+
+    def _defer(self, fn) -> bool:
+        """Session thread: True if fn was put off until the grace period after
+        the newest figure has passed (served only)."""
+        wait = self._installed_at + INSTALL_GRACE_S - time.monotonic()
+        if wait <= 0 or not self._served():
+            return False
+        self._doc.add_timeout_callback(fn, math.ceil(wait * 1e3))
+        return True
+
+    def _resync(self, run_id) -> None:
+        """Session thread: every column of the finished sweep once more."""
+        src = self.heatmap_source
+        if run_id == self._run_id and src is not None:
+            src.data = {
+                k: list(v) if isinstance(v, list) else np.array(v)
+                for k, v in src.data.items()
+            }
 
     # ------------------------------------------------------------ cell click
 

@@ -5,6 +5,7 @@ solve. The expected values are `SolverService().solve` of the same Case in this
 process. Small domains at the dashboard resolution keep each solve near 1 s.
 """
 
+import contextlib
 import os
 import shutil
 import signal
@@ -85,9 +86,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def server():
-    """`python -m app.serve` in its own process group, polled on /liveness.
+@contextlib.contextmanager
+def running_server(*options):
+    """`python -m app.serve` in its own process group, polled on /liveness;
+    yields (url, log path).
 
     Its cache and log live in a directory of their own, outside pytest's
     numbered temporary directories (which a concurrent pytest run on the same
@@ -101,7 +103,7 @@ def server():
     log = open(log_path, "w")  # closed at teardown
     proc = subprocess.Popen(
         [sys.executable, "-m", "app.serve", "--address", "127.0.0.1"]
-        + ["--port", str(port)],
+        + ["--port", str(port), *options],
         cwd=ROOT,
         env=env,
         stdout=log,
@@ -124,7 +126,7 @@ def server():
             if time.monotonic() > deadline:
                 pytest.fail(f"no /liveness after 60 s: {log_path.read_text()}")
             time.sleep(0.2)
-        yield url
+        yield url, log_path
     finally:
         try:
             os.killpg(proc.pid, signal.SIGTERM)
@@ -135,7 +137,15 @@ def server():
         except ProcessLookupError:
             pass
         log.close()
+        LOGS.remove(log_path)
         shutil.rmtree(home, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def server():
+    """The dashboard served with callbacks on the event loop (the default)."""
+    with running_server() as (url, _):
+        yield url
 
 
 @pytest.fixture(scope="module")
@@ -523,3 +533,58 @@ def test_small_sweep_fills_its_heatmap_and_a_click_loads_the_case(server, browse
         s.assert_clean()
     finally:
         s.close()
+
+
+def test_thread_pool_server(browser):
+    """Under --num-threads Panel runs the handlers on a thread pool, where a
+    Bokeh model must not be changed: slider, time axis, sweep and its lines."""
+    with running_server("--num-threads", "2") as (url, log_path):
+        service = SolverService()
+        s = Session(browser, f"{url}/?{SMALL}")
+        try:
+            s.wait_ready()
+            page = s.page
+            handle = page.locator(".tz-p .noUi-handle")
+            handle.focus()
+            handle.press("ArrowLeft")  # p 5.0 -> 4.9
+            s.wait_for(service.solve(case(p=4.9)))
+            page.locator(".tz-abscissa").get_by_text("time t [s]").click()
+            page.wait_for_function(
+                "() => Bokeh.documents[0].get_model_by_name('fig_force')"
+                ".below[0].axis_label.startsWith('time')",
+                timeout=TIMEOUT * 1e3,
+            )
+            page.locator(".bk-tab", has_text="Sweeps").click()
+            for cls in ("tz-sweep-x-n", "tz-sweep-y-n"):
+                box = page.locator(f".{cls} input")
+                box.fill("2")
+                box.press("Enter")
+            page.wait_for_timeout(500)
+            page.get_by_role("button", name="Run the sweep").click()
+            page.get_by_text("done: 4 / 4 cells").wait_for(timeout=TIMEOUT * 1e3)
+            page.locator(".tz-sweep-view").get_by_text("line plots").click()
+            page.wait_for_function(
+                "() => { const s = Bokeh.documents[0]"
+                ".get_model_by_name('src_sweep_lines'); return s !== null"
+                " && s.data.label.length === 2; }",
+                timeout=TIMEOUT * 1e3,
+            )
+            # the lines of Q_max/Q0 against l_t (p 4.9), one per speed
+            lines = page.evaluate(
+                "() => { const d = Bokeh.documents[0]"
+                ".get_model_by_name('src_sweep_lines').data;"
+                " const arr = a => Array.from(a);"
+                " return {xs: d.xs.map(arr), ys: d.ys.map(arr)}; }"
+            )
+            for i, v in enumerate((0.5, 1.1)):
+                for j, lt in enumerate((0.1, 10.0)):
+                    c = case(p=4.9, lt=lt)
+                    c = Case(c.track, c.transition, Vehicle(v_ratio=v), c.numerics)
+                    expected = service.solve(c).summary["q_max_ratio"]
+                    assert lines["xs"][i][j] == pytest.approx(lt)
+                    assert lines["ys"][i][j] == pytest.approx(expected, rel=1e-9)
+            s.assert_clean()
+            text = log_path.read_text()
+            assert "Traceback" not in text, text[-3000:]
+        finally:
+            s.close()
