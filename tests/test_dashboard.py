@@ -15,7 +15,8 @@ from bokeh.document import Document
 from bokeh.models import ColumnDataSource, HoverTool
 
 from app import figures, state
-from app.dashboard import Dashboard, derived_quantities, key_figures_markdown
+from app.dashboard import STAGE_SPAN, Dashboard, derived_quantities
+from app.dashboard import key_figures_markdown
 from app.serve import add_arguments, websocket_origins
 from app.state import CaseControls, error_field, from_query, to_query
 from app.streaming import ChunkBuffer
@@ -730,3 +731,33 @@ def test_a_destroyed_session_lets_go_of_its_state(fig8_result):
     del dash
     gc.collect()
     assert ref() is None  # nothing process-wide (pools, services) holds a session
+
+
+class StagedService:
+    """Reports the Green's function stage half done, then waits for `go`."""
+
+    def __init__(self, result):
+        self.result = result
+        self.reported, self.go = threading.Event(), threading.Event()
+
+    def solve(self, case, progress=None, stream=None):
+        progress("green", 0.5)
+        self.reported.set()
+        assert self.go.wait(30)
+        progress("initial", 1.0)
+        return self.result
+
+
+def test_progress_shows_the_greens_function_stage(fig8_result):
+    case, res = fig8_result
+    service = StagedService(res)
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=service)
+    assert service.reported.wait(30)
+    lo, hi = STAGE_SPAN["green"]
+    assert dash.state == "running" and dash._progress.active
+    assert dash._progress.value == int(lo + 0.5 * (hi - lo))
+    assert dash._stage.object == f"Green's function {dash._progress.value} %"
+    service.go.set()
+    dash.wait()
+    assert dash.state == "done" and dash._progress.value == 100
+    assert not dash._progress.active and dash._stage.object.startswith("done in")
