@@ -31,6 +31,7 @@ from app.figures import (
     FRAMES,
     HISTORY_FIGURES,
     figure_data,
+    fit_abscissa,
     frame_range,
     frame_times,
     frame_title,
@@ -487,7 +488,11 @@ class Dashboard(pn.viewable.Viewer):
     def _on_abscissa(self, event) -> None:
         # a handler may run on Panel's thread pool (--num-threads): models are
         # changed on the session's thread only
-        self._schedule(partial(set_abscissa, self.figures, event.new))
+        self._schedule(partial(self._set_abscissa, event.new))
+
+    def _set_abscissa(self, mode: str) -> None:
+        set_abscissa(self.figures, mode)
+        fit_abscissa(self.figures, self.sources)
 
     def show_frame(self, i: int) -> None:
         """Session thread: show frame i of the animation (what FRAME_JS does in
@@ -672,6 +677,7 @@ class Dashboard(pn.viewable.Viewer):
             }
         else:
             src.stream(cols)
+        fit_abscissa(self.figures, self.sources)
         n = len(src.data["t"])
         self._show_figures(HISTORY_FIGURES)
         self._waiting.visible = False
@@ -739,6 +745,7 @@ class Dashboard(pn.viewable.Viewer):
         s = result.summary
         self._stream.close(gen)  # the full result replaces the streamed histories
         update_sources(self.sources, data)
+        fit_abscissa(self.figures, self.sources)
         self.figures["fig_deflection"].x_range.update(start=0.0, end=float(s["length"]))
         self._show_figures(self.figures)
         self._waiting.visible = False

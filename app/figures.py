@@ -18,7 +18,7 @@ No Panel here.
 from __future__ import annotations
 
 import numpy as np
-from bokeh.models import ColumnDataSource, DataRange1d, HoverTool, Range1d
+from bokeh.models import ColumnDataSource, HoverTool, Range1d
 from bokeh.plotting import figure
 
 from solver.foundation import make_foundation
@@ -292,6 +292,25 @@ def set_abscissa(figs: dict, mode: str) -> None:
         fig.xaxis[0].axis_label = ABSCISSA_LABELS[mode]
 
 
+def fit_abscissa(figs: dict, sources: dict) -> None:
+    """The shared x range over the histories and the stiffness profile, in the
+    current abscissa (position or time), padded by 2 %; also what reset shows."""
+    col = abscissa(figs)
+    spans = []
+    for name in ("src_history", "src_stiffness"):
+        v = np.asarray(sources[name].data.get(col, []), dtype=float)
+        if v.size:
+            spans.append((float(np.min(v)), float(np.max(v))))
+    if not spans:
+        return
+    lo, hi = min(a for a, _ in spans), max(b for _, b in spans)
+    pad = 0.02 * (hi - lo) or 1.0
+    start, end = lo - pad, hi + pad
+    figs["fig_force"].x_range.update(
+        start=start, end=end, reset_start=start, reset_end=end
+    )
+
+
 def abscissa(figs: dict) -> str:
     """'x' or 't': what the history figures are plotted against."""
     glyph = figs["fig_force"].renderers[-1].glyph
@@ -445,7 +464,9 @@ def _pair_figure(
 def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure]:
     """The named figures of FIGURES, drawing from `sources`; the history figures
     and the stiffness profile share one x range (position along the track)."""
-    x_range = DataRange1d(name="x_range_position", range_padding=0.02)
+    # set from the data by fit_abscissa: a DataRange1d does not always follow
+    # when the glyphs switch between position and time
+    x_range = Range1d(0.0, 50.0, name="x_range_position")
     hist = sources["src_history"]
     loss = sources["src_contact_loss"]
     base = [("x", "@x{0.000} m"), ("t", "@t{0.00000} s")]
@@ -623,4 +644,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
 def build_figures(result=None, case=None, **kw) -> dict[str, figure]:
     """The figures of `result` (of `case`), ready to show or export; empty if None."""
     data = None if result is None else figure_data(result, case)
-    return make_figures(make_sources(data), **kw)
+    sources = make_sources(data)
+    figs = make_figures(sources, **kw)
+    fit_abscissa(figs, sources)
+    return figs

@@ -490,10 +490,20 @@ def test_history_plots_against_time_or_position(fig8_result):
     np.testing.assert_allclose(st["t"], st["x"] / v, rtol=1e-14)
     loss = dash.sources["src_contact_loss"].data
     np.testing.assert_allclose(loss["x0"], v * np.asarray(loss["t0"]), rtol=1e-14)
+    # the shared x range fits the data (and reset returns there)
+    x_range = dash.figures["fig_force"].x_range
+    t_end = max(res.t[-1], st["t"][-1])
+    assert (x_range.start, x_range.end) == (
+        pytest.approx(-0.02 * t_end),
+        pytest.approx(1.02 * t_end),
+    )
+    assert x_range.reset_end == x_range.end
     # the animation stays in position
     assert dash.figures["fig_deflection"].renderers[-1].glyph.x == "x"
     dash._abscissa.value = "x"
     assert fields() == before
+    length = res.summary["length"]
+    assert x_range.end == pytest.approx(1.02 * length)
 
 
 def test_key_figures_text(fig8_result):

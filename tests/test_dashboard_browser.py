@@ -211,6 +211,13 @@ class Session:
         n = len(data.get("Q", []))
         self.fail(f"the plotted Q ({n} values) never matched the expected solve")
 
+    def wait_js(self, predicate: str, what: str, timeout=TIMEOUT):
+        """Wait until the JS predicate holds, else fail with the logs."""
+        try:
+            self.page.wait_for_function(predicate, timeout=timeout * 1e3)
+        except sync_api.TimeoutError:
+            self.fail(f"{what} after {timeout:g} s")
+
     def assert_clean(self, warnings=False):
         """No console errors (and no warnings if asked), else fail with them."""
         if self.errors or (warnings and self.warnings):
@@ -374,7 +381,7 @@ def test_animation_scrubber_and_time_axis(server, browser):
     try:
         s.wait_ready()
         page = s.page
-        page.wait_for_function(FRAMES_READY, timeout=TIMEOUT * 1e3)
+        s.wait_js(FRAMES_READY, "no frames of the animation")
         res = service.solve(case())
         times = frame_times(res)
         _, t_used, w = res.field(times)
