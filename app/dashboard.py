@@ -32,6 +32,7 @@ from app.figures import (
     HISTORY_FIGURES,
     figure_data,
     fit_abscissa,
+    fit_ranges,
     frame_range,
     frame_times,
     frame_title,
@@ -375,12 +376,13 @@ class Dashboard(pn.viewable.Viewer):
             css_classes=["tz-abscissa"],
         )
         self._abscissa.param.watch(self._on_abscissa, "value")
-        # A figure goes into its pane once its sources have data: BokehJS warns
-        # that it "could not set initial ranges" for every empty figure it draws
-        # (a hidden one too).
+        # Every figure is in the document from the start (a model added to a
+        # served document later can reach the browser after an event that refers
+        # to it: "reference ... isn't known"); their ranges are explicit (see
+        # fit_ranges), so an empty figure draws without range warnings.
         self._panes = panes = {
-            name: pn.pane.Bokeh(None, sizing_mode="stretch_width")
-            for name in self.figures
+            name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
+            for name, fig in self.figures.items()
         }
         sidebar = pn.Column(
             pn.pane.Markdown("### Paper cases"),
@@ -684,12 +686,11 @@ class Dashboard(pn.viewable.Viewer):
         self._stage.object = f"{STAGES['march']}: {n} steps streamed"
 
     def _show_figures(self, names) -> None:
-        """Session thread: put these figures (with data now) into their panes."""
-        for name in names:
-            if self._panes[name].object is None:
-                self._panes[name].object = self.figures[name]
+        """Session thread: these figures have data now: fit and show them."""
+        fit_ranges(self.figures, self.sources)
         self._plots.visible = True
-        self._track.visible = self._panes["fig_stiffness"].object is not None
+        if "fig_stiffness" in names:
+            self._track.visible = True
 
     def _show_frames_progress(self, gen, pct) -> None:
         if gen == self._generation and self._frames is None:

@@ -311,6 +311,34 @@ def fit_abscissa(figs: dict, sources: dict) -> None:
     )
 
 
+# figures whose y range fit_ranges sets from the data (the deflection's is
+# set from all its frames, frame_range)
+Y_FIT_FIGURES = (*HISTORY_FIGURES, "fig_spectrum", "fig_stiffness")
+
+
+def fit_ranges(figs: dict, sources: dict) -> None:
+    """x (fit_abscissa) and y ranges of the figures from their lines' data,
+    padded by 5 % (explicit ranges: an empty figure draws without warnings)."""
+    fit_abscissa(figs, sources)
+    for name in Y_FIT_FIGURES:
+        fig = figs[name]
+        lo, hi = np.inf, -np.inf
+        for r in fig.renderers:
+            glyph, src = getattr(r, "glyph", None), getattr(r, "data_source", None)
+            col = getattr(glyph, "y", None)
+            if not isinstance(col, str) or src is None or col not in src.data:
+                continue
+            v = np.asarray(src.data[col], dtype=float)
+            v = v[np.isfinite(v)]
+            if v.size:
+                lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
+        if lo > hi:
+            continue
+        pad = 0.05 * (hi - lo) or 0.05 * max(abs(hi), 1.0)
+        start, end = lo - pad, hi + pad
+        fig.y_range.update(start=start, end=end, reset_start=start, reset_end=end)
+
+
 def abscissa(figs: dict) -> str:
     """'x' or 't': what the history figures are plotted against."""
     glyph = figs["fig_force"].renderers[-1].glyph
@@ -351,6 +379,7 @@ def update_sources(sources: dict[str, ColumnDataSource], data: dict[str, dict]):
 
 
 def _figure(name, title, y_label, x_range, x_label=X_LABEL, **kw):
+    kw.setdefault("y_range", Range1d(-1.0, 1.0))  # fit_ranges sets it from the data
     fig = figure(
         name=name,
         title=title,
@@ -646,5 +675,5 @@ def build_figures(result=None, case=None, **kw) -> dict[str, figure]:
     data = None if result is None else figure_data(result, case)
     sources = make_sources(data)
     figs = make_figures(sources, **kw)
-    fit_abscissa(figs, sources)
+    fit_ranges(figs, sources)
     return figs
