@@ -18,6 +18,7 @@ from __future__ import annotations
 import io
 import logging
 import math
+import os
 import threading
 import time
 from functools import partial
@@ -55,8 +56,34 @@ INSTALL_GRACE_S = 0.3
 RESYNC_MS = 500
 
 
+_clients: dict = {}
+_clients_lock = threading.Lock()
+
+
 def executor():
-    """The process-wide pool that runs the cells of every session's sweeps."""
+    """What runs the cells of every session's sweeps: a Dask cluster when
+    $TRANSZONE_SCHEDULER names one (one client per server process, made on first
+    use), else the process-wide thread pool (also when the scheduler cannot be
+    reached: logged once)."""
+    address = os.environ.get("TRANSZONE_SCHEDULER", "").strip()
+    if address:
+        with _clients_lock:
+            if address not in _clients:
+                try:
+                    import distributed
+
+                    _clients[address] = distributed.Client(address, timeout="10s")
+                    log.info("sweeps run on the Dask cluster at %s", address)
+                except (OSError, TimeoutError, ValueError) as exc:
+                    log.warning(
+                        "TRANSZONE_SCHEDULER=%s: %s; sweeps run in this process",
+                        address,
+                        exc,
+                    )
+                    _clients[address] = None
+            client = _clients[address]
+        if client is not None:
+            return client
     return shared_pool("transzone-sweep", SWEEP_THREADS)
 
 

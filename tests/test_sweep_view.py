@@ -200,3 +200,54 @@ def test_dashboard_has_a_sweeps_tab_that_loads_a_cell():
     res = dash.wait()
     expected = SolverService().solve(controls(p=5.0, M=500.0).to_case())
     np.testing.assert_array_equal(res.Q, expected.Q)
+
+
+def _executed(dask_worker):
+    return dask_worker.state.executed_count
+
+
+def test_sweeps_run_on_the_dask_cluster_named_by_the_environment(tmp_path, monkeypatch):
+    """TRANSZONE_SCHEDULER (compose.yaml) sends the tab's cells to a real
+    LocalCluster; the heatmap holds the numbers the service gives locally."""
+    distributed = pytest.importorskip("distributed")
+    import app.sweep_view as sv
+
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, dashboard_address=None
+    ) as cluster:
+        monkeypatch.setenv("TRANSZONE_SCHEDULER", cluster.scheduler_address)
+        monkeypatch.setattr(sv, "_clients", {})
+        service = SolverService(tmp_path / "shared")
+        case_controls = controls()
+        view = SweepView(case_controls, service, on_load=lambda cell: None)
+        small_sweep(view)
+        try:
+            assert isinstance(sv.executor(), distributed.Client)
+            assert view.run()
+            assert view.wait() == "done"
+            ran = sum(sv.executor().run(_executed).values())
+        finally:
+            for client in sv._clients.values():
+                if client is not None:
+                    client.close()
+    assert ran >= 1  # the cells ran on the cluster's worker
+    src = view.heatmap_source
+    local = SolverService(enabled=False)
+    base = case_controls.to_case()
+    for k, (p, M) in enumerate([(3.0, 500.0), (3.0, 1000.0), (5.0, 500.0)]):
+        res = local.solve(base.replace(p=p, M=M))
+        assert src.data["value"][k] == pytest.approx(
+            res.summary["q_max_ratio"], rel=1e-9
+        )
+    # the workers filled the shared cache: the cells' results are stored there
+    assert service.info()["results"]["entries"] == 4
+
+
+def test_an_unreachable_scheduler_falls_back_to_this_process(monkeypatch):
+    import app.sweep_view as sv
+
+    monkeypatch.setenv("TRANSZONE_SCHEDULER", "tcp://127.0.0.1:9")
+    monkeypatch.setattr(sv, "_clients", {})
+    import concurrent.futures as cf
+
+    assert isinstance(sv.executor(), cf.ThreadPoolExecutor)
