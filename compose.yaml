@@ -6,9 +6,9 @@
 #     --x lt=0.1:10:12 --y v-ratio=0.13:1.1:12 --out /data/cache/sweep.nc
 #
 # The scheduler's address reaches the app as TRANSZONE_SCHEDULER, the default of
-# `transzone sweep --scheduler`, so sweeps started in the app run on the workers. The
-# dashboard does not read it (yet): its own solves and its sweeps tab run in the app
-# container. The workers import the same installed package as the app (a Dask
+# `transzone sweep --scheduler`, so sweeps started in the app (and the cells of the
+# dashboard's Sweeps tab) run on the workers; the dashboard's single solves stay in
+# the app container. The workers import the same installed package as the app (a Dask
 # requirement: the task functions are in `cache.sweep`, the versions must match), and
 # write into the same cache volume, so a case a sweep has computed is a cache hit in
 # the dashboard.
