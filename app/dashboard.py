@@ -65,6 +65,10 @@ SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
 FRAME_CHUNK = 10  # snapshots per field solve: a newer request stops it in between
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
 LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
+# results are shown this long after the session started even if Panel's onload
+# has not been seen (with several pages loading at once it was sometimes missed,
+# and the session then showed nothing, ever)
+LOAD_FALLBACK_MS = 4000
 RESOLUTION_NOTE = (
     "Dashboard resolution dx = 0.1 m, f_max = 2 kHz by default (the paper's is "
     "0.05 m, 8 kHz: set them in the advanced card; a cold solve then takes seconds). "
@@ -260,6 +264,7 @@ class Dashboard(pn.viewable.Viewer):
         if self._served():
             pn.state.on_session_destroyed(self._on_destroyed)
             pn.state.onload(self._on_loaded)
+            self._doc.add_timeout_callback(self._loaded_now, LOAD_FALLBACK_MS)
         self.request()
 
     # ----------------------------------------------------------------- layout
