@@ -21,7 +21,9 @@ At a reduced resolution (dx = 0.1 m, f_max = 1500 Hz, x_tc = 6 m, L = 30 m):
    cases of the same masses: one Green's function and 24 marches against 24
    full runs.
 
-Targets (2 cores): cluster speed-up >= 1.7, warm >= 50x faster than cold. Each
+Targets (2 cores): cluster speed-up >= 1.7 over the serial loop on one core (the
+loop with numba's default threads already uses the second core in its kernels, so
+it is printed too), warm >= 50x faster than cold. Each
 figure is the best of --repeat runs (default 5): on a shared 2-vCPU machine the
 second core is not always free, which shows first in the parallel speed-up (the
 script also times a pure-Python 2-process loop as a yardstick of that).
@@ -200,9 +202,9 @@ def main():
             f"{t_cluster:.2f} s; equal to the serial results: {same}"
         )
         print(
-            f"   speed-up: {t_serial / t_cluster:.2f} vs the serial loop with "
-            f"default threads (target >= 1.7), {t_serial1 / t_cluster:.2f} vs "
-            "one thread"
+            f"   speed-up: {t_serial1 / t_cluster:.2f} vs the serial loop on one "
+            f"core (target >= 1.7), {t_serial / t_cluster:.2f} vs the serial loop "
+            "with default threads (its kernels already use both cores)"
         )
         print(
             f"   (the same sweep on a warm 2-process concurrent.futures pool: "
