@@ -22,21 +22,12 @@ from bokeh.models import ColumnDataSource, HoverTool, Range1d
 from bokeh.plotting import figure
 
 from solver.foundation import make_foundation
+from solver.simulate import HISTORY
 
 # source name -> its columns
 SOURCES: dict[str, tuple[str, ...]] = {
     "src_history": (
-        "t",
-        "x",
-        "Q",
-        "w",
-        "u",
-        "w_dot",
-        "u_dot",
-        "P",
-        "P_const",
-        "w_const",
-        "w_dot_const",
+        *HISTORY,  # the Result's SI arrays, then display columns
         "Q_ratio",
         "Q_const_ratio",
         "w_mm",
@@ -101,7 +92,7 @@ def empty_data() -> dict[str, dict]:
 # ------------------------------------------------------------------- data
 
 
-HISTORY_SI = SOURCES["src_history"][:11]  # t, x, Q, ... as the Result holds them
+HISTORY_SI = HISTORY  # t, x, Q, ... as the Result (and a stream block) holds them
 
 
 def history_data(result) -> dict:

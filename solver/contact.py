@@ -54,11 +54,7 @@ def march_coefficients(G: np.ndarray, dt: float) -> np.ndarray:
 
 def convolve(C: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """sum_m C[n, m] Q[n - m] for every n (the beam's response to a known Q)."""
-    nt, M2 = C.shape
-    out = np.zeros(nt)
-    for m in range(min(M2, nt)):
-        out[m:] += C[m:, m] * Q[: nt - m]
-    return out
+    return convolve_rows(C, Q, 0, C.shape[0])
 
 
 def convolve_rows(C: np.ndarray, Q: np.ndarray, n0: int, n1: int) -> np.ndarray:

@@ -334,6 +334,20 @@ def compute_response(
     )
 
 
+# the time histories of a Result (and of a `stream` block), in this order
+HISTORY = (
+    "t",
+    "x",
+    "Q",
+    "w",
+    "u",
+    "w_dot",
+    "u_dot",
+    "P",
+    "P_const",
+    "w_const",
+    "w_dot_const",
+)
 STREAM_CHUNKS = 25  # blocks of the march handed to a `stream` callback
 STREAM_MIN_STEPS = 8
 
@@ -344,8 +358,8 @@ def vehicle_run(
     """The march for one wheel on a computed track response (cheap).
 
     stream(n0, cols), if given, receives the time histories block by block while
-    the march runs: cols maps HISTORY names (t, x, Q, w, u, w_dot, u_dot, P,
-    P_const, w_const, w_dot_const; SI units, signs as in Result) to 1-D arrays of
+    the march runs: cols maps the HISTORY names (t, x, Q, w, u, w_dot, u_dot,
+    P, P_const, w_const, w_dot_const; SI units, signs as in Result) to 1-D arrays of
     the steps n0 .. n0 + len - 1, in order; n0 = 0 starts a new run.
     """
     t0 = time.perf_counter()

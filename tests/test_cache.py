@@ -30,25 +30,13 @@ import cache.service as service_mod
 from cache.service import Case, SolverService, response_key, result_key
 from cache.store import CacheWarning
 from solver.params import Numerics, Transition, Vehicle
-from solver.simulate import simulate
+from solver.simulate import HISTORY, simulate
 
 BASE = Case(
     transition=Transition(x_tc=6.0),
     numerics=Numerics(dx=0.2, f_max=800.0, length=14.0),
 )
-ARRAYS = (
-    "t",
-    "x",
-    "Q",
-    "w",
-    "u",
-    "w_dot",
-    "u_dot",
-    "P",
-    "P_const",
-    "w_const",
-    "w_dot_const",
-)
+ARRAYS = HISTORY
 # diskcache culls after the insert that crosses the limit, so the volume may exceed
 # it by about one entry plus a few SQLite pages; entries here are <= 55 KiB.
 SLACK_BYTES = 64 * 2**10
