@@ -7,8 +7,9 @@ service (cache.service) to a process-wide worker pool. The newest request wins:
 each one carries a generation number, a queued job that is no longer the newest
 returns without solving, and a running one is stopped at its next progress report.
 Results reach the Bokeh sources on the session's own thread
-(`Document.add_next_tick_callback`, the one thread-safe method of a Bokeh
-document), so the server's event loop never waits for a solve.
+(app.session_thread: through the event loop, since a Bokeh document is not safe to
+touch from a worker thread, not even to add a callback), so the server's event
+loop never waits for a solve.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from app.figures import (
     set_abscissa,
     update_sources,
 )
+from app.session_thread import SessionThread
 from app.streaming import ChunkBuffer, shared_pool
 from app.sweep_view import SweepView
 from app.state import (
@@ -65,10 +67,6 @@ SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
 FRAME_CHUNK = 10  # snapshots per field solve: a newer request stops it in between
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
 LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
-# results are shown this long after the session started even if Panel's onload
-# has not been seen (with several pages loading at once it was sometimes missed,
-# and the session then showed nothing, ever)
-LOAD_FALLBACK_MS = 4000
 RESOLUTION_NOTE = (
     "Dashboard resolution dx = 0.1 m, f_max = 2 kHz by default (the paper's is "
     "0.05 m, 8 kHz: set them in the advanced card; a cold solve then takes seconds). "
@@ -242,6 +240,7 @@ class Dashboard(pn.viewable.Viewer):
         self._service = service if service is not None else default_service()
         # the session's document when served; None in a notebook or a test
         self._doc = pn.state.curdoc
+        self._session = SessionThread(self._doc)
         self._generation = 0
         self._future: Future | None = None
         self.result = None
@@ -264,7 +263,6 @@ class Dashboard(pn.viewable.Viewer):
         if self._served():
             pn.state.on_session_destroyed(self._on_destroyed)
             pn.state.onload(self._on_loaded)
-            self._doc.add_timeout_callback(self._loaded_now, LOAD_FALLBACK_MS)
         self.request()
 
     # ----------------------------------------------------------------- layout
@@ -512,7 +510,7 @@ class Dashboard(pn.viewable.Viewer):
         self.figures["fig_deflection"].title.text = frame_title(info["t"][i])
 
     def _served(self) -> bool:
-        return self._doc is not None and self._doc.session_context is not None
+        return self._session.served
 
     def _on_loaded(self) -> None:
         """The page has loaded (with --num-threads on Panel's thread pool)."""
@@ -520,9 +518,7 @@ class Dashboard(pn.viewable.Viewer):
         # marks the session connected only afterwards), yet later changes that
         # refer to models added then reach the browser without their definitions
         # ("reference ... isn't known"): results shown a moment later.
-        self._doc.add_next_tick_callback(
-            lambda: self._doc.add_timeout_callback(self._loaded_now, LOAD_DELAY_MS)
-        )
+        self._session.later(self._loaded_now, LOAD_DELAY_MS)
 
     def _loaded_now(self) -> None:
         """Session thread: show what arrived before the page had loaded."""
@@ -587,10 +583,7 @@ class Dashboard(pn.viewable.Viewer):
 
     def _schedule(self, fn) -> None:
         """Run fn on the session's thread (the document lock), or now if unserved."""
-        if self._served():
-            self._doc.add_next_tick_callback(fn)
-        else:
-            fn()
+        self._session.soon(fn)
 
     def _schedule_view(self, fn) -> None:
         """Worker thread: fn on the session's thread once the page has loaded."""
@@ -668,7 +661,7 @@ class Dashboard(pn.viewable.Viewer):
         push (at most one push per ChunkBuffer.interval; one callback pending)."""
         wait = self._stream.wait()
         if wait > 0 and self._served():
-            self._doc.add_timeout_callback(self._flush_stream, math.ceil(wait * 1e3))
+            self._session.later(self._flush_stream, math.ceil(wait * 1e3))
             return
         taken = self._stream.take()
         if taken is None:

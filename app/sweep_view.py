@@ -29,6 +29,7 @@ import param
 from bokeh.models import ColumnDataSource, TapTool
 
 from app import sweep_figures as sf
+from app.session_thread import SessionThread
 from app.state import CaseControls
 from app.streaming import Coalescer, shared_pool
 from cache.service import SolverService
@@ -228,7 +229,7 @@ class SweepView(pn.viewable.Viewer):
         self._lines_fig = None
         self._to_install = None  # (run id, heatmap, lines) until installed
         self._installed_at = -math.inf
-        self._doc = pn.state.curdoc  # the session's document when served
+        self._session = SessionThread(pn.state.curdoc)  # when served
         self._build()
 
     # ---------------------------------------------------------------- layout
@@ -526,7 +527,7 @@ class SweepView(pn.viewable.Viewer):
             return
         self._flush()
         if self._served():
-            self._doc.add_timeout_callback(partial(self._resync, run_id), RESYNC_MS)
+            self._session.later(partial(self._resync, run_id), RESYNC_MS)
         self._progress.active = False
         self._cancel_button.disabled = True
         self.state = "failed" if end.startswith("failed") else end
@@ -535,7 +536,7 @@ class SweepView(pn.viewable.Viewer):
         self._show_counts(end)
 
     def _served(self) -> bool:
-        return self._doc is not None and self._doc.session_context is not None
+        return self._session.served
 
     def _defer(self, fn) -> bool:
         """Session thread: True if fn was put off until the grace period after
@@ -543,7 +544,7 @@ class SweepView(pn.viewable.Viewer):
         wait = self._installed_at + INSTALL_GRACE_S - time.monotonic()
         if wait <= 0 or not self._served():
             return False
-        self._doc.add_timeout_callback(fn, math.ceil(wait * 1e3))
+        self._session.later(fn, math.ceil(wait * 1e3))
         return True
 
     def _resync(self, run_id) -> None:

@@ -18,6 +18,7 @@ from app import figures, state
 from app.dashboard import STAGE_SPAN, Dashboard, derived_quantities
 from app.dashboard import key_figures_markdown
 from app.serve import add_arguments, websocket_origins
+from app.session_thread import SessionThread
 from app.state import CaseControls, error_field, from_query, to_query
 from app.streaming import ChunkBuffer
 from cache.service import Case, SolverService
@@ -611,6 +612,13 @@ class FakeDoc:
         return len(ticks)
 
 
+class ImmediateLoop:
+    """An event loop whose add_callback runs the callable on the calling thread."""
+
+    def add_callback(self, fn, *args):
+        fn(*args)
+
+
 class StreamingService:
     """Streams a real result's histories block by block like the march does.
 
@@ -663,7 +671,9 @@ def served_dashboard(res):
     service = StreamingService(res)
     dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=service)
     dash.wait()
-    dash._doc = FakeDoc()
+    # the worker threads' calls reach the document at once (as if through the loop)
+    dash._session = SessionThread(FakeDoc(), loop=ImmediateLoop())
+    dash._doc = dash._session.doc
     now = [0.0]
     dash._stream = ChunkBuffer(clock=lambda: now[0])
     return dash, service, now
