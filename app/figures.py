@@ -332,8 +332,10 @@ def fit_ranges(figs: dict, sources: dict) -> None:
 
 def abscissa(figs: dict) -> str:
     """'x' or 't': what the history figures are plotted against."""
-    glyph = figs["fig_force"].renderers[-1].glyph
-    return "t" if glyph.x == "t" else "x"
+    for r in figs["fig_force"].renderers:  # the oscillator's contact-force line
+        if getattr(r.glyph, "y", None) == "Q_ratio":
+            return "t" if r.glyph.x == "t" else "x"
+    raise ValueError("fig_force has no Q_ratio line")
 
 
 def figure_data(result, case, wheel_x: float | None = None) -> dict[str, dict]:
@@ -440,44 +442,35 @@ def _hover(renderer, tooltips):
     return HoverTool(renderers=[renderer], tooltips=tooltips, mode="vline")
 
 
-def _pair_figure(
-    name, title, ylabel, x_range, kw, sources, base, cols, labels, tips, fmt
-):
-    """Beam under the constant load (dashed), wheel and beam under the oscillator."""
+def _history_figure(name, title, ylabel, x_range, kw, sources, const, lines, tips):
+    """A time-history figure: the moving constant load's curve (dashed) and the
+    oscillator's curves of `src_history`, with the transition and the wheel.
+
+    const = (column, legend label); lines = (column, legend label, colour key,
+    line width) for each curve of the oscillator run; the hover tool, on the last
+    of them, shows x, t and `tips` ((label, Bokeh format field) pairs)."""
     hist = sources["src_history"]
     fig = _figure(name, title, ylabel, x_range, **dict(kw))
     _context(fig, sources)
-    const, wheel, beam = cols
     fig.line(
         "x",
-        const,
+        const[0],
         source=hist,
         line_color=COLORS["constant"],
         line_dash="dashed",
-        legend_label=labels[0],
+        legend_label=const[1],
     )
-    fig.line(
-        "x",
-        wheel,
-        source=hist,
-        line_color=COLORS["wheel"],
-        line_width=1.2,
-        legend_label=labels[1],
-    )
-    r = fig.line(
-        "x",
-        beam,
-        source=hist,
-        line_color=COLORS["oscillator"],
-        line_width=1.5,
-        legend_label=labels[2],
-    )
-    tip = [
-        (tips[2], f"@{beam}{fmt}"),
-        (tips[1], f"@{wheel}{fmt}"),
-        (tips[0], f"@{const}{fmt}"),
-    ]
-    fig.add_tools(_hover(r, [*base, *tip]))
+    for column, label, color, width in lines:
+        r = fig.line(
+            "x",
+            column,
+            source=hist,
+            line_color=COLORS[color],
+            line_width=width,
+            legend_label=label,
+        )
+    base = [("x", "@x{0.000} m"), ("t", "@t{0.00000} s")]
+    fig.add_tools(_hover(r, [*base, *tips]))
     return fig
 
 
@@ -487,95 +480,76 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
     # set from the data by fit_abscissa: a DataRange1d does not always follow
     # when the glyphs switch between position and time
     x_range = Range1d(0.0, 50.0, name="x_range_position")
-    hist = sources["src_history"]
-    loss = sources["src_contact_loss"]
-    base = [("x", "@x{0.000} m"), ("t", "@t{0.00000} s")]
-
-    force = _figure("fig_force", "Contact force", "Q / Q0 [-]", x_range, **dict(kw))
-    force.vstrip(
+    force = _history_figure(
+        "fig_force",
+        "Contact force",
+        "Q / Q0 [-]",
+        x_range,
+        kw,
+        sources,
+        ("Q_const_ratio", "moving constant load Q0"),
+        [("Q_ratio", "wheel (oscillator) Q", "oscillator", 1.5)],
+        [("Q/Q0", "@Q_ratio{0.0000}"), ("Q", "@Q{0} N")],
+    )
+    force.vstrip(  # under the curves
         x0="x0",
         x1="x1",
-        source=loss,
+        source=sources["src_contact_loss"],
         fill_color=COLORS["loss"],
         fill_alpha=0.35,
         line_color=COLORS["loss"],
         legend_label="loss of contact (Q = 0)",
+        level="underlay",
     )
-    _context(force, sources)
-    force.line(
-        "x",
-        "Q_const_ratio",
-        source=hist,
-        line_color=COLORS["constant"],
-        line_dash="dashed",
-        legend_label="moving constant load Q0",
-    )
-    r = force.line(
-        "x",
-        "Q_ratio",
-        source=hist,
-        line_color=COLORS["oscillator"],
-        line_width=1.5,
-        legend_label="wheel (oscillator) Q",
-    )
-    force.add_tools(_hover(r, [*base, ("Q/Q0", "@Q_ratio{0.0000}"), ("Q", "@Q{0} N")]))
     _legend(force)
-
-    disp = _pair_figure(
+    disp = _history_figure(
         "fig_displacement",
         "Displacement at the contact point (positive upward)",
         "displacement [mm]",
         x_range,
         kw,
         sources,
-        base,
-        ("w_const_mm", "u_mm", "w_mm"),
-        ("beam w, constant load", "wheel u", "beam w"),
-        ("w (constant load)", "u", "w"),
-        "{0.0000} mm",
+        ("w_const_mm", "beam w, constant load"),
+        [
+            ("u_mm", "wheel u", "wheel", 1.2),
+            ("w_mm", "beam w", "oscillator", 1.5),
+        ],
+        [
+            ("w", "@w_mm{0.0000} mm"),
+            ("u", "@u_mm{0.0000} mm"),
+            ("w (constant load)", "@w_const_mm{0.0000} mm"),
+        ],
     )
     _legend(disp, "bottom_right")
-    vel = _pair_figure(
+    vel = _history_figure(
         "fig_velocity",
         "Velocity at the contact point (positive upward)",
         "velocity [m/s]",
         x_range,
         kw,
         sources,
-        base,
-        ("w_dot_const", "u_dot", "w_dot"),
-        ("beam dw/dt, constant load", "wheel du/dt", "beam dw/dt"),
-        ("dw/dt (constant load)", "du/dt", "dw/dt"),
-        "{0.0000} m/s",
+        ("w_dot_const", "beam dw/dt, constant load"),
+        [
+            ("u_dot", "wheel du/dt", "wheel", 1.2),
+            ("w_dot", "beam dw/dt", "oscillator", 1.5),
+        ],
+        [
+            ("dw/dt", "@w_dot{0.0000} m/s"),
+            ("du/dt", "@u_dot{0.0000} m/s"),
+            ("dw/dt (constant load)", "@w_dot_const{0.0000} m/s"),
+        ],
     )
     _legend(vel)
-
-    power = _figure(
+    power = _history_figure(
         "fig_power",
         "Power input P = -Q dw/dt",
         "power [kW]",
         x_range,
-        **dict(kw),
-    )
-    _context(power, sources)
-    power.line(
-        "x",
-        "P_const_kW",
-        source=hist,
-        line_color=COLORS["constant"],
-        line_dash="dashed",
-        legend_label="moving constant load P_const",
-    )
-    r = power.line(
-        "x",
-        "P_kW",
-        source=hist,
-        line_color=COLORS["power"],
-        line_width=1.5,
-        legend_label="wheel (oscillator) P",
-    )
-    power.add_tools(
-        _hover(r, [*base, ("P", "@P_kW{0.00} kW"), ("P_const", "@P_const_kW{0.00} kW")])
+        kw,
+        sources,
+        ("P_const_kW", "moving constant load P_const"),
+        [("P_kW", "wheel (oscillator) P", "power", 1.5)],
+        [("P", "@P_kW{0.00} kW"), ("P_const", "@P_const_kW{0.00} kW")],
     )
     _legend(power)
 

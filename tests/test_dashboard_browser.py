@@ -87,9 +87,9 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def running_server(*options):
-    """`python -m app.serve` in its own process group, polled on /liveness;
-    yields (url, log path).
+def running_server(*options, command=("-m", "app.serve")):
+    """`python -m app.serve` (or `python <command>`) in its own process group on a
+    free loopback port, polled on /liveness; yields (url, log path).
 
     Its cache and log live in a directory of their own, outside pytest's
     numbered temporary directories (which a concurrent pytest run on the same
@@ -102,7 +102,7 @@ def running_server(*options):
     log_path = home / "server.log"
     log = open(log_path, "w")  # closed at teardown
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.serve", "--address", "127.0.0.1"]
+        [sys.executable, *command, "--address", "127.0.0.1"]
         + ["--port", str(port), *options],
         cwd=ROOT,
         env=env,
@@ -593,5 +593,19 @@ def test_thread_pool_server(browser):
             s.assert_clean()
             text = log_path.read_text()
             assert "Traceback" not in text, text[-3000:]
+        finally:
+            s.close()
+
+
+def test_panel_serve_on_the_app_module(browser):
+    """`panel serve app/dashboard.py` serves the same dashboard at /dashboard."""
+    command = ("-m", "panel", "serve", "app/dashboard.py", "--liveness")
+    with running_server(command=command) as (url, _):
+        s = Session(browser, f"{url}/dashboard?p=3.0&{SMALL}")
+        try:
+            s.wait_ready()
+            s.wait_for(SolverService().solve(case(p=3.0)))
+            assert "p=3.0" in s.query()
+            s.assert_clean()
         finally:
             s.close()
