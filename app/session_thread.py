@@ -40,7 +40,14 @@ class SessionThread:
     def __init__(self, doc, loop: IOLoop | None = None):
         self.doc = doc
         self.served = doc is not None and doc.session_context is not None
-        self._loop = (loop or IOLoop.current()) if self.served else None
+        self._loop = None
+        if self.served:
+            self._loop = loop or IOLoop.current(instance=False)
+            if self._loop is None:
+                raise RuntimeError(
+                    "SessionThread must be made on the thread of the server's "
+                    "event loop (where the session is created), or given its loop"
+                )
         self._ident = threading.get_ident()
 
     def soon(self, fn: Callable[[], None]) -> None:

@@ -15,6 +15,7 @@ import threading
 import urllib.request
 
 import panel as pn
+import pytest
 from bokeh.document import Document
 from bokeh.document.events import SessionCallbackAdded
 
@@ -122,6 +123,16 @@ def test_unserved_runs_at_once():
     session.soon(lambda: out.append(1))
     session.later(lambda: out.append(2), 10_000)
     assert out == [1, 2]
+
+
+def test_made_off_the_event_loop_is_refused():
+    """Made on a thread without an event loop, it could never run a callable."""
+
+    class ServedDocument:
+        session_context = object()
+
+    with pytest.raises(RuntimeError, match="event loop"):
+        SessionThread(ServedDocument())
 
 
 if __name__ == "__main__":  # the race that SessionThread avoids, measured
