@@ -85,7 +85,7 @@ STAGE_SPAN = {"green": (0, 70), "initial": (70, 90), "march": (90, 100)}
 SLIDERS = {  # name -> (label, start, end, step, format)
     "p": ("stiffness ratio p [-]", 1.0, 20.0, 0.1, "0.0"),
     "v_ratio": ("speed v / c_ph,min (soft) [-]", 0.1, 1.2, 0.01, "0.00"),
-    "lt": ("transition length l_t [m] (0: jump)", 0.0, 10.0, 0.1, "0.0"),
+    "lt": ("transition length l_t [m] (0: jump)", 0.0, 10.0, 0.1, "0.00"),
     "M": ("wheel mass M [kg]", 100.0, 2000.0, 10.0, "0"),
 }
 ADVANCED_LABELS = {
@@ -208,7 +208,10 @@ def key_figures_markdown(result, wall_s: float | None = None) -> str:
         ("Q_max / Q0", _fmt(s.get("q_max_ratio"), ".3f")),
         ("min Q / Q0", _fmt(s.get("q_min_ratio"), ".4f")),
         ("loss of contact", f"{len(losses)} event(s), {duration}"),
-        ("energy difference", _fmt(s.get("energy_difference"), ".1f", "J")),
+        (
+            "energy difference E_osc - E_const",
+            _fmt(s.get("energy_difference"), ".1f", "J"),
+        ),
         ("status", str(s.get("status"))),
         (
             "compute time (solve / this request)",
@@ -217,6 +220,53 @@ def key_figures_markdown(result, wall_s: float | None = None) -> str:
         ("cache hit", f"{hit} ({how.get(layer, layer)})"),
     ]
     return _table(rows)
+
+
+# status -> what it means for the user, in words (the solver's message follows)
+STATUS_TEXT = {
+    "unsettled": "The wheel is still vibrating at the end of the computed track, "
+    "so the run may miss what comes later: increase the computational length L "
+    "in the advanced card, or refine dx and f_max where the message names a "
+    "numerical floor (at the dashboard's coarse grid a ripple of a few tenths "
+    "of a per cent of Q0 can remain behind the transition).",
+    "unresolved": "The contact force has content close to the truncation "
+    "frequency f_max, so its fastest parts are not resolved: raise f_max in the "
+    "advanced card.",
+    "unstable": "The wheel's vibration grows or does not die out behind the "
+    "transition: unstable or super-critical motion (a speed near or above the "
+    "critical velocity). The figures show it as computed.",
+    "diverged": "The computation diverged: the results are not meaningful.",
+}
+
+
+def status_text(status: str, message: str) -> str:
+    """The banner of a run whose status is not 'ok': plain words, then the
+    solver's own message."""
+    head = STATUS_TEXT.get(status, "The run ended with a warning.")
+    return f"**{head}** (status '{status}': {message})"
+
+
+def url_error_text(values: dict, controls: CaseControls) -> str:
+    """The URL values that the controls refused, each with its valid range and
+    the value kept (`values` is what pn.state.location.sync could not apply)."""
+    parts = []
+    for name, value in values.items():
+        par = CaseControls.param[name] if name in CaseControls.param else None
+        kept = getattr(controls, name, None)
+        if kept == value:
+            continue  # applied: the refusal was another value's
+        if isinstance(par, param.Selector):
+            valid = ", ".join(map(str, par.objects))
+            parts.append(f"`{name}` = {value!r} is not one of {valid}")
+        elif isinstance(par, param.Number) and par.bounds is not None:
+            lo, hi = par.bounds
+            parts.append(f"`{name}` = {value!r} is outside [{lo:g}, {hi:g}]")
+        else:
+            parts.append(f"`{name}` = {value!r} is not valid")
+        parts[-1] += f"; kept {kept!r}" if kept is not None else ""
+    if not parts:
+        return ""
+    return "Ignored in the link: " + "; ".join(parts) + "."
 
 
 def _table(rows) -> str:
@@ -249,6 +299,7 @@ class Dashboard(pn.viewable.Viewer):
         self.sources = make_sources()
         self.figures = make_figures(self.sources)
         self._stream = ChunkBuffer()  # histories streamed while the march runs
+        self._march_pct = 0  # the newest request's march, per cent done
         self._build()
         self.controls.param.watch(self._on_case, list(CASE_PARAMETERS))
         self.controls.param.watch(self._on_csv_load, ["load"])
@@ -270,24 +321,34 @@ class Dashboard(pn.viewable.Viewer):
     def _build(self) -> None:
         c = self.controls
         self._sliders = {}
+        self._slider_errors = {}
         self._slider_watchers = {}
         for name, (label, start, end, step, fmt) in SLIDERS.items():
+            # no fixed bounds: Panel would silently drop a typed value outside
+            # them and leave it in the box; _check_slider refuses it visibly
             w = pn.widgets.EditableFloatSlider(
                 label=label,
                 start=start,
                 end=end,
-                fixed_start=start,
-                fixed_end=end,
                 step=step,
                 value=float(getattr(c, name)),
                 format=fmt,
                 sizing_mode="stretch_width",
                 css_classes=[f"tz-{name}"],
             )
-            # solve on release (or Enter in the box), not on every drag step
-            watcher = w.param.watch(partial(self._from_slider, name), "value_throttled")
             self._sliders[name] = w
-            self._slider_watchers[name] = watcher
+            self._slider_errors[name] = pn.pane.Alert(
+                "",
+                alert_type="danger",
+                visible=False,
+                margin=(0, 5),
+                css_classes=[f"tz-{name}-error"],
+            )
+            self._slider_watchers[name] = [
+                # solve on release (or Enter in the box), not on every drag step
+                w.param.watch(partial(self._from_slider, name), "value_throttled"),
+                w.param.watch(partial(self._check_slider, name), "value"),
+            ]
         self._direction = pn.widgets.RadioButtonGroup.from_param(
             c.param.direction, label="direction", sizing_mode="stretch_width"
         )
@@ -296,7 +357,9 @@ class Dashboard(pn.viewable.Viewer):
         )
         self._presets = []
         for key, (label, _) in PRESETS.items():
-            b = pn.widgets.Button(label=label, color="light", width=150)
+            b = pn.widgets.Button(
+                label=label, color="primary", variant="outline", width=150
+            )
             b.on_click(partial(self._on_preset, key))
             self._presets.append(b)
         self._inputs = {}
@@ -388,11 +451,20 @@ class Dashboard(pn.viewable.Viewer):
             for name, fig in self.figures.items()
         }
         sidebar = pn.Column(
+            pn.pane.Markdown(
+                "Pick a paper case, or set your own below: each change is solved "
+                "at once.",
+                margin=(10, 10, 0, 10),
+            ),
             pn.pane.Markdown("### Paper cases"),
             pn.FlexBox(*self._presets),
             pn.pane.Markdown("### Case"),
             self._direction,
-            *self._sliders.values(),
+            *(
+                x
+                for name in SLIDERS
+                for x in (self._sliders[name], self._slider_errors[name])
+            ),
             self._advanced,
             pn.pane.Markdown("CSV download: histories of the", margin=(5, 10, 0, 10)),
             self._load,
@@ -436,13 +508,14 @@ class Dashboard(pn.viewable.Viewer):
             sizing_mode="stretch_width",
             visible=False,
         )
-        self._waiting = pn.pane.Markdown("*Computing the first result ...*")
+        # what the figures show while a request is on its way or was refused
+        self._notice = pn.pane.Markdown("", css_classes=["tz-notice"])
         main = pn.Column(
             pn.pane.Markdown(f"## {TITLE}"),
             self._error,
             self._banner,
+            self._notice,
             numbers,
-            self._waiting,
             pn.Row(
                 pn.pane.Markdown("History plots against the", margin=(8, 5, 0, 10)),
                 self._abscissa,
@@ -472,8 +545,29 @@ class Dashboard(pn.viewable.Viewer):
     # -------------------------------------------------------------- handlers
 
     def _from_slider(self, name, event) -> None:
-        if event.new is not None:
-            setattr(self.controls, name, float(event.new))
+        lo, hi = CaseControls.param[name].bounds
+        if event.new is not None and lo <= event.new <= hi:
+            # 12 digits: a keyboard step of 0.1 from 5.4 gives 5.5, not 5.4999...
+            setattr(self.controls, name, float(f"{float(event.new):.12g}"))
+
+    def _check_slider(self, name, event) -> None:
+        """A value outside the slider's range (typed in its box) is refused with
+        a message under the slider; the slider goes back to the case's value."""
+        if event.new is None:
+            return
+        lo, hi = CaseControls.param[name].bounds
+        alert = self._slider_errors[name]
+        current = float(getattr(self.controls, name))
+        if lo <= event.new <= hi:
+            if alert.visible and event.new != current:  # not the reset below
+                alert.param.update(object="", visible=False)
+            return
+        alert.param.update(
+            object=f"`{name}` = {event.new:g} is outside the slider's range "
+            f"[{lo:g}, {hi:g}]: kept {current:g}.",
+            visible=True,
+        )
+        self._sliders[name].value = current
 
     def _to_sliders(self, *events) -> None:
         for e in events:
@@ -543,8 +637,9 @@ class Dashboard(pn.viewable.Viewer):
         self.result = self.case = self._frames = None
         # Panel's EditableFloatSlider is never freed (its internal sync
         # callbacks stay referenced): unhook it, else it keeps the session alive
-        for name, watcher in self._slider_watchers.items():
-            self._sliders[name].param.unwatch(watcher)
+        for name, watchers in self._slider_watchers.items():
+            for watcher in watchers:
+                self._sliders[name].param.unwatch(watcher)
         self._slider_watchers = {}
 
     def _on_sweep_load(self, values) -> None:
@@ -563,12 +658,15 @@ class Dashboard(pn.viewable.Viewer):
             self.state = "invalid"
             self._progress.active = False
             self._stage.object = "invalid input: not solved"
+            self._show_notice()
             return
         gen = self._generation
         log.info("session %s: request %d %s", self._sid(), gen, _brief(case))
         self.state = "running"
+        self._march_pct = 0
         self._progress.param.update(value=0, active=True)
         self._stage.object = STAGES["queued"]
+        self._show_notice()
         self._future = executor().submit(self._solve, gen, case)
 
     def _sid(self) -> str:
@@ -595,15 +693,19 @@ class Dashboard(pn.viewable.Viewer):
             log.info("session %s: request %d superseded in the queue", self._sid(), gen)
             return
         last = [None]
+        spans = dict(STAGE_SPAN)
 
         def progress(stage, fraction):
             if gen != self._generation:
                 raise Superseded
-            lo, hi = STAGE_SPAN.get(stage, (0, 100))
-            pct = int(lo + (hi - lo) * min(max(float(fraction), 0.0), 1.0))
-            if (stage, pct) != last[0]:
-                last[0] = (stage, pct)
-                self._schedule(partial(self._show_progress, gen, stage, pct))
+            if last[0] is None and stage == "march":
+                spans["march"] = (0, 100)  # a known track: the march is all the work
+            lo, hi = spans.get(stage, (0, 100))
+            part = min(max(float(fraction), 0.0), 1.0)
+            pct, own = int(lo + (hi - lo) * part), int(100 * part)
+            if (stage, own) != last[0]:
+                last[0] = (stage, own)
+                self._schedule(partial(self._show_progress, gen, stage, pct, own))
 
         q0 = float(case.vehicle.Q0)
 
@@ -680,8 +782,9 @@ class Dashboard(pn.viewable.Viewer):
         fit_abscissa(self.figures, self.sources)
         n = len(src.data["t"])
         self._show_figures(HISTORY_FIGURES)
-        self._waiting.visible = False
-        self._stage.object = f"{STAGES['march']}: {n} steps streamed"
+        self._stage.object = (
+            f"{STAGES['march']} {self._march_pct} %: {n} steps streamed"
+        )
 
     def _show_figures(self, names) -> None:
         """Session thread: these figures have data now: fit and show them."""
@@ -718,12 +821,16 @@ class Dashboard(pn.viewable.Viewer):
         self._player.value = i
         self.show_frame(i)
 
-    def _show_progress(self, gen, stage, pct) -> None:
+    def _show_progress(self, gen, stage, pct, own) -> None:
+        """Session thread: the bar at pct % of the whole request, the stage's
+        own progress (own %) in words."""
         # callbacks queued before the session started run in no set order: a
         # report that arrives after its result has been shown is dropped
         if gen == self._generation and self.state == "running":
+            if stage == "march":
+                self._march_pct = own
             self._progress.value = pct
-            self._stage.object = f"{STAGES.get(stage, stage)} {pct} %"
+            self._stage.object = f"{STAGES.get(stage, stage)} {own} %"
 
     def _fail(self, gen, message, state) -> None:
         if gen != self._generation:
@@ -733,6 +840,7 @@ class Dashboard(pn.viewable.Viewer):
         self._progress.active = False
         self._stage.object = "not solved"
         self.state = state
+        self._show_notice()
 
     def _apply(self, gen, case, result, data, wall=None) -> None:
         """Session thread: show the newest result (an older one is dropped)."""
@@ -747,7 +855,6 @@ class Dashboard(pn.viewable.Viewer):
         fit_abscissa(self.figures, self.sources)
         self.figures["fig_deflection"].x_range.update(start=0.0, end=float(s["length"]))
         self._show_figures(self.figures)
-        self._waiting.visible = False
         # the animation of the previous result is stale: hidden until the new
         # snapshots arrive (the wheel stands at the transition centre meanwhile)
         self._frames = None
@@ -764,9 +871,8 @@ class Dashboard(pn.viewable.Viewer):
         self._keys.object = key_figures_markdown(result, wall)
         status = s.get("status", result.status)
         self._banner.param.update(
-            object=f"**Status {status!r}** of the oscillator run: "
-            f"{s.get('message', result.message)}",
-            alert_type="danger" if status in ("unstable", "diverged") else "warning",
+            object=status_text(status, s.get("message", result.message)),
+            alert_type="danger" if status in ("unstable", "diverged") else "info",
             visible=status != "ok",
         )
         self._show_derived()
@@ -776,20 +882,45 @@ class Dashboard(pn.viewable.Viewer):
         hit = "cache hit" if s.get("cache_hit") else "computed"
         self._stage.object = f"done in {_fmt(wall, '.2f', 's')} ({hit})"
         self.state = "done"
+        self._show_notice()
 
     # -------------------------------------------------------------- views
 
     def _show_error(self, message: str) -> None:
+        """The solver's message at the top, and next to its field in the
+        advanced card (which opens)."""
         field = error_field(message)
         for name, alert in self._field_errors.items():
             on = bool(message) and field == name
             alert.param.update(object=message if on else "", visible=on)
-        general = bool(message) and field not in self._field_errors
+        where = " (marked in the advanced card)" if field in self._field_errors else ""
         self._error.param.update(
-            object=f"**Not solved**: {message}" if general else "", visible=general
+            object=f"**Not solved**: {message}{where}" if message else "",
+            visible=bool(message),
         )
         if message and field in self._field_errors:
             self._advanced.collapsed = False
+
+    def _show_notice(self) -> None:
+        """What the figures show while a request runs or after it was refused."""
+        if self.state == "running":
+            text = (
+                "*Computing the first result: the histories appear as the march "
+                "runs ...*"
+                if self.result is None
+                else "*Computing the new case: the histories below are replaced as "
+                "they stream in; the key figures, the track and the animation still "
+                "show the previous case.*"
+            )
+        elif self.state in ("invalid", "failed"):
+            text = (
+                "**Nothing to show yet**: correct the input named above."
+                if self.result is None
+                else "**The figures below still show the last solved case.**"
+            )
+        else:
+            text = ""
+        self._notice.param.update(object=text, visible=bool(text))
 
     def _show_derived(self) -> None:
         summary = self.result.summary if self.result is not None else None
@@ -823,10 +954,9 @@ def create_app(service: SolverService | None = None) -> Dashboard:
 
         location.sync(controls, {n: n for n in URL_PARAMETERS}, on_error=on_error)
     dash = Dashboard(controls=controls, service=service)
-    if note:
-        dash._error.param.update(
-            object=f"Ignored URL parameters (out of range): {note[0]}", visible=True
-        )
+    text = url_error_text(note[0], controls) if note else ""
+    if text:
+        dash._error.param.update(object=text, visible=True)
     return dash
 
 

@@ -389,11 +389,27 @@ def _figure(name, title, y_label, x_range, x_label=X_LABEL, **kw):
     return fig
 
 
-def _legend(fig, location="top_right"):
-    fig.legend.location = location
-    fig.legend.click_policy = "hide"
-    fig.legend.label_text_font_size = "9pt"
-    fig.legend.background_fill_alpha = 0.7
+def _legend(fig, ncols=2):
+    """The legend above the plot area, in `ncols` columns: inside it would hide
+    the curves behind the transition (a click on an entry hides its curve)."""
+    legend = fig.legend[0]
+    legend.update(
+        orientation="horizontal",
+        ncols=ncols,
+        click_policy="hide",
+        label_text_font_size="9pt",
+        label_height=14,
+        glyph_height=14,
+        spacing=6,
+        padding=2,
+        margin=2,
+        border_line_alpha=0.0,
+        location="top_left",
+    )
+    fig.add_layout(legend, "above")
+
+
+TRANSITION_LABEL = "transition zone, centre x_tc"
 
 
 def _context(fig, sources, wheel=True):
@@ -404,7 +420,7 @@ def _context(fig, sources, wheel=True):
         line_color=COLORS["transition"],
         line_dash="dotted",
         line_width=1.5,
-        legend_label="transition centre x_tc",
+        legend_label=TRANSITION_LABEL,
     )
     fig.vstrip(
         x0="x0",
@@ -413,6 +429,7 @@ def _context(fig, sources, wheel=True):
         fill_color=COLORS["transition"],
         fill_alpha=0.12,
         line_alpha=0.0,
+        legend_label=TRANSITION_LABEL,
     )
     if wheel:
         fig.vspan(
@@ -520,7 +537,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
             ("w (constant load)", "@w_const_mm{0.0000} mm"),
         ],
     )
-    _legend(disp, "bottom_right")
+    _legend(disp)
     vel = _history_figure(
         "fig_velocity",
         "Velocity at the contact point (positive upward)",
@@ -598,7 +615,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
     )
     _wheel_marker(stiff, sources["src_wheel"], "k_MN", "wheel", size=16)
     stiff.add_tools(_hover(r, [("x", "@x{0.000} m"), ("k", "@k_MN{0.00} MN/m^2")]))
-    _legend(stiff, "top_left")
+    _legend(stiff)
 
     defl = _figure(
         "fig_deflection",
@@ -623,7 +640,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         defl, sources["src_frame_wheel"], "u_mm", "wheel (at its displacement u)"
     )
     defl.add_tools(_hover(r, [("x", "@x{0.000} m"), ("w", "@w_mm{0.0000} mm")]))
-    _legend(defl, "top_right")
+    _legend(defl)
     return {
         "fig_force": force,
         "fig_displacement": disp,

@@ -264,7 +264,6 @@ PRESETS: dict[str, tuple[str, dict]] = {
             "x_tc": 10.0,
             "v_ratio": 0.95,
             "length": 20.0,
-            "load": "constant",
         },
     ),
 }

@@ -361,6 +361,7 @@ def vehicle_run(
     the march runs: cols maps the HISTORY names (t, x, Q, w, u, w_dot, u_dot,
     P, P_const, w_const, w_dot_const; SI units, signs as in Result) to 1-D arrays of
     the steps n0 .. n0 + len - 1, in order; n0 = 0 starts a new run.
+    progress("march", fraction), if given, is called after each block.
     """
     t0 = time.perf_counter()
     Q0, M_w, C_H = vehicle.Q0, vehicle.M, vehicle.C_H
@@ -373,10 +374,14 @@ def vehicle_run(
     u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + Q0 * resp.we1
     P_c = power_input(Q0, w_dot_c)
     on_chunk = None
-    if stream is not None:
+    if stream is not None or progress is not None:
         const = dict(t=t, x=x, P_const=P_c, w_const=w_c, w_dot_const=w_dot_c)
 
         def on_chunk(n0, n1, st):
+            if progress is not None:
+                progress("march", n1 / t.size)
+            if stream is None:
+                return
             wd = w_ic_t[n0:n1] - convolve_rows(Ct, st.Q, n0, n1)
             cols = {k: v[n0:n1].copy() for k, v in const.items()}
             cols.update(

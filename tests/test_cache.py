@@ -506,7 +506,7 @@ def test_progress_cold_and_warm(svc):
     svc.solve(BASE, progress=lambda stage, frac: events.append((stage, frac)))
     stages = {s for s, _ in events}
     assert {"green", "initial", "march"} <= stages
-    for stage in ("green", "initial"):
+    for stage in ("green", "initial", "march"):
         fracs = [f for s, f in events if s == stage]
         assert all(0.0 <= f <= 1.0 for f in fracs)
         assert fracs == sorted(fracs)
@@ -519,7 +519,10 @@ def test_progress_cold_and_warm(svc):
 
     events.clear()
     svc.solve(BASE.replace(M=500.0), progress=lambda s, f: events.append((s, f)))
-    assert events == [("march", 1.0)]  # response hit: only the march ran
+    # response hit: only the march ran, reporting after each block
+    fracs = [f for _, f in events]
+    assert {s for s, _ in events} == {"march"} and len(fracs) > 5
+    assert fracs == sorted(fracs) and fracs[-1] == 1.0
 
 
 def test_stream_delivers_the_histories_of_the_result(svc):

@@ -14,7 +14,7 @@ import pytest
 from bokeh.document import Document
 from bokeh.models import ColumnDataSource, HoverTool
 
-from app import figures, state
+from app import dashboard, figures, state
 from app.dashboard import STAGE_SPAN, Dashboard, derived_quantities
 from app.dashboard import key_figures_markdown
 from app.serve import add_arguments, websocket_origins
@@ -231,7 +231,8 @@ def test_preset_values_are_the_papers():
             case.vehicle.v_ratio,
             case.numerics.length,
         ) == (p, direction, x_tc, lt, v, length)
-    assert state.preset_values("fig4-validation")["load"] == "constant"
+    # a preset is a case: it leaves the CSV download's choice of load alone
+    assert all(state.preset_values(k)["load"] == "oscillator" for k in expect)
 
 
 # ------------------------------------------------------------------ figures
@@ -367,6 +368,59 @@ def test_dashboard_invalid_input_is_not_solved():
     assert dash.state == "invalid"
     assert dash._field_errors["length"].visible
     assert "`length`" in dash._field_errors["length"].object
+
+
+def test_invalid_input_is_named_at_the_top_and_the_figures_marked_stale():
+    dash = Dashboard(controls=CaseControls(**{**state.defaults(), **SMALL, "dx": 5.0}))
+    # nothing was solved: the page says why instead of "computing"
+    assert dash.state == "invalid" and dash.result is None
+    assert dash._error.visible and "`dx` = 5" in dash._error.object
+    assert "advanced card" in dash._error.object and not dash._advanced.collapsed
+    assert dash._notice.visible and "Nothing to show yet" in dash._notice.object
+    dash.controls.dx = 0.1
+    dash.wait()
+    assert dash.state == "done" and not dash._notice.visible
+    assert not dash._error.visible
+    dash.controls.zeta = 0.99  # refused: the figures are the last solved case's
+    assert dash._notice.visible and "last solved case" in dash._notice.object
+
+
+def test_a_typed_value_outside_a_slider_is_refused_with_a_message():
+    dash = Dashboard(controls=CaseControls(**{**state.defaults(), **SMALL}))
+    dash.wait()
+    gen = dash._generation
+    slider, alert = dash._sliders["p"], dash._slider_errors["p"]
+    slider.value = 50.0  # what typing 50 in the slider's box does
+    assert slider.value == 5.0 and dash.controls.p == 5.0
+    assert alert.visible
+    assert alert.object == "`p` = 50 is outside the slider's range [1, 20]: kept 5."
+    assert dash._generation == gen  # nothing was submitted
+    slider.value = 12.0
+    assert not alert.visible
+    # a keyboard step's float noise does not reach the case (or the URL)
+    dash._from_slider("p", type("Event", (), {"new": 5.4 + 0.1})())
+    assert dash.controls.p == 5.5
+    dash.wait()
+
+
+def test_url_errors_name_only_the_refused_values():
+    controls = CaseControls(**{**state.defaults(), "x_tc": 8.0, "length": 20.0})
+    text = dashboard.url_error_text({"x_tc": 8, "length": 20, "p": 50}, controls)
+    assert text == "Ignored in the link: `p` = 50 is outside [1, 20]; kept 5.0."
+    text = dashboard.url_error_text({"direction": "up"}, controls)
+    assert text.startswith("Ignored in the link: `direction` = 'up' is not one of")
+    assert dashboard.url_error_text({"x_tc": 8}, controls) == ""
+
+
+def test_status_banner_says_what_to_change():
+    for status, change in [
+        ("unsettled", "increase the computational length L"),
+        ("unresolved", "raise f_max"),
+        ("unstable", "unstable or super-critical"),
+        ("diverged", "not meaningful"),
+    ]:
+        text = dashboard.status_text(status, "the solver's message")
+        assert change in text and text.endswith("the solver's message)")
 
 
 class BlockingService:
@@ -776,8 +830,33 @@ def test_progress_shows_the_greens_function_stage(fig8_result):
     lo, hi = STAGE_SPAN["green"]
     assert dash.state == "running" and dash._progress.active
     assert dash._progress.value == int(lo + 0.5 * (hi - lo))
-    assert dash._stage.object == f"Green's function {dash._progress.value} %"
+    # the bar shows the whole request, the words the stage's own progress
+    assert dash._stage.object == "Green's function 50 %"
     service.go.set()
     dash.wait()
     assert dash.state == "done" and dash._progress.value == 100
     assert not dash._progress.active and dash._stage.object.startswith("done in")
+
+
+class MarchOnlyService(StagedService):
+    """A known track: only the march runs; it reports 40 % done, then waits."""
+
+    def solve(self, case, progress=None, stream=None):
+        progress("march", 0.4)
+        self.reported.set()
+        assert self.go.wait(30)
+        progress("march", 1.0)
+        return self.result
+
+
+def test_a_march_alone_fills_the_progress_bar(fig8_result):
+    case, res = fig8_result
+    service = MarchOnlyService(res)
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=service)
+    assert service.reported.wait(30)
+    # not 90 + 0.4 * 10 %: the bar would look full while most of the work is left
+    assert dash._progress.value == 40
+    assert dash._stage.object == "contact-force march 40 %"
+    service.go.set()
+    dash.wait()
+    assert dash.state == "done" and dash._progress.value == 100

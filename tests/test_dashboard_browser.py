@@ -268,6 +268,15 @@ def test_slider_and_typed_value_change_the_contact_force(server, browser):
         new = s.wait_for(service.solve(case(p=5.1, M=500.0)))
         assert new["Q"] != data["Q"]
         assert "M=500" in s.query()
+        # a typed value outside the slider is refused, visibly, and not solved
+        box = s.page.locator(".tz-p input")
+        box.fill("50")
+        box.press("Enter")
+        refused = s.page.get_by_text("p = 50 is outside the slider's range [1, 20]")
+        refused.wait_for(timeout=TIMEOUT * 1e3)
+        sync_api.expect(box).to_have_value("5.1", timeout=TIMEOUT * 1e3)
+        assert "p=5.1" in s.query()
+        s.wait_for(service.solve(case(p=5.1, M=500.0)))
         s.assert_clean()
     finally:
         s.close()
