@@ -1,7 +1,9 @@
 """The dashboard's Sweeps tab: two axes among p, v / c_ph,min, l_t and M, a metric,
 a heatmap that fills cell by cell, paper-style line plots, a CSV download.
 
-`SweepControls` (param) holds the axes, their ranges and resolution and the metric;
+`SweepControls` (param) holds the axes, their ranges and resolution and the metric,
+and keeps `error` naming any invalid input and its valid range; the tab shows it
+under the inputs as they are typed, and Run is off while there is one;
 `SweepView` (a pn.viewable.Viewer) runs `cache.sweep.iter_sweep` in a thread of its
 own on the case of the time-history controls (the other fields, the dashboard
 resolution), through a process-wide pool of solver threads (the compiled kernels
@@ -10,7 +12,9 @@ is buffered (`app.streaming.Coalescer`) and patched into the heatmap source on t
 session's thread (`schedule`), at most one push per 0.1 s. Cancel stops submitting
 and keeps what finished. A newer run supersedes an older one (its rows are
 dropped). Clicking a cell (TapTool) loads its case into the time-history
-controls, whose URL sync follows. The figures come from `app.sweep_figures`.
+controls, whose URL sync follows. The figures come from `app.sweep_figures`: one
+heatmap and one line plot per session, set for each sweep (`configure_heatmap`,
+`configure_lines`), never replaced.
 """
 
 from __future__ import annotations
@@ -20,13 +24,12 @@ import logging
 import math
 import os
 import threading
-import time
 from functools import partial
 
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource, TapTool
+from bokeh.models import ColumnDataSource, Range1d, TapTool
 
 from app import sweep_figures as sf
 from app.session_thread import SessionThread
@@ -49,12 +52,9 @@ AXIS_DEFAULTS = {
     "M": (300.0, 1500.0),
 }
 AXES = tuple(AXIS_DEFAULTS)
+# the inputs of each axis (SweepControls parameters)
+INPUTS = {a: (f"{a}_axis", f"{a}_start", f"{a}_end", f"{a}_n") for a in ("x", "y")}
 AXIS_DIGITS = 6  # grid values rounded (clean cache keys, readable CSV)
-# Panel writes a pane's new figure to the browser asynchronously: a patch sent
-# right after it can arrive first and be lost. Patches wait this long after the
-# figure, and the finished sweep's columns are sent once more, in full.
-INSTALL_GRACE_S = 0.3
-RESYNC_MS = 500
 
 
 _clients: dict = {}
@@ -89,28 +89,49 @@ def executor():
 
 
 class SweepControls(param.Parameterized):
-    """What to sweep: two case fields, their ranges and points, a metric."""
+    """What to sweep: two case fields, their ranges and points, a metric.
+
+    The inputs take any value (an empty box is None) so that what the user typed
+    is what `axes` judges; `error` holds its message for the current inputs
+    ('' when they are valid), kept up to date as they change."""
 
     x_axis = param.Selector(
         default="lt", objects=list(AXES), doc="Field along the heatmap's x axis."
     )
-    x_start = param.Number(0.1, doc="First value of the x axis (SI units).")
-    x_end = param.Number(10.0, doc="Last value of the x axis (SI units).")
+    x_start = param.Number(
+        0.1, allow_None=True, doc="First value of the x axis (SI units)."
+    )
+    x_end = param.Number(
+        10.0, allow_None=True, doc="Last value of the x axis (SI units)."
+    )
     x_n = param.Integer(
-        6, bounds=(1, MAX_POINTS), doc="Points along the x axis (evenly spaced)."
+        6,
+        allow_None=True,
+        softbounds=(1, MAX_POINTS),
+        doc=f"Points along the x axis (evenly spaced), 1 to {MAX_POINTS}.",
     )
     y_axis = param.Selector(
         default="v_ratio", objects=list(AXES), doc="Field along the y axis."
     )
-    y_start = param.Number(0.5, doc="First value of the y axis (SI units).")
-    y_end = param.Number(1.1, doc="Last value of the y axis (SI units).")
+    y_start = param.Number(
+        0.5, allow_None=True, doc="First value of the y axis (SI units)."
+    )
+    y_end = param.Number(
+        1.1, allow_None=True, doc="Last value of the y axis (SI units)."
+    )
     y_n = param.Integer(
-        6, bounds=(1, MAX_POINTS), doc="Points along the y axis (evenly spaced)."
+        6,
+        allow_None=True,
+        softbounds=(1, MAX_POINTS),
+        doc=f"Points along the y axis (evenly spaced), 1 to {MAX_POINTS}.",
     )
     metric = param.Selector(
         default="q_max_ratio",
         objects=list(DEFAULT_METRICS),
         doc="What the heatmap and the lines show (cache.sweep.METRICS).",
+    )
+    error = param.String(
+        default="", doc="Why the inputs cannot be swept ('' when they can)."
     )
 
     def __init__(self, **params):
@@ -118,6 +139,9 @@ class SweepControls(param.Parameterized):
         for a in ("x", "y"):
             names = [f"{a}_axis", f"{a}_start", f"{a}_end"]
             self.param.watch(partial(self._defaults, a), names)
+        inputs = [n for a in ("x", "y") for n in INPUTS[a]]
+        self.param.watch(lambda *_: self.check(), inputs)
+        self.check()
 
     def _defaults(self, a, *events) -> None:
         """A newly chosen axis brings its default range (unless the same update
@@ -127,29 +151,58 @@ class SweepControls(param.Parameterized):
             start, end = AXIS_DEFAULTS[getattr(self, f"{a}_axis")]
             self.param.update({f"{a}_start": start, f"{a}_end": end})
 
+    def check(self) -> bool:
+        """Validate the inputs into `error`; True if they can be swept."""
+        try:
+            self.axes()
+        except ValueError as exc:
+            self.error = str(exc)
+            return False
+        self.error = ""
+        return True
+
     def axes(self) -> dict[str, np.ndarray]:
         """{y axis: values, x axis: values} (the sweep's C order: y outer).
 
-        Raises ValueError naming the problem: the same field twice, a range
-        outside the slider bounds of CaseControls, a non-finite value."""
+        Raises ValueError naming the input and its valid range: the same field
+        twice, points outside [1, MAX_POINTS], a range outside the slider bounds
+        of CaseControls or not increasing, an empty or non-finite value."""
         if self.x_axis == self.y_axis:
             raise ValueError(f"choose two different axes (both are {self.x_axis!r})")
         out = {}
         for a in ("y", "x"):
             name = getattr(self, f"{a}_axis")
-            start, end = getattr(self, f"{a}_start"), getattr(self, f"{a}_end")
-            n = int(getattr(self, f"{a}_n"))
-            lo, hi = CaseControls.param[name].bounds
-            for value in (start, end):
-                if value is None or not math.isfinite(value) or not lo <= value <= hi:
-                    raise ValueError(
-                        f"{a} axis {name!r}: {value!r} is outside [{lo:g}, {hi:g}]"
-                    )
-            values = np.round(np.linspace(start, end, n), AXIS_DIGITS)
-            if len(set(values.tolist())) != n:
-                raise ValueError(f"{a} axis {name!r}: the {n} values are not distinct")
-            out[name] = values
+            out[name] = self._values(a, name)
         return out
+
+    def _values(self, a: str, name: str) -> np.ndarray:
+        """The values of axis `a` ('x' or 'y') sweeping field `name`."""
+        n = getattr(self, f"{a}_n")
+        if n is None:
+            raise ValueError(
+                f"{a} axis 'points' is empty: enter a whole number in [1, {MAX_POINTS}]"
+            )
+        if not 1 <= n <= MAX_POINTS:
+            raise ValueError(f"{a} axis 'points' = {n} is outside [1, {MAX_POINTS}]")
+        lo, hi = CaseControls.param[name].bounds
+        valid = f"[{lo:g}, {hi:g}] ({sf.axis_label(name)})"
+        start, end = getattr(self, f"{a}_start"), getattr(self, f"{a}_end")
+        for label, value in (("from", start), ("to", end)):
+            if value is None:
+                raise ValueError(
+                    f"{a} axis '{label}' is empty: enter a value in {valid}"
+                )
+            if not math.isfinite(value) or not lo <= value <= hi:
+                raise ValueError(f"{a} axis '{label}' = {value:g} is outside {valid}")
+        if n > 1 and not start < end:
+            raise ValueError(
+                f"{a} axis: 'from' ({start:g}) must be below 'to' ({end:g}) "
+                f"for {n} points"
+            )
+        values = np.round(np.linspace(start, end, n), AXIS_DIGITS)
+        if len(set(values.tolist())) != n:
+            raise ValueError(f"{a} axis {name!r}: the {n} values are not distinct")
+        return values
 
 
 def sweep_dataset(axes: dict, rows: dict):
@@ -220,15 +273,35 @@ class SweepView(pn.viewable.Viewer):
         self.axes: dict | None = None  # of the sweep on show
         self.base_values: dict | None = None  # CaseControls values it ran on
         self.rows: dict = {}  # cell index -> row, as they arrived
-        # the models of the sweep on show (new ones for every run: `run` may be
-        # called on Panel's thread pool, where a model of the document must not
-        # be changed)
-        self.heatmap_source: ColumnDataSource | None = None
-        self.lines_source: ColumnDataSource | None = None
-        self.maxima_source: ColumnDataSource | None = None
-        self._lines_fig = None
-        self._to_install = None  # (run id, heatmap, lines) until installed
-        self._installed_at = -math.inf
+        # one heatmap and one line plot for the session, in the document from
+        # the start and set for every sweep on the session's thread (a figure
+        # replaced in a served document can reach the browser after the patches
+        # meant for it; `run` may be called on Panel's thread pool)
+        self.heatmap_source = sf.heatmap_source(
+            {"v_ratio": [0.9], "lt": [0.1]}, "q_max_ratio"
+        )
+        self.heatmap_source.selected.on_change("indices", self._on_select)
+        self._heatmap_fig = sf.heatmap_figure(
+            self.heatmap_source, sizing_mode="stretch_width"
+        )
+        self._heatmap_fig.add_tools(TapTool(renderers=[self._heatmap_fig.renderers[0]]))
+        self.lines_source = ColumnDataSource(
+            {c: [] for c in ("xs", "ys", "label", "color", "dash", "value")},
+            name="src_sweep_lines",
+        )
+        self.maxima_source = ColumnDataSource(
+            {c: [] for c in ("x", "y", "label", "color")}, name="src_sweep_maxima"
+        )
+        self._lines_fig = sf.lines_figure(
+            self.lines_source,
+            self.maxima_source,
+            "q_max_ratio",
+            "lt",
+            x_range=Range1d(0.0, 1.0),
+            y_range=Range1d(0.0, 1.0),
+            sizing_mode="stretch_width",
+        )
+        self._to_install = None  # (run id, heatmap columns, tags) until installed
         self._session = SessionThread(pn.state.curdoc)  # when served
         self._build()
 
@@ -257,10 +330,14 @@ class SweepView(pn.viewable.Viewer):
                     width=110,
                     css_classes=[f"tz-sweep-{a}-end"],
                 ),
+                # no start/end: the browser would clamp or drop a value out of
+                # range without a word; the inline message names the range
                 pn.widgets.IntInput.from_param(
                     c.param[f"{a}_n"],
                     label="points",
                     width=80,
+                    start=None,
+                    end=None,
                     css_classes=[f"tz-sweep-{a}-n"],
                 ),
             ]
@@ -288,6 +365,15 @@ class SweepView(pn.viewable.Viewer):
             "*No sweep yet: pick the axes and run it.*", css_classes=["tz-sweep-status"]
         )
         self._error = pn.pane.Alert("", alert_type="danger", visible=False)
+        # what is wrong with the inputs, under them, as they are typed
+        self._input_error = pn.pane.Alert(
+            "",
+            alert_type="danger",
+            visible=False,
+            css_classes=["tz-sweep-input-error"],
+            margin=(0, 10),
+        )
+        c.param.watch(self._on_input_error, "error")
         self._view = pn.widgets.RadioButtonGroup(
             options={"heatmap": "heatmap", "line plots (Figs. 10-15)": "lines"},
             value="heatmap",
@@ -300,9 +386,12 @@ class SweepView(pn.viewable.Viewer):
             label="Download the sweep (CSV)",
             disabled=True,
         )
-        self._heatmap_pane = pn.pane.Bokeh(None, sizing_mode="stretch_width")
+        # hidden until the first sweep (and the lines until they have data)
+        self._heatmap_pane = pn.pane.Bokeh(
+            self._heatmap_fig, sizing_mode="stretch_width", visible=False
+        )
         self._lines_pane = pn.pane.Bokeh(
-            None, sizing_mode="stretch_width", visible=False
+            self._lines_fig, sizing_mode="stretch_width", visible=False
         )
         note = pn.pane.Markdown(
             "The other fields are those of the case on the left (its resolution "
@@ -313,6 +402,7 @@ class SweepView(pn.viewable.Viewer):
         self._layout = pn.Column(
             pn.Row(*widgets["x"]),
             pn.Row(*widgets["y"]),
+            self._input_error,
             pn.Row(self._metric, self._run, self._cancel_button, self._download),
             self._progress,
             self._status,
@@ -324,8 +414,23 @@ class SweepView(pn.viewable.Viewer):
             sizing_mode="stretch_width",
         )
 
+        self._show_input_error(c.error)
+
     def __panel__(self):
         return self._layout
+
+    def _on_input_error(self, event) -> None:
+        self._show_input_error(event.new)
+
+    def _show_input_error(self, message: str) -> None:
+        """The inputs' message under them; Run is off while there is one (it
+        would run nothing, or the previous sweep's inputs)."""
+        if message:
+            text = f"**Cannot run the sweep**: {message}."
+            self._input_error.param.update(object=text, visible=True)
+        else:
+            self._input_error.visible = False
+        self._run.disabled = bool(message)
 
     def _on_view(self, event) -> None:
         # a Bokeh pane passes visibility (and a new figure) on to its models: on
@@ -333,22 +438,23 @@ class SweepView(pn.viewable.Viewer):
         self._schedule(partial(self._set_view, event.new))
 
     def _set_view(self, view: str) -> None:
-        self._heatmap_pane.visible = view == "heatmap"
-        self._lines_pane.visible = view == "lines"
-        self._show_lines()
+        self._show_view()
 
-    def _show_lines(self) -> None:
-        """The line plot goes into its pane when shown with data (BokehJS warns
-        about the ranges of an empty figure)."""
-        if self._view.value == "lines" and self.rows and self._lines_fig is not None:
-            if self._lines_pane.object is not self._lines_fig:
-                self._lines_pane.object = self._lines_fig
+    def _show_view(self) -> None:
+        """Session thread: the heatmap or the line plot, once a sweep has run
+        (the line plot once it has data)."""
+        view = self._view.value
+        self._heatmap_pane.visible = view == "heatmap" and self.axes is not None
+        self._lines_pane.visible = view == "lines" and bool(self.rows)
 
     # ---------------------------------------------------------------- running
 
     def run(self) -> bool:
         """Start a sweep of the current controls on the current case (a running
         one is cancelled first); False if the inputs are invalid."""
+        if not self.controls.check():
+            self.state = "invalid"
+            return False
         try:
             axes = self.controls.axes()
             base = self.case_controls.to_case()
@@ -362,35 +468,18 @@ class SweepView(pn.viewable.Viewer):
         run_id = self._run_id
         metric = self.controls.metric
         y, x = list(axes)
-        self.axes, self.rows = axes, {}
         self.base_values = self.case_controls.values()
-        self.heatmap_source = sf.heatmap_source(axes, metric, x=x, y=y)
-        fig = sf.heatmap_figure(self.heatmap_source, sizing_mode="stretch_width")
-        rect = fig.renderers[0]
-        fig.add_tools(TapTool(renderers=[rect]))
-        self.heatmap_source.selected.on_change("indices", self._on_select)
-        self.lines_source = ColumnDataSource(
-            {c: [] for c in ("xs", "ys", "label", "color", "dash", "value")},
-            name="src_sweep_lines",
+        # the new sweep's empty cells, made here (off the document) and set on
+        # the session's thread before the first patch (a callback scheduled from
+        # within a Panel handler may run after the sweep thread's)
+        cells = sf.heatmap_source(
+            axes, metric, x=x, y=y, limits=sf.valid_ranges((x, y))
         )
-        self.maxima_source = ColumnDataSource(
-            {c: [] for c in ("x", "y", "label", "color")}, name="src_sweep_maxima"
-        )
-        lines = sf.lines_figure(
-            self.lines_source,
-            self.maxima_source,
-            metric,
-            x,
-            sizing_mode="stretch_width",
-        )
-        # installed on the session's thread before the first patch (a callback
-        # scheduled from within a Panel handler may run after the sweep thread's)
-        self._to_install = (run_id, fig, lines)
+        self._to_install = (run_id, axes, dict(cells.data), list(cells.tags))
         self._schedule(self._install)
         total = int(np.prod([len(v) for v in axes.values()]))
         self._progress.param.update(value=0, max=total, active=True)
         self._status.object = f"running: 0 / {total} cells"
-        self._run.disabled = False
         self._cancel_button.disabled = False
         self._download.disabled = False
         self._download.filename = (
@@ -411,16 +500,22 @@ class SweepView(pn.viewable.Viewer):
         return True
 
     def _install(self) -> None:
-        """Session thread: the newest sweep's figures into their panes (once)."""
+        """Session thread: the figures set to the newest sweep (once)."""
         todo, self._to_install = self._to_install, None
         if todo is None or todo[0] != self._run_id:
             return
-        _, heatmap, lines = todo
-        self._installed_at = time.monotonic()
-        self._heatmap_pane.object = heatmap
-        self._lines_fig = lines
-        self._lines_pane.object = None
-        self._show_lines()
+        _, axes, cells, tags = todo
+        self.axes, self.rows = axes, {}
+        src = self.heatmap_source
+        src.selected.indices = []
+        src.tags = tags
+        src.data = cells
+        sf.configure_heatmap(self._heatmap_fig, src)
+        y, x = list(axes)
+        self.lines_source.data = {k: [] for k in self.lines_source.data}
+        self.maxima_source.data = {k: [] for k in self.maxima_source.data}
+        sf.configure_lines(self._lines_fig, tags[0]["metric"], x)
+        self._show_view()
 
     def cancel(self) -> None:
         """Stop submitting cells; what has finished stays."""
@@ -438,8 +533,7 @@ class SweepView(pn.viewable.Viewer):
         self._run_id += 1
         self.cancel()
         self.rows = {}
-        self.axes = self.heatmap_source = self._lines_fig = None
-        self.lines_source = self.maxima_source = None
+        self.axes = None
 
     def _sweep(self, run_id, base, axes, cancel) -> None:
         """Sweep thread: iterate the cells, hand each row to the session."""
@@ -462,35 +556,22 @@ class SweepView(pn.viewable.Viewer):
     def _flush(self) -> None:
         """Session thread: patch the cells buffered since the last push."""
         self._install()
-        if self._defer(self._flush):
-            return
         taken = self._rows_buffer.take()
         if taken is None:
             return
         run_id, _, items = taken
-        if run_id != self._run_id or self.heatmap_source is None:
+        if run_id != self._run_id or self.axes is None:
             return
-        patch: dict[str, list] = {"value": [], "status": [], "message": []}
+        patch: dict[str, list] = {
+            k: [] for k in ("value", "status", "message", "hatch")
+        }
         for index, row in items:
             self.rows[tuple(index)] = row
             for k, v in sf.heatmap_patch(self.heatmap_source, index, row).items():
                 patch[k] += v
-        src = self.heatmap_source
-        if src.document is None:
-            # not in the document yet (Panel adds a pane's new figure on a later
-            # tick): the new columns go with it; a patch would be lost in part
-            data = {
-                k: list(v) if isinstance(v, list) else np.array(v)
-                for k, v in src.data.items()
-            }
-            for col, changes in patch.items():
-                for k, v in changes:
-                    data[col][k] = v
-            src.data = data
-        else:
-            src.patch(patch)
+        self.heatmap_source.patch(patch)
         self._update_lines()
-        self._show_lines()
+        self._show_view()
         self._show_counts()
 
     def _update_lines(self) -> None:
@@ -500,6 +581,7 @@ class SweepView(pn.viewable.Viewer):
         data = sf.lines_data(ds, metric, x, y)
         self.lines_source.data = data
         self.maxima_source.data = sf.maxima_data(data)
+        sf.fit_lines_ranges(self._lines_fig, data)
 
     def _show_counts(self, end: str | None = None) -> None:
         total = self._progress.max
@@ -523,11 +605,7 @@ class SweepView(pn.viewable.Viewer):
         if run_id != self._run_id:
             return
         self._install()
-        if self._defer(partial(self._finish, run_id, end)):
-            return
         self._flush()
-        if self._served():
-            self._session.later(partial(self._resync, run_id), RESYNC_MS)
         self._progress.active = False
         self._cancel_button.disabled = True
         self.state = "failed" if end.startswith("failed") else end
@@ -537,24 +615,6 @@ class SweepView(pn.viewable.Viewer):
 
     def _served(self) -> bool:
         return self._session.served
-
-    def _defer(self, fn) -> bool:
-        """Session thread: True if fn was put off until the grace period after
-        the newest figure has passed (served only)."""
-        wait = self._installed_at + INSTALL_GRACE_S - time.monotonic()
-        if wait <= 0 or not self._served():
-            return False
-        self._session.later(fn, math.ceil(wait * 1e3))
-        return True
-
-    def _resync(self, run_id) -> None:
-        """Session thread: every column of the finished sweep once more."""
-        src = self.heatmap_source
-        if run_id == self._run_id and src is not None:
-            src.data = {
-                k: list(v) if isinstance(v, list) else np.array(v)
-                for k, v in src.data.items()
-            }
 
     # ------------------------------------------------------------ cell click
 
