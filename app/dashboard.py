@@ -67,6 +67,8 @@ SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
 FRAME_CHUNK = 10  # snapshots per field solve: a newer request stops it in between
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
 LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
+# compact tables: the plots start higher on a laptop or projector screen
+TABLE_CSS = "table { font-size: 0.9em; } th, td { padding: 2px 8px !important; }"
 RESOLUTION_NOTE = (
     "Dashboard resolution dx = 0.1 m, f_max = 2 kHz by default (the paper's is "
     "0.05 m, 8 kHz: set them in the advanced card; a cold solve then takes seconds). "
@@ -403,9 +405,13 @@ class Dashboard(pn.viewable.Viewer):
         self._banner = pn.pane.Alert(
             "", alert_type="warning", visible=False, sizing_mode="stretch_width"
         )
-        self._derived = pn.pane.Markdown("", sizing_mode="stretch_width")
+        self._derived = pn.pane.Markdown(
+            "", sizing_mode="stretch_width", stylesheets=[TABLE_CSS]
+        )
         self._keys = pn.pane.Markdown(
-            key_figures_markdown(None), sizing_mode="stretch_width"
+            key_figures_markdown(None),
+            sizing_mode="stretch_width",
+            stylesheets=[TABLE_CSS],
         )
         # the animation's play/pause and time scrubber: the frame changes in the
         # browser (FRAME_JS), without a round trip to the server
