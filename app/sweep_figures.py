@@ -71,6 +71,8 @@ from bokeh.models import (
 from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
+from app.state import CaseControls
+
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
 PENDING = "pending"
 NAN_COLOR = "#d9d9d9"
@@ -200,8 +202,6 @@ def valid_range(name: str) -> tuple[float, float]:
     """(low, high) of axis `name` in display units: the bounds of its
     app.state.CaseControls parameter (e.g. l_t >= 0 m, p >= 1), +-inf where it
     has none (the advanced fields, which the solver validates)."""
-    from app.state import CaseControls
-
     lo, hi = None, None
     if name in CaseControls.param:
         lo, hi = getattr(CaseControls.param[name], "bounds", None) or (None, None)
