@@ -325,9 +325,15 @@ def fit_ranges(figs: dict, sources: dict) -> None:
                 lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
         if lo > hi:
             continue
-        pad = 0.05 * (hi - lo) or 0.05 * max(abs(hi), 1.0)
-        start, end = lo - pad, hi + pad
-        fig.y_range.update(start=start, end=end, reset_start=start, reset_end=end)
+        set_padded(fig.y_range, lo, hi)
+
+
+def set_padded(rng, lo: float, hi: float, frac: float = 0.05) -> None:
+    """Range1d `rng` to [lo, hi] padded by `frac` of the span (of |hi|, at least
+    1, when the span is zero); also what the reset tool shows."""
+    pad = frac * (hi - lo) or frac * max(abs(hi), 1.0)
+    start, end = lo - pad, hi + pad
+    rng.update(start=start, end=end, reset_start=start, reset_end=end)
 
 
 def abscissa(figs: dict) -> str:

@@ -52,15 +52,13 @@ class SessionThread:
 
     def soon(self, fn: Callable[[], None]) -> None:
         """Run fn on the session's thread at its next tick (now if unserved)."""
-        if not self.served:
-            fn()
-        elif threading.get_ident() == self._ident:
-            self._add(fn, None)
-        else:
-            self._loop.add_callback(self._add, fn, None)
+        self._schedule(fn, None)
 
     def later(self, fn: Callable[[], None], delay_ms: int) -> None:
         """Run fn on the session's thread in delay_ms [ms] (now if unserved)."""
+        self._schedule(fn, delay_ms)
+
+    def _schedule(self, fn, delay_ms) -> None:
         if not self.served:
             fn()
         elif threading.get_ident() == self._ident:
@@ -70,8 +68,6 @@ class SessionThread:
 
     def _add(self, fn, delay_ms) -> None:
         """Loop thread: hand fn to the document (a closed session drops it)."""
-        if self.doc.session_context is None:
-            return
         try:
             if delay_ms is None:
                 self.doc.add_next_tick_callback(fn)

@@ -71,6 +71,7 @@ from bokeh.models import (
 from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
+from app.figures import set_padded
 from app.state import CaseControls
 
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
@@ -640,10 +641,7 @@ def fit_lines_ranges(fig: figure, lines: Mapping) -> None:
         v = v[np.isfinite(v)]
         if not v.size:
             continue
-        lo, hi = float(v.min()), float(v.max())
-        pad = 0.05 * (hi - lo) or 0.05 * max(abs(hi), 1.0)
-        start, end = lo - pad, hi + pad
-        rng.update(start=start, end=end, reset_start=start, reset_end=end)
+        set_padded(rng, float(v.min()), float(v.max()))
 
 
 def build_lines(

@@ -433,12 +433,9 @@ class SweepView(pn.viewable.Viewer):
         self._run.disabled = bool(message)
 
     def _on_view(self, event) -> None:
-        # a Bokeh pane passes visibility (and a new figure) on to its models: on
+        # a Bokeh pane passes visibility on to its models: on
         # the session's thread (this handler may run on Panel's thread pool)
-        self._schedule(partial(self._set_view, event.new))
-
-    def _set_view(self, view: str) -> None:
-        self._show_view()
+        self._schedule(self._show_view)
 
     def _show_view(self) -> None:
         """Session thread: the heatmap or the line plot, once a sweep has run
@@ -612,9 +609,6 @@ class SweepView(pn.viewable.Viewer):
         if self.state == "failed":
             self._error.param.update(object=f"**The sweep {end}**", visible=True)
         self._show_counts(end)
-
-    def _served(self) -> bool:
-        return self._session.served
 
     # ------------------------------------------------------------ cell click
 
