@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import asdict
@@ -101,6 +102,38 @@ def _number_or_auto(text: str) -> float | None:
 
 def _error(message: str) -> None:
     print(f"{PROG}: error: {message}", file=sys.stderr)
+
+
+# The flag of each case field, so that an input error names what the user typed
+# (the solver's ParameterError names the field in backticks: `M`).
+FIELD_FLAGS = {
+    "direction": "--direction",
+    "p": "--p",
+    "v_ratio": "--v-ratio",
+    "lt": "--lt",
+    "M": "--mass",
+    "Q0": "--q0",
+    "x_tc": "--x-tc",
+    "length": "--length",
+    "f_max": "--f-max",
+    "dx": "--dx",
+}
+
+
+def flag_message(exc: BaseException, names: dict | None = None) -> str:
+    """The message of an input error with each backticked case field written as
+    its flag (or as `names` gives it, e.g. a sweep axis as the user spelled it).
+    Other errors (already in the user's words) are left as they are."""
+    from solver.params import ParameterError
+
+    if not isinstance(exc, ParameterError):
+        return str(exc)
+    names = FIELD_FLAGS if names is None else {**FIELD_FLAGS, **names}
+    return re.sub(
+        r"`([A-Za-z_][A-Za-z_0-9]*)`",
+        lambda m: f"`{names.get(m[1], m[1])}`",
+        str(exc),
+    )
 
 
 def _warning(message: str) -> None:
@@ -425,7 +458,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         service = service_from_args(args)
         result = service.solve(case, progress=progress)
     except (ParameterError, ValueError) as exc:
-        _error(str(exc))
+        _error(flag_message(exc))
         return EXIT_INVALID
     finally:
         if progress is not None:
@@ -685,12 +718,14 @@ def _parse_axis(flag: str, text: str):
 
 
 def _axes_from_args(args, base_case):
-    """Ordered, checked axes (--axis ones, then --y, then --x); raises ValueError."""
-    from cache.sweep import check_axes
+    """Ordered, checked axes (--axis ones, then --y, then --x); raises ValueError
+    naming the option and the axis as the user typed them."""
+    from cache.sweep import SweepError, check_axes
 
     specs = [("--axis", text) for text in args.axis or []]
     specs += [(flag, getattr(args, flag[2:])) for flag in ("--y", "--x")]
     axes: dict = {}
+    typed: dict = {}  # field -> (option, its text, the axis name as typed)
     for flag, text in specs:
         if text is None:
             continue
@@ -698,11 +733,19 @@ def _axes_from_args(args, base_case):
         if name in axes:
             raise ValueError(f"axis {name!r} is given more than once")
         axes[name] = values
+        typed[name] = (flag, text, text.split("=", 1)[0].strip())
     if not axes:
         raise ValueError(
             "no axis given: use --x NAME=START:STOP:N, --y ... or --axis NAME=V1,V2,..."
         )
-    return check_axes(base_case, axes)
+    try:
+        return check_axes(base_case, axes)
+    except SweepError as exc:
+        if exc.axis not in typed:
+            raise
+        flag, text, spelled = typed[exc.axis]
+        cause = flag_message(exc.cause, {exc.axis: spelled})
+        raise ValueError(f"{flag} {text}: value {exc.value!r}: {cause}") from None
 
 
 class _SweepProgress(_Progress):
@@ -848,7 +891,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _error(str(exc))
         return EXIT_IO
     except (ParameterError, ValueError) as exc:
-        _error(str(exc))
+        _error(flag_message(exc))
         return EXIT_INVALID
 
     total = 1
@@ -1282,7 +1325,7 @@ def cmd_export(args: argparse.Namespace) -> int:
             raise ValueError(f"--sweep {args.sweep!r}: no such file")
         service = service_from_args(args)
     except (ParameterError, ValueError) as exc:
-        _error(str(exc))
+        _error(flag_message(exc))
         return EXIT_INVALID
     exporter = None if args.no_png else Exporter(scale=args.scale)
     try:
@@ -1370,7 +1413,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         _error(f"cannot write the outputs: {exc}")
         return EXIT_IO
     except (ParameterError, ValueError) as exc:
-        _error(str(exc))
+        _error(flag_message(exc))
         return EXIT_INVALID
     finally:
         if exporter is not None:

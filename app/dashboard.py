@@ -52,9 +52,9 @@ from app.state import (
     ADVANCED_PARAMETERS,
     CASE_PARAMETERS,
     PRESETS,
-    URL_PARAMETERS,
     CaseControls,
     error_field,
+    sync_location,
 )
 from cache.service import SolverService, default_directory
 from solver.dispersion import c_ph_min, cutoff_frequency
@@ -250,7 +250,7 @@ def status_text(status: str, message: str) -> str:
 
 def url_error_text(values: dict, controls: CaseControls) -> str:
     """The URL values that the controls refused, each with its valid range and
-    the value kept (`values` is what pn.state.location.sync could not apply)."""
+    the value kept (`values` is what `state.sync_location` could not apply)."""
     parts = []
     for name, value in values.items():
         par = CaseControls.param[name] if name in CaseControls.param else None
@@ -951,16 +951,11 @@ class Dashboard(pn.viewable.Viewer):
 def create_app(service: SolverService | None = None) -> Dashboard:
     """A new session's dashboard; its case is synced with the URL when served."""
     controls = CaseControls()
-    note = []
-    location = pn.state.location if pn.state.curdoc is not None else None
-    if location is not None:
-
-        def on_error(values):  # URL values that the controls refuse
-            note.append(values)
-
-        location.sync(controls, {n: n for n in URL_PARAMETERS}, on_error=on_error)
+    refused = {}
+    if pn.state.curdoc is not None and pn.state.location is not None:
+        refused = sync_location(controls, pn.state.location, defer=pn.state.onload)
     dash = Dashboard(controls=controls, service=service)
-    text = url_error_text(note[0], controls) if note else ""
+    text = url_error_text(refused, controls)
     if text:
         dash._error.param.update(object=text, visible=True)
     return dash

@@ -63,13 +63,19 @@ class BrowserMissing(ExportError):
 
 
 def check_browser(chromium: str = CHROMIUM, chromedriver: str = CHROMEDRIVER):
-    """Raise BrowserMissing naming the Debian package if a piece is missing."""
-    for path, package in ((chromium, "chromium"), (chromedriver, "chromium-driver")):
-        if not (os.path.isfile(path) and os.access(path, os.X_OK)):
-            raise BrowserMissing(
-                f"{path} not found: install the Debian package `{package}` "
-                f"({INSTALL_HINT})"
-            )
+    """Raise BrowserMissing naming the Debian package of every missing piece."""
+    missing = [
+        (path, package)
+        for path, package in ((chromium, "chromium"), (chromedriver, "chromium-driver"))
+        if not (os.path.isfile(path) and os.access(path, os.X_OK))
+    ]
+    if missing:
+        paths = " and ".join(path for path, _ in missing)
+        packages = " and ".join(f"`{package}`" for _, package in missing)
+        noun = "package" if len(missing) == 1 else "packages"
+        raise BrowserMissing(
+            f"{paths} not found: install the Debian {noun} {packages} ({INSTALL_HINT})"
+        )
 
 
 def make_driver(

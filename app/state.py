@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import urllib.parse
 from collections.abc import Mapping
 
 import param
@@ -234,6 +235,76 @@ def from_query(query: Mapping) -> dict:
             raise ValueError(f"query parameter {name!r} = {raw!r} is not finite")
         values[name] = value
     return values
+
+
+def apply_query(controls: CaseControls, query: Mapping) -> dict:
+    """Apply URL values to `controls`, each on its own merit.
+
+    A value that is not a number where one is expected, or that the controls'
+    bounds refuse, is left out; the others are applied together. Returns the
+    refused values {name: value as given (a number if it parsed)}.
+    """
+    accepted, refused = {}, {}
+    for name, raw in query.items():
+        if name not in URL_PARAMETERS:
+            continue
+        try:
+            value = from_query({name: raw})[name]
+        except ValueError:
+            refused[name] = raw
+            continue
+        try:  # the bounds and objects are the class's: check on a scratch copy
+            CaseControls().param.update({name: value})
+        except ValueError:
+            refused[name] = value
+            continue
+        if _plain(getattr(controls, name)) != value:
+            accepted[name] = value
+    if accepted:
+        controls.param.update(**accepted)
+    return refused
+
+
+def sync_location(controls: CaseControls, location, defer=None) -> dict:
+    """Keep `controls` and the page's URL (a `panel.io.location.Location`) in step.
+
+    The URL's values are applied now (see `apply_query`), then every URL
+    parameter is written back in the form of `to_query` (through `defer(fn)` if
+    given: a served page takes URL changes only once it is loaded, so the
+    dashboard passes `pn.state.onload`), and both directions follow each other
+    from then on. The parsing is ours, not Panel's
+    `Location.sync` (whose hand-over of strings to a parameter changed between
+    Panel versions: 1.9.6 passes 'auto' raw to a Number). Only `location.search`,
+    `location.update_query` and its `param.watch` are used. Returns the refused
+    values of the URL as `apply_query` does.
+    """
+    syncing = False
+
+    def query_of(search: str) -> dict:
+        return dict(urllib.parse.parse_qsl((search or "").lstrip("?")))
+
+    def from_url(event) -> None:
+        if not syncing:
+            apply_query(controls, query_of(event.new))
+
+    def write(values: dict) -> None:
+        nonlocal syncing
+        syncing = True
+        try:
+            location.update_query(**to_query(values))
+        finally:
+            syncing = False
+
+    refused = apply_query(controls, query_of(location.search))
+    if defer is None:
+        write(controls.values())
+    else:
+        defer(lambda: write(controls.values()))
+    controls.param.watch(
+        lambda *events: write({e.name: e.new for e in events}), list(URL_PARAMETERS)
+    )
+    location.param.watch(from_url, "search")
+    return refused
 
 
 # ------------------------------------------------------------------- presets

@@ -2,16 +2,21 @@
 
 Each entry is (sha256 digest, pickled payload). A truncated or corrupted entry fails
 the digest check or the unpickling, is deleted and reported as a miss, so it is
-recomputed and never served. `get_or_compute` holds a per-key diskcache lock while
-computing, so several processes asking for the same missing entry compute it once
-(the others wait and then read it). If the directory cannot be created or written
-(read-only, disk full), the store warns once and carries on without caching.
+recomputed and never served. `get_or_compute` holds a per-key lock while computing,
+so several processes (or threads) asking for the same missing entry compute it once:
+the others wait and then read it. The lock is the kernel's (`fcntl.flock` on a small
+file under ``locks/``), so it dies with its owner: a process killed mid-compute
+(SIGKILL, an out-of-memory kill, a stopped container) never blocks the next one. If
+the directory cannot be created or written (read-only, disk full), the store warns
+once and carries on without caching.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import logging
+import os
 import pickle
 import warnings
 from collections.abc import Callable
@@ -20,7 +25,26 @@ import diskcache
 
 log = logging.getLogger(__name__)
 
-LOCK_EXPIRE_S = 3600.0  # a lock held by a crashed process is released after this
+LOCKS = "locks"  # sub-directory of the lock files (never removed: see `_lock`)
+
+
+def _lock(path: str) -> int:
+    """An open descriptor of the file `path` (created if missing) holding an
+    exclusive kernel lock; `os.close` it to release the lock.
+
+    flock locks belong to the open file description: they exclude other
+    processes and other threads of this one (each opens the file anew), and the
+    kernel releases them when the descriptor is closed, at the latest when the
+    holder dies. The file stays: removing it could let two holders lock two
+    different files of one name.
+    """
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
 
 
 class CacheWarning(UserWarning):
@@ -135,9 +159,10 @@ class Store:
         if self._cache is None:
             return compute(), False
         try:
-            lock = diskcache.Lock(self._cache, f"lock:{key}", expire=LOCK_EXPIRE_S)
-            lock.acquire()
-        except Exception as exc:
+            locks = os.path.join(self.directory, LOCKS)
+            os.makedirs(locks, exist_ok=True)
+            fd = _lock(os.path.join(locks, hashlib.sha256(key.encode()).hexdigest()))
+        except OSError as exc:
             self._disable(exc)
             return compute(), False
         try:
@@ -148,10 +173,7 @@ class Store:
             self.set(key, obj)
             return obj, False
         finally:
-            try:
-                lock.release()
-            except Exception:  # the cache was disabled while computing
-                pass
+            os.close(fd)  # releases the lock
 
     def info(self) -> dict:
         if self._cache is None:

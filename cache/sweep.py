@@ -167,7 +167,15 @@ POLL_S = 0.05  # how often the cancel flag is looked at while waiting
 
 
 class SweepError(ValueError):
-    """An axis or a metric of a sweep is malformed; the message names it."""
+    """An axis or a metric of a sweep is malformed; the message names it.
+
+    From `check_axes`: `axis` (the Case field), `value` and `cause` (the
+    ParameterError of that value) say which value of which axis was refused.
+    """
+
+    def __init__(self, message: str, axis=None, value=None, cause=None):
+        super().__init__(message)
+        self.axis, self.value, self.cause = axis, value, cause
 
 
 def axis_name(name: str) -> str:
@@ -290,7 +298,9 @@ def check_axes(base_case: Case, axes: Mapping[str, Sequence]) -> OrderedDict:
                 except ParameterError:
                     pass
             if not ok:
-                raise SweepError(f"axis {name!r}: value {value!r}: {first}")
+                raise SweepError(
+                    f"axis {name!r}: value {value!r}: {first}", name, value, first
+                )
     return axes
 
 
@@ -941,7 +951,11 @@ def load_sweep(path):
     if suffix == ".csv":
         import pandas as pd
 
-        df = pd.read_csv(path, keep_default_na=False, na_values=[""])
+        # round_trip: the floats written are read back bit for bit (pandas < 3
+        # parses with a faster, inexact default)
+        df = pd.read_csv(
+            path, keep_default_na=False, na_values=[""], float_precision="round_trip"
+        )
         dims = [c for c in df.columns if c in AXIS_INFO]
         for col in ("status", "message"):
             if col in df:

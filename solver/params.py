@@ -17,7 +17,17 @@ DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
 
 
 class ParameterError(ValueError):
-    """A parameter is outside its valid range; the message names it."""
+    """A parameter is outside its valid range; the message names it.
+
+    `field` is the name of the offending dataclass field ('M', 'x_tc', ...), or
+    None when the message is about several things at once. Field names in the
+    message are in backticks, so that a front end can put its own spelling in
+    their place (the command line writes `--mass` for `M`).
+    """
+
+    def __init__(self, message: str, field: str | None = None):
+        super().__init__(message)
+        self.field = field
 
 
 def _check(name: str, value, lo: float, hi: float, unit: str, *, lo_open=False):
@@ -25,14 +35,16 @@ def _check(name: str, value, lo: float, hi: float, unit: str, *, lo_open=False):
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"`{name}` must be a number, got {value!r}.") from None
+        raise ParameterError(
+            f"`{name}` must be a number, got {value!r}.", name
+        ) from None
     ok = math.isfinite(x) and (x > lo if lo_open else x >= lo) and x <= hi
     if not ok:
         left = "(" if lo_open else "["
         rng = f"{left}{lo:g}, {hi:g}]"
         u = f" {unit}" if unit else ""
         raise ParameterError(
-            f"`{name}` = {value!r}{u} is outside its valid range {rng}{u}."
+            f"`{name}` = {value!r}{u} is outside its valid range {rng}{u}.", name
         )
 
 
@@ -106,7 +118,8 @@ class Transition:
             _check("lt", self.lt, 0.0, 100.0, "m")
             if self.direction not in DIRECTIONS:
                 raise ParameterError(
-                    f"`direction` = {self.direction!r} must be one of {DIRECTIONS}."
+                    f"`direction` = {self.direction!r} must be one of {DIRECTIONS}.",
+                    "direction",
                 )
         else:
             try:
@@ -114,29 +127,34 @@ class Transition:
             except (TypeError, ValueError):
                 raise ParameterError(
                     "`profile` must be a pair (x [m], k [N/m^2]) of equal-length "
-                    "arrays."
+                    "arrays.",
+                    "profile",
                 ) from None
             if xs.ndim != 1 or xs.shape != ks.shape or xs.size < 2:
                 raise ParameterError(
-                    "`profile` must be two 1-D arrays (x, k) of equal length >= 2."
+                    "`profile` must be two 1-D arrays (x, k) of equal length >= 2.",
+                    "profile",
                 )
             if not (np.all(np.isfinite(xs)) and np.all(np.diff(xs) > 0)):
                 raise ParameterError(
-                    "`profile` x samples must be finite and increasing."
+                    "`profile` x samples must be finite and increasing.",
+                    "profile",
                 )
             if not (np.all(np.isfinite(ks)) and np.all(ks > 0)):
                 raise ParameterError(
-                    "`profile` k samples must be finite and > 0 N/m^2."
+                    "`profile` k samples must be finite and > 0 N/m^2.",
+                    "profile",
                 )
             if xs[0] < 0:
-                raise ParameterError("`profile` x samples must be >= 0 m.")
+                raise ParameterError("`profile` x samples must be >= 0 m.", "profile")
             object.__setattr__(self, "profile", (tuple(xs), tuple(ks)))
         if self.x_tc is not None:
             _check("x_tc", self.x_tc, 0.0, 1e4, "m", lo_open=True)
             if self.profile is None and self.x_tc - self.lt / 2 <= 0:
                 raise ParameterError(
-                    f"`x_tc` = {self.x_tc!r} m must exceed lt/2 = {self.lt / 2:g} m so "
-                    "that the transition lies inside the computational domain."
+                    f"`x_tc` = {self.x_tc!r} m must exceed `lt`/2 = {self.lt / 2:g} m "
+                    "so that the transition lies inside the computational domain.",
+                    "x_tc",
                 )
 
     def canonical(self) -> dict:
@@ -200,7 +218,9 @@ class Numerics:
         if self.length is not None:
             _check("length", self.length, 1.0, 1e4, "m")
             if self.length / self.dx > 2e5:
-                raise ParameterError("`length`/`dx` must not exceed 2e5 grid cells.")
+                raise ParameterError(
+                    "`length`/`dx` must not exceed 2e5 grid cells.", "length"
+                )
         if self.df is not None:
             _check("df", self.df, 0.01, 1000.0, "Hz")
         _check("sigma", self.sigma, 0.0, 1e3, "1/s", lo_open=True)
@@ -212,7 +232,8 @@ class Numerics:
             isinstance(self.substeps, (int, np.integer)) and 1 <= self.substeps <= 8
         ):
             raise ParameterError(
-                f"`substeps` = {self.substeps!r} must be an integer in [1, 8]."
+                f"`substeps` = {self.substeps!r} must be an integer in [1, 8].",
+                "substeps",
             )
 
     @property

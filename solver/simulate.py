@@ -248,7 +248,8 @@ def simulate(
     if length <= x_end + BOUNDARY_MARGIN:
         raise ParameterError(
             f"`length` = {length:g} m must exceed the end of the transition "
-            f"({x_end:g} m) by more than {BOUNDARY_MARGIN:g} m."
+            f"({x_end:g} m) by more than {BOUNDARY_MARGIN:g} m.",
+            "length",
         )
     provider = compute_response if provider is None else provider
     tries = 0

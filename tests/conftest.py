@@ -1,5 +1,7 @@
 """Shared cases. Table 1 parameters; reduced resolution keeps the default run fast."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,14 @@ C_SOFT = float(TRACK.damping(TRACK.k_soft)) / EI
 Q0 = 80e3
 # Quick resolution for the default suite (paper resolution runs are marked slow).
 QUICK = Numerics(dx=0.1, f_max=2000.0)
+
+# The browser the tests use: Debian's, or where $TRANSZONE_CHROMIUM and
+# $TRANSZONE_CHROMEDRIVER point (as for `transzone export`). CI points them at a
+# missing path in one run to prove that the suite passes on a machine without it.
+CHROMIUM = os.environ.get("TRANSZONE_CHROMIUM") or "/usr/bin/chromium"
+CHROMEDRIVER = os.environ.get("TRANSZONE_CHROMEDRIVER") or "/usr/bin/chromedriver"
+HAVE_CHROMIUM = os.path.isfile(CHROMIUM) and os.access(CHROMIUM, os.X_OK)
+HAVE_BROWSER = HAVE_CHROMIUM and os.path.isfile(CHROMEDRIVER)
 
 
 @pytest.fixture(scope="session")

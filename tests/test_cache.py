@@ -498,6 +498,98 @@ def test_two_processes_compute_once(tmp_path, cache_dir):
     assert SolverService(cache_dir).solve(BASE).summary["cache_layer"] == "result"
 
 
+STUCK = """
+import sys, time
+from pathlib import Path
+import cache.service as cs
+from cli_case import CASE
+
+work = Path(sys.argv[2])
+
+
+def stuck(*args, **kwargs):  # computing, with the lock held, until killed
+    (work / "computing").touch()
+    time.sleep(600)
+
+
+cs.track_response = stuck
+cs.SolverService(sys.argv[1]).solve(CASE)
+"""
+CLI_FLAGS = ["--x-tc", "6", "--dx", "0.2", "--f-max", "800", "--length", "14"]
+
+
+def _held_by_another(lock_dir: Path) -> bool:
+    """True when some lock file in lock_dir is locked by another process."""
+    import fcntl
+
+    for path in lock_dir.glob("*"):
+        with open(path, "rb") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return True
+            fcntl.flock(fh, fcntl.LOCK_UN)
+    return False
+
+
+def test_killed_solve_does_not_block_the_next(tmp_path, cache_dir):
+    """A solve killed (SIGKILL) while it computes a track, holding the
+    compute-once lock: the next `transzone solve` of the case computes it in
+    about the time of a cold solve, with the same numbers."""
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "cli_case.py").write_text(
+        "from cache.service import Case\nfrom solver.params import Numerics, "
+        "Transition\nCASE = Case(transition=Transition(x_tc=6.0), numerics="
+        "Numerics(dx=0.2, f_max=800.0, length=14.0))\n"
+    )
+    root = str(Path(service_mod.__file__).resolve().parents[1])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        p for p in (root, str(work), env.get("PYTHONPATH")) if p
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", STUCK, str(cache_dir), str(work)],
+        cwd=root,
+        env=env,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 60.0
+        while not (work / "computing").exists():
+            if child.poll() is not None:
+                pytest.fail(f"child exited early: {child.communicate()[1].decode()}")
+            assert time.monotonic() < deadline, "the child never started computing"
+            time.sleep(0.01)
+        assert _held_by_another(cache_dir / "responses" / "locks")
+    finally:
+        child.kill()  # SIGKILL: no cleanup of any kind runs in the child
+        child.communicate()
+
+    def cli(cache, name):
+        t0 = time.monotonic()
+        done = subprocess.run(
+            [sys.executable, "-m", "app.cli", "solve", *CLI_FLAGS, "--quiet"]
+            + ["--cache-dir", str(cache), "--out", str(work / f"{name}.csv")],
+            cwd=root,
+            env=env,
+            capture_output=True,
+            timeout=300,
+        )
+        assert done.returncode in (0, 3), done.stderr.decode()
+        return time.monotonic() - t0, np.loadtxt(
+            work / f"{name}.csv", delimiter=",", skiprows=1
+        )
+
+    cold_s, cold = cli(tmp_path / "fresh", "cold")  # the same solve, fresh cache
+    after_s, after = cli(cache_dir, "after")
+    assert not _held_by_another(cache_dir / "responses" / "locks")
+    np.testing.assert_array_equal(after, cold)
+    assert after_s < 2.0 * cold_s + 5.0, (after_s, cold_s)
+    expected = reference(BASE)
+    np.testing.assert_allclose(after[:, 2], expected.Q, rtol=1e-8)
+
+
 # 7. progress -------------------------------------------------------------------
 
 

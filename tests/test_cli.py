@@ -160,13 +160,15 @@ def test_solve_subprocess_default_output(tmp_path, reference):
 @pytest.mark.parametrize(
     "args, name",
     [
-        (["--p", "0.5"], "`p`"),
-        (["--v-ratio", "-1"], "`v_ratio`"),
-        (["--lt", "nan"], "`lt`"),
-        (["--mass", "0"], "`M`"),
-        (["--dx", "2"], "`dx`"),
-        (["--x-tc", "0.01"], "`x_tc`"),
-        (["--x-tc", "19", "--length", "10"], "`length`"),
+        (["--p", "0.5"], "`--p` = 0.5 is outside its valid range [1, 100]"),
+        (["--v-ratio", "-1"], "`--v-ratio` = -1.0 is outside its valid range (0, 3]"),
+        (["--lt", "nan"], "`--lt` = nan m is outside its valid range [0, 100] m"),
+        (["--mass", "0"], "`--mass` = 0.0 kg is outside its valid range (0, 100000]"),
+        (["--q0", "-5"], "`--q0` = -5.0 N is outside its valid range"),
+        (["--dx", "2"], "`--dx` = 2.0 m is outside its valid range [0.001, 1] m"),
+        (["--f-max", "10"], "`--f-max` = 10.0 Hz is outside its valid range"),
+        (["--x-tc", "0.01", "--lt", "1"], "`--x-tc` = 0.01 m must exceed `--lt`/2"),
+        (["--x-tc", "19", "--length", "10"], "`--length` = 10 m must exceed"),
         (["--direction", "sideways"], "--direction"),
         (["--load", "both"], "--load"),
         (["--p", "five"], "--p"),
@@ -186,7 +188,29 @@ def test_solve_invalid_input_exits_2(tmp_path, capsys, args, name):
 def test_invalid_parameter_message_format(capsys):
     assert cli.main(["solve", "--p", "0.5"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("transzone: error: `p` = 0.5 is outside its valid range")
+    assert err.startswith("transzone: error: `--p` = 0.5 is outside its valid range")
+
+
+def test_sweep_axis_error_names_the_option_and_the_axis_as_typed(tmp_path, capsys):
+    """The user typed `--x mass=...`: the message says so, not the field `M`."""
+    rc = cli.main(
+        [
+            "sweep",
+            "--x",
+            "mass=0:10:2",
+            "--y",
+            "p=1:2:2",
+            "--out",
+            str(tmp_path / "s.nc"),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith(
+        "transzone: error: --x mass=0:10:2: value 0.0: `mass` = 0.0 kg is outside "
+        "its valid range (0, 100000] kg."
+    ), err
+    assert not (tmp_path / "s.nc").exists()
 
 
 def test_missing_output_directory_exits_2(tmp_path, capsys):
@@ -204,7 +228,7 @@ def test_invalid_input_subprocess_no_traceback(tmp_path):
         timeout=120,
     )
     assert proc.returncode == 2
-    assert proc.stderr.startswith("transzone: error: `v_ratio`")
+    assert proc.stderr.startswith("transzone: error: `--v-ratio`")
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "result.csv").exists()
 

@@ -182,21 +182,43 @@ def test_url_auto_and_bad_values():
         CaseControls(**from_query({"p": "50"}))
 
 
-def test_panel_location_sync_uses_the_same_form():
-    """pn.state.location.sync (what the served app does) reads and writes the URL
-    in the form of to_query/from_query, 'auto' included."""
+def test_location_sync_loads_exactly_the_linked_case():
+    """state.sync_location (what the served app does) on Panel's own Location:
+    a shared link loads its case, 'auto' included, on every admitted Panel."""
     from panel.io.location import Location
 
-    loc = Location(search="?p=7.5&x_tc=auto&direction=stiff-to-soft")
+    loc = Location(search="?p=7.5&x_tc=auto&direction=stiff-to-soft&length=auto")
     c = CaseControls()
-    loc.sync(c, {n: n for n in state.URL_PARAMETERS})
-    assert (c.p, c.x_tc, c.direction) == (7.5, None, "stiff-to-soft")
+    assert state.sync_location(c, loc) == {}
+    assert (c.p, c.x_tc, c.direction, c.length) == (7.5, None, "stiff-to-soft", None)
+    query = dict(urllib.parse.parse_qsl(loc.search[1:]))
+    assert set(query) == set(state.URL_PARAMETERS)  # the link names the whole case
+    assert from_query(query) == c.values()
+    # the controls write the URL in the form of to_query ...
     c.param.update(lt=2.5, length=None, x_tc=12.0)
     query = dict(urllib.parse.parse_qsl(loc.search[1:]))
-    assert {k: query[k] for k in ("p", "lt", "x_tc")} == to_query(
-        {"p": 7.5, "lt": 2.5, "x_tc": 12.0}
+    assert {k: query[k] for k in ("p", "lt", "x_tc", "length")} == to_query(
+        {"p": 7.5, "lt": 2.5, "x_tc": 12.0, "length": None}
     )
-    assert from_query(query) == {k: c.values()[k] for k in query}
+    assert query["length"] == "auto"
+    # ... and a URL changed by the browser (back, forward) moves the controls
+    loc.search = "?p=3.0&x_tc=auto&M=900.0"
+    assert (c.p, c.x_tc, c.M, c.lt) == (3.0, None, 900.0, 2.5)
+
+
+def test_location_sync_refuses_each_bad_value_alone():
+    """A bad value in a link is refused by itself; the rest of the link loads."""
+    from panel.io.location import Location
+
+    loc = Location(search="?p=50&x_tc=auto&M=900&v_ratio=fast&direction=up&lt=2")
+    c = CaseControls()
+    refused = state.sync_location(c, loc)
+    assert refused == {"p": 50.0, "v_ratio": "fast", "direction": "up"}
+    assert (c.p, c.x_tc, c.M, c.lt) == (5.0, None, 900.0, 2.0)
+    assert c.direction == "soft-to-stiff"
+    text = dashboard.url_error_text(refused, c)
+    for piece in ("`p` = 50.0 is outside [1, 20]", "`v_ratio` = 'fast'", "`direction`"):
+        assert piece in text, text
 
 
 # ------------------------------------------------------------------ presets

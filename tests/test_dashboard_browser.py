@@ -15,18 +15,19 @@ import sys
 import tempfile
 import time
 import urllib.error
+import urllib.parse
 import urllib.request
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CHROMIUM, HAVE_CHROMIUM
 
 from app.figures import FIGURES, frame_times
 from cache.service import Case, SolverService
 from solver.params import Numerics, Track, Transition, Vehicle
 
-CHROMIUM = "/usr/bin/chromium"
-if not os.path.exists(CHROMIUM):
+if not HAVE_CHROMIUM:
     pytest.skip(
         f"{CHROMIUM} is missing (apt-get install chromium fonts-liberation)",
         allow_module_level=True,
@@ -280,6 +281,63 @@ def test_slider_and_typed_value_change_the_contact_force(server, browser):
         s.assert_clean()
     finally:
         s.close()
+
+
+def test_shared_link_loads_exactly_its_case(server, browser):
+    """A link with 'auto' values and a bad value: the case it names is solved
+    (x_tc placed automatically), the bad value is named and refused alone."""
+    link = "p=7.5&x_tc=auto&direction=stiff-to-soft&length=20&M=900&zeta=x"
+    s = Session(browser, f"{server}/?{link}")
+    try:
+        s.wait_ready()
+        s.wait_for(
+            SolverService().solve(
+                case(p=7.5, direction="stiff-to-soft", x_tc=None, M=900.0)
+            )
+        )
+        query = s.query()
+        for part in ("p=7.5", "x_tc=auto", "direction=stiff-to-soft", "M=900.0"):
+            assert part in query, query
+        s.page.get_by_text("= 'x' is not valid; kept 0.25").wait_for(
+            timeout=TIMEOUT * 1e3
+        )
+        s.assert_clean()
+    finally:
+        s.close()
+
+
+OFFLINE_SESSIONS = 10  # a class opening the page at once
+
+
+def test_every_resource_comes_from_the_server(server, browser):
+    """Ten sessions opened at once (a class): every request of every page goes
+    to the transzone server itself, none to a CDN (holoviz/panel#7073)."""
+    host = urllib.parse.urlsplit(server).netloc
+    foreign: list[str] = []
+    requests: list[str] = []
+
+    def record(request):
+        requests.append(request.url)
+        parts = urllib.parse.urlsplit(request.url)
+        if parts.scheme in ("http", "https", "ws", "wss") and parts.netloc != host:
+            foreign.append(request.url)
+
+    contexts = [browser.new_context() for _ in range(OFFLINE_SESSIONS)]
+    try:
+        pages = []
+        for context in contexts:
+            page = context.new_page()
+            page.on("request", record)
+            page.goto(f"{server}/?{SMALL}", wait_until="commit")
+            pages.append(page)
+        for page in pages:
+            page.wait_for_function(READY, timeout=FIRST_TIMEOUT * 1e3)
+            page.wait_for_load_state("networkidle")
+    finally:
+        for context in contexts:
+            context.close()
+    assert any(url.endswith(".css") or ".css?" in url for url in requests)
+    assert foreign == [], f"{len(foreign)} requests off the server: {foreign[:10]}"
 
 
 def test_preset_loads(server, browser):

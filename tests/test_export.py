@@ -18,21 +18,24 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CHROMEDRIVER, CHROMIUM, HAVE_BROWSER
 
 DATA = Path(__file__).parent / "data" / "paper_figures_draft.json"
 RTOL, ATOL = 1e-5, 1e-9
+# Values of a run that is unresolved on purpose: Fig. 3b's M = 7.5 kg puts the
+# contact resonance near f_max, so its error e^B (a ratio to a w that passes near
+# zero) moves by ~1e-4 with the floating-point rounding of the machine (seen: the
+# same code and packages on two CPUs). Its trend, not its digits, is the figure.
+LOOSE = {"/facts/error_B/7.5/": 1e-3, "/curves/b/M = 7.5 kg/": 1e-3}
 SAMPLES = 11
-HAVE_BROWSER = os.path.exists("/usr/bin/chromium") and os.path.exists(
-    "/usr/bin/chromedriver"
-)
 needs_browser = pytest.mark.skipif(
-    not HAVE_BROWSER, reason="needs Debian's chromium and chromium-driver"
+    not HAVE_BROWSER,
+    reason=f"needs Debian's chromium and chromium-driver ({CHROMIUM}, {CHROMEDRIVER})",
 )
 
 
@@ -81,7 +84,8 @@ def _compare(got, want, path="") -> list[str]:
         g, w = float(got), float(want)
         if math.isnan(w) and math.isnan(g):
             return []
-        if math.isclose(g, w, rel_tol=RTOL, abs_tol=ATOL):
+        rtol = max([RTOL] + [t for key, t in LOOSE.items() if path.startswith(key)])
+        if math.isclose(g, w, rel_tol=rtol, abs_tol=ATOL):
             return []
         return [f"{path}: {g!r} != stored {w!r}"]
     return [] if got == want else [f"{path}: {got!r} != stored {want!r}"]
@@ -239,19 +243,29 @@ def test_lines_and_maxima_follow_the_dataset(draft):
 def test_missing_chromium_or_driver_is_one_line_naming_the_package(
     tmp_path, monkeypatch, capsys
 ):
+    """Whatever this machine has installed: each missing piece is named."""
     from app import cli
 
-    for env, package in (
-        ("TRANSZONE_CHROMIUM", "`chromium`"),
-        ("TRANSZONE_CHROMEDRIVER", "`chromium-driver`"),
+    present = tmp_path / "present"  # an executable stand-in, never started
+    present.write_text("#!/bin/sh\nexit 1\n")
+    present.chmod(0o755)
+    missing = str(tmp_path / "missing")
+    for chromium, driver, packages in (
+        (missing, str(present), ["`chromium`"]),
+        (str(present), missing, ["`chromium-driver`"]),
+        (missing, missing, ["`chromium`", "`chromium-driver`"]),
     ):
-        monkeypatch.setenv(env, str(tmp_path / "missing"))
+        monkeypatch.setenv("TRANSZONE_CHROMIUM", chromium)
+        monkeypatch.setenv("TRANSZONE_CHROMEDRIVER", driver)
         code = cli.main(["export", "--figure", "2", "--out", str(tmp_path / "o")])
         err = capsys.readouterr().err
-        monkeypatch.delenv(env)
         assert code == cli.EXIT_BROWSER
         lines = [line for line in err.splitlines() if line.strip()]
-        assert len(lines) == 1 and package in lines[0], err
+        assert len(lines) == 1, err
+        for package in packages:
+            assert package in lines[0], err
+        other = {"`chromium`", "`chromium-driver`"} - set(packages)
+        assert not any(f"package {o}" in lines[0] for o in other), err
         assert "Traceback" not in err
         assert not (tmp_path / "o" / "fig02.png").exists()
 
