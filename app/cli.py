@@ -34,13 +34,16 @@ CSV_FORMAT = "%.9e"
 
 EXIT_CODES_HELP = f"""\
 exit codes:
-  {EXIT_OK}  the run finished with status 'ok'
+  {EXIT_OK}  the run finished with status 'ok' (or 'unstable', without --strict)
   {EXIT_IO}  an output file could not be written
   {EXIT_INVALID}  invalid input (a parameter out of range, a malformed option, an
      output path in a missing directory)
-  {EXIT_NOT_OK}  the run finished with a non-ok status ('unsettled', 'unstable',
-     'unresolved' or 'diverged'); its outputs are still written and the
-     status message is printed as a warning on stderr
+  {EXIT_NOT_OK}  the run's numbers are in doubt: status 'unsettled', 'unresolved'
+     or 'diverged' (with --strict: any status but 'ok', 'unstable' included);
+     the outputs are still written and the status message is printed as a
+     warning on stderr. 'unstable' (the wheel's vibration grows or does not
+     die out, e.g. above the critical speed) is a result about the physics: it
+     exits 0 with the warning.
 """
 
 SOLVE_EPILOG = f"""\
@@ -315,6 +318,24 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _status_exit(statuses, strict: bool) -> int:
+    """EXIT_NOT_OK when some run's numbers are in doubt (solver.simulate.trusted)
+    or, with --strict, when some run is not 'ok'; EXIT_OK otherwise."""
+    from solver.simulate import trusted
+
+    check = (lambda st: str(st) == "ok") if strict else trusted
+    return EXIT_OK if all(check(st) for st in statuses) else EXIT_NOT_OK
+
+
+def add_strict_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 unless every run is 'ok' ('unstable' included: by default a "
+        "physical verdict, exit 0)",
+    )
+
+
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
     """--no-cache, --cache-dir, --cache-size (shared by the cached commands)."""
     c = p.add_argument_group("cache")
@@ -412,6 +433,7 @@ def _add_solve(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="no progress line on stderr (it is shown only on a terminal anyway)",
     )
+    add_strict_argument(p)
     p.set_defaults(func=cmd_solve)
     return p
 
@@ -485,7 +507,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if status != "ok":
         _warning(f"the run finished with status {status!r}: {result.message}")
     print(_summary_line(summary, args.out, args.json))
-    return EXIT_OK if status == "ok" else EXIT_NOT_OK
+    return _status_exit([status], args.strict)
 
 
 def _add_cache(subparsers) -> argparse.ArgumentParser:
@@ -527,14 +549,16 @@ def cmd_cache(args: argparse.Namespace) -> int:
 
 SWEEP_EXIT_CODES_HELP = f"""\
 exit codes:
-  {EXIT_OK}  every cell finished with status 'ok'
+  {EXIT_OK}  every cell finished 'ok' (or 'unstable', without --strict)
   {EXIT_IO}  the output file could not be written, or the scheduler could not
      be reached
   {EXIT_INVALID}  invalid input (an unknown or malformed axis, an axis value outside
      its valid range for every cell, an unknown metric, an output path in a
      missing directory or with another suffix than .nc/.csv)
-  {EXIT_NOT_OK}  some cells did not finish 'ok' (a solver status such as
-     'unsettled', an invalid combination, an error); the file is still written
+  {EXIT_NOT_OK}  some cells' numbers are in doubt ('unsettled', 'unresolved',
+     'diverged'), are missing (an invalid combination, an error) or, with
+     --strict, did not finish 'ok'; the file is still written. Cells that
+     are 'unstable' (super-critical, say) are data: they exit 0
   130  interrupted (Ctrl-C): the cells finished so far are written, the others
      are marked 'cancelled' (a second Ctrl-C stops at once, writing nothing)
 """
@@ -647,6 +671,7 @@ def _add_sweep(subparsers) -> argparse.ArgumentParser:
     )
     add_cache_arguments(p)
     _add_execution_arguments(p)
+    add_strict_argument(p)
     p.set_defaults(func=cmd_sweep)
     return p
 
@@ -940,7 +965,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(" ".join(parts))
     if cancel.is_set():
         return 130
-    return EXIT_OK if counts["ok"] == counts["cells"] else EXIT_NOT_OK
+    return _status_exit(ds["status"].values.ravel().tolist(), args.strict)
 
 
 def _default_metrics():
@@ -1178,7 +1203,8 @@ exit codes:
   {EXIT_IO}  an output could not be written
   {EXIT_INVALID}  invalid input (a figure that is not reproduced, a parameter out of
      range, a sweep file that cannot be read, an unknown metric or axis)
-  {EXIT_NOT_OK}  some run (or sweep cell) did not finish 'ok'; the outputs are
+  {EXIT_NOT_OK}  some run (or sweep cell) behind the figures has numbers in doubt
+     (as for sweep; with --strict: did not finish 'ok'); the outputs are
      still written and a warning names it
   {EXIT_BROWSER}  Chromium or chromedriver is missing (the message names the package)
 """
@@ -1270,6 +1296,7 @@ def _add_export(subparsers) -> argparse.ArgumentParser:
     )
     add_case_arguments(p)
     add_cache_arguments(p)
+    add_strict_argument(p)
     p.set_defaults(func=cmd_export)
     return p
 
@@ -1421,12 +1448,12 @@ def cmd_export(args: argparse.Namespace) -> int:
     if case is not None or args.sweep is not None:
         for item in done:
             print(_export_line(item))
-    not_ok = 0
+    doubt = 0
     for item in done:
         for text in item.warnings:
             _warning(f"{item.name}: {text}")
-        not_ok += item.not_ok
-    return EXIT_NOT_OK if not_ok else EXIT_OK
+        doubt += item.not_ok if args.strict else item.untrusted
+    return EXIT_NOT_OK if doubt else EXIT_OK
 
 
 def _export_line(item) -> str:

@@ -948,8 +948,28 @@ class Dashboard(pn.viewable.Viewer):
         return buf
 
 
+def _serve_resources_locally(doc) -> None:
+    """Point the session's stylesheets at this server before any model is built.
+
+    Panel resolves a component's stylesheet URLs against the document's
+    `dist_url` template variable, which its server sets only when it renders the
+    session's page, after the app has built its models; a stylesheet resolved
+    before that keeps Panel's CDN URL unless Panel patches it again later, and
+    with several sessions loading at once some were not (holoviz/panel#7073).
+    Setting the server's own value first leaves no such window: every resource
+    then comes from the transzone server, as behind a firewall or in a class.
+    """
+    from panel.io.resources import LOCAL_DIST
+
+    variables = doc._template_variables  # Bokeh's, as Panel's server sets it
+    rel = pn.state.rel_path
+    variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
+
+
 def create_app(service: SolverService | None = None) -> Dashboard:
     """A new session's dashboard; its case is synced with the URL when served."""
+    if pn.state.curdoc is not None and pn.state.served:
+        _serve_resources_locally(pn.state.curdoc)
     controls = CaseControls()
     refused = {}
     if pn.state.curdoc is not None and pn.state.location is not None:

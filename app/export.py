@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.simulate import trusted
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
 # elsewhere: TRANSZONE_CHROMIUM, TRANSZONE_CHROMEDRIVER (read when an Exporter is made)
@@ -224,6 +226,7 @@ class Written:
     png_size: tuple[int, int] | None = None
     warnings: list[str] = field(default_factory=list)
     not_ok: int = 0  # runs behind the figure that did not finish 'ok'
+    untrusted: int = 0  # ... whose status doubts the numbers (solver.simulate.trusted)
     elapsed_s: float = 0.0
 
 
@@ -263,7 +266,9 @@ def export_paper_figure(
         executor=executor,
     )
     done = Written(fig.name, warnings=list(fig.warnings))
-    done.not_ok = sum(1 for r in fig.runs if r["checked"] and r["status"] != "ok")
+    checked = [r["status"] for r in fig.runs if r["checked"]]
+    done.not_ok = sum(1 for st in checked if st != "ok")
+    done.untrusted = sum(1 for st in checked if not trusted(st))
     base = Path(out) / fig.name
     if exporter is not None:
         done.png_size = exporter.png(fig.layout(width, height), f"{base}.png")
@@ -354,6 +359,7 @@ def export_case(
     done = Written("case")
     if result.status != "ok":
         done.not_ok = 1
+        done.untrusted = int(not trusted(result.status))
         done.warnings.append(
             f"the run finished with status {result.status!r}: {result.message}"
         )
@@ -458,6 +464,7 @@ def export_sweep(
     done.files += [f"{stem}.csv", f"{stem}.nc"]
     statuses = [str(s) for s in ds["status"].values.ravel()]
     done.not_ok = sum(1 for s in statuses if s != "ok")
+    done.untrusted = sum(1 for s in statuses if not trusted(s))
     if done.not_ok:
         done.warnings.append(f"{done.not_ok} of {len(statuses)} cells are not 'ok'")
     results = [done]

@@ -25,6 +25,7 @@ import json
 import math
 import os
 import threading
+import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -179,9 +180,13 @@ class SolverService:
 
         cache_layer is 'result' (the finished result was stored), 'response' (the
         track's response was stored: only the march ran) or None (computed).
+        summary['elapsed_s'] is the time of this request [s]; summary['compute_s']
+        the solver time of the whole result when it was computed (now, or when
+        it was stored: the Green's function, the initial conditions, the march).
         progress(stage, fraction) and stream(n0, cols) as in `solver.simulate`
         (stream is called only when the march runs, not for a stored result).
         """
+        t0 = time.perf_counter()
         responses, results = self._stores()
         if not self.enabled:
             res = simulate(
@@ -193,11 +198,13 @@ class SolverService:
                 stream=stream,
             )
             res.summary.update(cache_hit=False, cache_layer=None)
+            res.summary["compute_s"] = res.summary["elapsed_s"]
             return res
         rkey = result_key(case)
         res = results.get(rkey)
         if res is not None:
             res.summary.update(cache_hit=True, cache_layer="result")
+            res.summary["elapsed_s"] = time.perf_counter() - t0
             res._loader = _ResponseLoader(self, case, res.summary)
             if progress is not None:
                 progress("cache", 1.0)
@@ -226,6 +233,12 @@ class SolverService:
         )
         hit = bool(hits) and hits[-1]
         res.summary.update(cache_hit=hit, cache_layer="response" if hit else None)
+        timing = res.summary["timing"]
+        res.summary["compute_s"] = (
+            timing["green_s"] + timing["initial_s"] + timing["march_s"]
+            if hit
+            else res.summary["elapsed_s"]
+        )
         stored = replace(res, _response=None)
         stored.summary = dict(res.summary, cache_hit=False, cache_layer=None)
         results.set(rkey, stored)

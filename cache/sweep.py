@@ -951,11 +951,12 @@ def load_sweep(path):
     if suffix == ".csv":
         import pandas as pd
 
-        # round_trip: the floats written are read back bit for bit (pandas < 3
-        # parses with a faster, inexact default)
-        df = pd.read_csv(
-            path, keep_default_na=False, na_values=[""], float_precision="round_trip"
-        )
+        # the floats written are read back bit for bit: pandas < 3 parses with a
+        # faster, inexact default unless asked (pandas 3 is exact, and deprecates
+        # the option)
+        major = int(pd.__version__.split(".")[0])
+        exact = {"float_precision": "round_trip"} if major < 3 else {}
+        df = pd.read_csv(path, keep_default_na=False, na_values=[""], **exact)
         dims = [c for c in df.columns if c in AXIS_INFO]
         for col in ("status", "message"):
             if col in df:

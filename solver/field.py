@@ -32,10 +32,16 @@ def quadrature_weights(Q, dt):
 
 
 def displacement_field(result, times, load="oscillator"):
-    """(x_nodes, t_used, w[len(times), N+1]) for a finished run (see Result.field)."""
+    """(x_nodes, t_used, w[len(times), N+1]) for a finished run (see Result.field).
+
+    Times and node positions are the case's (t = 0, x = 0 where the histories
+    start); inside, the computation runs on the march's own clock, which starts
+    with the run-in.
+    """
     resp = result.track_response()
     Q0 = result.summary["Q0"]
-    op, dt, v, L, EI = resp.operator(), resp.dt, resp.v, resp.length, resp.track.EI
+    op, dt, v, EI = resp.operator(), resp.dt, resp.v, resp.track.EI
+    L = (op.n - 1) * op.h  # the grid's length, run-in included
     if load not in ("oscillator", "constant"):
         raise ValueError("`load` must be 'oscillator' or 'constant'")
     # The march stops a boundary margin before L; beyond it (the force has settled
@@ -45,14 +51,19 @@ def displacement_field(result, times, load="oscillator"):
     x_path = v * t_path
     Q = np.full(nt + 1, Q0)
     if load == "oscillator":
-        Q[: result.Q.size] = result.Q
+        run_in = result._q_run_in
+        if resp.n0 and (run_in is None or run_in.size != resp.n0):
+            raise RuntimeError("this result carries no run-in history")
+        q = result.Q if not resp.n0 else np.concatenate((run_in, result.Q))
+        Q[: q.size] = q
     times = np.asarray(times, dtype=float)
     if np.any(times < 0) or not np.all(np.isfinite(times)):
         raise ValueError("field `times` must be finite and >= 0 s")
-    steps = np.rint(times / dt).astype(int)
+    steps = np.rint(times / dt).astype(int) + resp.n0
     t_used = steps * dt
-    t_max = max(float(t_used.max()), result.t[-1])
-    ic = resp.initial(result.t[-1])
+    t_end = float(resp.t[-1])
+    t_max = max(float(t_used.max()), t_end)
+    ic = resp.initial(t_end)
     if t_max > ic.grid.period / 2.2:
         ic = resp.initial(t_max)
     grid = ic.grid
@@ -71,4 +82,4 @@ def displacement_field(result, times, load="oscillator"):
     for k, tk in enumerate(t_used):
         w_l = moving_on_response(op, grid, v, L, Q0 / EI, tk)
         out[k] = ml[k] + Q0 * ic.on_grid(tk) + w_l
-    return np.arange(op.n) * op.h, t_used, out
+    return resp.x_nodes, t_used - resp.n0 * dt, out

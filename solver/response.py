@@ -24,12 +24,29 @@ from .green import PathGeometry, SingularRate, green_path, lag_cut
 from .initial import InitialResponse
 from .inversion import FrequencyGrid
 from .operator import BeamOperator
-from .params import Numerics, Track, Transition
+from .params import Numerics, ParameterError, Track, Transition
 
 # The contact force is very sensitive to displacement errors (the Hertz spring is
-# stiff): within about a metre of x = L the boundary closure's O(h^2) error shows
-# in Q at the 1 % level, so the run stops this far before L (the domain is L long).
-BOUNDARY_MARGIN = 1.0  # m
+# stiff: 1e-3 of w is ~2 % of Q). Two numerical transients are kept out of the
+# reported histories, so that a homogeneous track shows its steady state from the
+# first to the last step:
+# * the start: the analytic eigenfield (the initial condition) is not quite the
+#   steady state of the finite-difference beam (an O(h^2) difference, sharpest at
+#   the load), so the beam rings for a few tenths of a metre and the wheel with it
+#   (2 % of Q0 at dx 0.05 m, 8 % at 0.1 m). The run starts RUN_IN metres before
+#   x = 0 on the homogeneous left side and the histories are reported from x = 0.
+# * the end: the boundary closure's O(h^2) error at x = L decays into the domain
+#   like the static deflection, e^{-beta d} with beta = (k / 4 EI)^(1/4) of the
+#   right side; the run stops where it has fallen to BOUNDARY_TOL.
+RUN_IN = 2.0  # m
+BOUNDARY_TOL = 0.02
+BOUNDARY_MARGIN_MIN = 1.0  # m
+
+
+def boundary_margin(track: Track, k_right: float) -> float:
+    """Distance [m] before L at which the run stops (see BOUNDARY_TOL)."""
+    beta = (k_right / (4.0 * track.EI)) ** 0.25
+    return max(BOUNDARY_MARGIN_MIN, float(np.log(1.0 / BOUNDARY_TOL) / beta))
 
 
 @dataclass
@@ -38,7 +55,9 @@ class TrackResponse:
 
     SI units; C [m/N] and Ct [m/(N s)] per newton of contact force (w = w^IC - C*Q),
     w_ic1 [m/N], w_ic1_t [m/(N s)] per newton of dead load, we1 [m/N] the eigenfield
-    under the load per newton.
+    under the load per newton. The arrays cover the whole march, run-in included:
+    step n is at x = v n dt - x0 in the case's coordinates, and the histories are
+    reported from step `n0` (x = 0) on. Grid node j is at x = j dx - x0.
     """
 
     track: Track
@@ -58,6 +77,7 @@ class TrackResponse:
     k_nodes: np.ndarray
     c_nodes: np.ndarray
     meta: dict
+    n0: int = 0  # steps of the run-in (x = 0 is reached at step n0)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __getstate__(self):
@@ -67,11 +87,18 @@ class TrackResponse:
 
     @property
     def t(self) -> np.ndarray:
+        """Time of every step of the march [s], run-in included (0 at its start)."""
         return np.arange(self.n_steps + 1) * self.dt
 
     @property
-    def x(self) -> np.ndarray:
-        return self.v * self.t
+    def x0(self) -> float:
+        """Length of the run-in [m]: the march starts at x = -x0."""
+        return self.n0 * self.v * self.dt
+
+    @property
+    def x_nodes(self) -> np.ndarray:
+        """Grid nodes [m] in the case's coordinates (x = 0 where the report starts)."""
+        return np.arange(self.k_nodes.size) * self.numerics.dx - self.x0
 
     def operator(self) -> BeamOperator:
         """The finite-difference operator of the computational domain (scaled)."""
@@ -146,19 +173,28 @@ def track_response(
     """
     EI = track.EI
     h = numerics.dx
-    N = int(np.ceil(length / h - 1e-9))
-    L = N * h
-    x_nodes = np.arange(N + 1) * h
+    dt = numerics.dt
+    L = int(np.ceil(length / h - 1e-9)) * h  # the case's length, whole cells
+    n0 = int(np.ceil(RUN_IN / (v * dt) - 1e-9))
+    x0 = n0 * v * dt
+    N = int(np.ceil((L + x0) / h - 1e-9))  # the grid covers [-x0, L] (and a bit)
+    x_nodes = np.arange(N + 1) * h - x0
     found = make_foundation(track, transition, x_tc)
     k_nodes, c_nodes = grid_foundation(track, found, x_nodes, h)
     kl, kr = found.k_left, found.k_right
     op = _operator(track, k_nodes, c_nodes, h, (kl, kr))
     rho = track.rho / EI
 
-    dt = numerics.dt
-    nt = int(np.floor((L - BOUNDARY_MARGIN) / (v * dt) + 1e-9))
+    margin = boundary_margin(track, kr)
+    nt = int(np.floor((N * h - margin) / (v * dt) + 1e-9))
+    if nt <= n0:
+        raise ParameterError(
+            f"`length` = {length:g} m leaves no time steps before the boundary "
+            f"margin ({margin:.3g} m before L).",
+            "length",
+        )
     t = np.arange(nt + 1) * dt
-    x = v * t
+    x = v * t  # on the grid's own axis, which starts at x = -x0
     soft_k = min(kl, kr)
     M = lag_cut(
         rho,
@@ -209,6 +245,8 @@ def track_response(
         "n_freq_initial": igrid.n,
         "green_s": t_green,
         "initial_s": t_ic,
+        "run_in": x0,
+        "boundary_margin": margin,
     }
     resp = TrackResponse(
         track=track,
@@ -228,6 +266,7 @@ def track_response(
         k_nodes=k_nodes,
         c_nodes=c_nodes,
         meta=meta,
+        n0=n0,
     )
     resp._cache["op"] = op
     resp._cache[("ic", round(float(t[-1]), 12))] = ic

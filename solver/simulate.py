@@ -26,23 +26,47 @@ from .energy import (
     spectrum,
 )
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
-from .response import BOUNDARY_MARGIN, TrackResponse, track_response
+from .response import TrackResponse, boundary_margin, track_response
 
-SOLVER_VERSION = "0.1.0"
+SOLVER_VERSION = "0.2.0"
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
 TAIL_MIN = 10.0  # m behind the transition for the first try, at least
-TAIL_TIME = 0.06  # s: ... or the distance run in this time (wheel ringing decays)
+TAIL_TIME = 0.2  # s: ... or the distance run in this time (the reference wheel's
+# bounce, ~56 Hz with ~12 % damping on the stiff side of Fig. 6, decays in it)
 TAIL_MAX_GROWTH = 3.0  # at most this factor per extension
 MAX_EXTENSIONS = 3
+# The wheel the automatic length is made for: the heaviest of the dashboard's range
+# with Table 1's dead load and Hertz constant (heavier wheels settle more slowly).
+REFERENCE_WHEEL = Vehicle(M=2000.0)
 TAIL_MAX = 150.0  # m: the automatic length never extends further behind the transition
-UNSTABLE_FACTOR = 10.0  # a non-decaying |Q/Q0 - 1| above this many settle_tol
+UNSTABLE_FACTOR = 3.0  # a non-decaying |Q/Q0 - 1| above this many settle_tol (the
+# numerical floor behind a transition is below 1e-3 at the dashboard resolution)
 SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
-# Resolution check: share of |spectrum(Q - Q0)| in the top band of frequencies.
-RESOLVE_BAND = 0.8  # band [RESOLVE_BAND f_max, f_max]
-RESOLVE_TOL = 1e-2
+# Resolution check: the part of Q - Q0 in the top band of frequencies [RESOLVE_BAND
+# f_max, f_max], as its largest size in the time domain over Q0. The force's content
+# above f_max is cut off; where the band next to f_max is this small the cut cannot
+# move Q_max/Q0 or min Q/Q0 by the stated accuracy (calibrated by
+# benchmarks/status_study.py, docs/status.md).
+RESOLVE_BAND = 0.8
+RESOLVE_TOL = 2e-3
+# What 'ok' claims (docs/status.md): Q_max/Q0 and min Q/Q0 within ACCURACY_Q of the
+# converged values (in units of Q0), the energy difference within ACCURACY_E of it
+# (relative) or ACCURACY_E_ABS [J], whichever is larger.
+ACCURACY_Q = 0.02
+ACCURACY_E = 0.05
+ACCURACY_E_ABS = 0.5
 DIVERGE_Q = 1e3  # |Q| above this many Q0 is divergence
+# Statuses that are a verdict on the physics, not a doubt about the numbers: the
+# results are as accurate as 'ok' claims ('unstable': the wheel's vibration grows
+# or does not die out, e.g. above the critical speed; it is computed faithfully).
+PHYSICAL_STATUSES = ("ok", "unstable")
+
+
+def trusted(status: str) -> bool:
+    """True for a status whose numbers can be used (PHYSICAL_STATUSES)."""
+    return str(status) in PHYSICAL_STATUSES
 
 
 @dataclass
@@ -72,6 +96,8 @@ class Result:
     _vehicle: Vehicle | None = field(default=None, repr=False)
     # callable returning the TrackResponse when it is not held (cached results)
     _loader: object = field(default=None, repr=False, compare=False)
+    # the contact force during the run-in (before x = 0), for field snapshots
+    _q_run_in: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def track_response(self) -> TrackResponse:
         """The vehicle-independent stage of this run (loaded on demand if cached)."""
@@ -173,9 +199,7 @@ def _check(result_arrays, Q0, f_max, dt, settle_tol):
     k = max(int(SETTLE_STRETCH * n), 4)
     dev_end = np.max(np.abs(Q[-k:] / Q0 - 1.0))
     dev_prev = np.max(np.abs(Q[-2 * k : -k] / Q0 - 1.0))
-    f, amp = spectrum(Q - Q0, dt)
-    band = f >= RESOLVE_BAND * f_max
-    share = float(np.max(amp[band]) / max(np.max(amp), 1e-300))
+    level = resolution_level(Q, Q0, f_max, dt)
     if dev_end > settle_tol:
         if dev_end > 1.5 * dev_prev and dev_end > 0.05:
             return "unstable", (
@@ -188,12 +212,22 @@ def _check(result_arrays, Q0, f_max, dt, settle_tol):
             f"{dev_end:.3g} > settle_tol = {settle_tol:g} over the last "
             f"{SETTLE_STRETCH:.0%} of the run; increase `length`"
         )
-    if share > RESOLVE_TOL:
+    if level > RESOLVE_TOL:
         return "unresolved", (
-            f"the contact-force spectrum at {RESOLVE_BAND:.0%}-100 % of f_max is "
-            f"{share:.2g} of its peak (> {RESOLVE_TOL:g}): raise f_max"
+            f"the contact force's content at {RESOLVE_BAND:.0%}-100 % of f_max "
+            f"reaches {level:.2g} Q0 (> {RESOLVE_TOL:g} Q0): raise f_max"
         )
     return "ok", "the run completed and the contact force settled"
+
+
+def resolution_level(Q, Q0, f_max, dt) -> float:
+    """max |Q_band(t)| / Q0, Q_band the part of Q - Q0 between RESOLVE_BAND f_max
+    and f_max (a sharp band-pass of the whole history)."""
+    q = np.asarray(Q, dtype=float) - Q0
+    spec = np.fft.rfft(q)
+    f = np.fft.rfftfreq(q.size, dt)
+    spec[f < RESOLVE_BAND * f_max] = 0.0
+    return float(np.max(np.abs(np.fft.irfft(spec, q.size))) / Q0)
 
 
 def simulate(
@@ -243,36 +277,55 @@ def simulate(
     else:
         x_end = x_tc + transition.lt / 2
     auto_l = numerics.length is None
-    first_tail = max(TAIL_MIN, v * TAIL_TIME) + BOUNDARY_MARGIN
+    margin = boundary_margin(track, k_right)
+    first_tail = max(TAIL_MIN, v * TAIL_TIME) + margin
     length = numerics.length if not auto_l else x_end + first_tail
-    if length <= x_end + BOUNDARY_MARGIN:
+    if length <= x_end + margin:
         raise ParameterError(
             f"`length` = {length:g} m must exceed the end of the transition "
-            f"({x_end:g} m) by more than {BOUNDARY_MARGIN:g} m.",
+            f"({x_end:g} m) by more than {margin:.3g} m (the run stops that far "
+            "before L, where the boundary's closure error has decayed).",
             "length",
         )
     provider = compute_response if provider is None else provider
-    tries = 0
-    while True:
-        resp = provider(
-            track, transition, vehicle.v_ratio, numerics, x_tc, length, v, progress
-        )
-        res = vehicle_run(resp, vehicle, progress, stream)
-        tries += 1
-        if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
-            break
-        growth = _tail_growth(res, x_end, numerics)
-        tail = length - x_end
-        if growth is None:
-            _no_decay(res, numerics)
-            break
-        if tail >= TAIL_MAX:
-            res.message += f"; the automatic length stops {TAIL_MAX:g} m behind the end"
-            res.summary["message"] = res.message
-            break
-        length = x_end + min(tail * growth, TAIL_MAX)
+    extensions = 0
+    # The automatic length is made for the reference wheels (the slowest to settle
+    # of the dashboard's range), so that it depends on the track, the transition,
+    # the speed and the numerics only: every wheel in that range then shares one
+    # track response. Only a wheel that settles more slowly still extends it.
+    wheels = [replace(REFERENCE_WHEEL, v_ratio=vehicle.v_ratio)] if auto_l else []
+    wheels.append(vehicle)
+    for wheel in wheels:
+        final = wheel is vehicle
+        tries = 0
+        while True:
+            resp = provider(
+                track, transition, vehicle.v_ratio, numerics, x_tc, length, v, progress
+            )
+            if final:
+                res = vehicle_run(resp, wheel, progress, stream)
+            else:
+                res = vehicle_run(resp, wheel)
+            tries += 1
+            if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
+                break
+            growth = _tail_growth(res, x_end, numerics)
+            tail = length - x_end
+            if growth is None:
+                if final:
+                    _no_decay(res, numerics)
+                break
+            if tail >= TAIL_MAX:
+                if final:
+                    res.message += (
+                        f"; the automatic length stops {TAIL_MAX:g} m behind the end"
+                    )
+                    res.summary["message"] = res.message
+                break
+            length = x_end + min(tail * growth, TAIL_MAX)
+            extensions += 1
     res.summary["elapsed_s"] = time.perf_counter() - t_start
-    res.summary["length_extensions"] = tries - 1
+    res.summary["length_extensions"] = extensions
     res.summary["x_tc_auto"] = auto_x
     res.summary["length_auto"] = auto_l
     return res
@@ -366,12 +419,16 @@ def vehicle_run(
     """
     t0 = time.perf_counter()
     Q0, M_w, C_H = vehicle.Q0, vehicle.M, vehicle.C_H
-    dt, t, x = resp.dt, resp.t, resp.x
+    dt, N0 = resp.dt, resp.n0
+    # the march runs from the start of the run-in; the histories are reported from
+    # step N0 on, where x = 0 and t = 0 (see solver.response.RUN_IN)
+    t = resp.t[N0:] - resp.t[N0]
+    x = resp.v * t
     C, Ct = resp.C, resp.Ct
     w_ic, w_ic_t = Q0 * resp.w_ic1, Q0 * resp.w_ic1_t
-    ones = np.full(t.size, Q0)
-    w_c = w_ic - convolve(C, ones)
-    w_dot_c = w_ic_t - convolve(Ct, ones)
+    ones = np.full(resp.n_steps + 1, Q0)
+    w_c = (w_ic - convolve(C, ones))[N0:]
+    w_dot_c = (w_ic_t - convolve(Ct, ones))[N0:]
     u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + Q0 * resp.we1
     P_c = power_input(Q0, w_dot_c)
     on_chunk = None
@@ -380,11 +437,13 @@ def vehicle_run(
 
         def on_chunk(n0, n1, st):
             if progress is not None:
-                progress("march", n1 / t.size)
-            if stream is None:
+                progress("march", n1 / (resp.n_steps + 1))
+            if stream is None or n1 <= N0:
                 return
+            n0 = max(n0, N0)
             wd = w_ic_t[n0:n1] - convolve_rows(Ct, st.Q, n0, n1)
-            cols = {k: v[n0:n1].copy() for k, v in const.items()}
+            r0, r1 = n0 - N0, n1 - N0  # the reported steps
+            cols = {k: v[r0:r1].copy() for k, v in const.items()}
             cols.update(
                 Q=st.Q[n0:n1].copy(),
                 w=st.w[n0:n1].copy(),
@@ -393,28 +452,29 @@ def vehicle_run(
                 w_dot=wd,
                 P=power_input(st.Q[n0:n1], wd),
             )
-            stream(n0, cols)
+            stream(r0, cols)
 
-    chunk = max(t.size // STREAM_CHUNKS + 1, STREAM_MIN_STEPS)
+    chunk = max((resp.n_steps + 1) // STREAM_CHUNKS + 1, STREAM_MIN_STEPS)
     mr = march(C, w_ic, dt, M_w, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk)
-    w_dot = w_ic_t - convolve(Ct, mr.Q)
+    w_dot = (w_ic_t - convolve(Ct, mr.Q))[N0:]
     t_march = time.perf_counter() - t0
     if progress is not None:
         progress("march", 1.0)
-    P = power_input(mr.Q, w_dot)
+    Q, w, u, u_dot = (a[N0:] for a in (mr.Q, mr.w, mr.u, mr.u_dot))
+    P = power_input(Q, w_dot)
     arrays = dict(
-        Q=mr.Q,
-        w=mr.w,
-        u=mr.u,
+        Q=Q,
+        w=w,
+        u=u,
         w_dot=w_dot,
-        u_dot=mr.u_dot,
+        u_dot=u_dot,
         P=P,
         P_const=P_c,
         w_const=w_c,
     )
     num = resp.numerics
     status, message = _check(arrays, Q0, num.f_max, dt, num.settle_tol)
-    loss = contact_loss_intervals(t, mr.Q)
+    loss = contact_loss_intervals(t, Q)
     meta = resp.meta
     summary = {
         "solver_version": SOLVER_VERSION,
@@ -430,20 +490,23 @@ def vehicle_run(
         "dt": dt,
         "dx": num.dx,
         "f_max": num.f_max,
-        "n_steps": resp.n_steps,
+        "n_steps": resp.n_steps - N0,
+        "run_in": resp.x0,
+        "boundary_margin": meta.get("boundary_margin"),
         "n_lags": meta["n_lags"],
         "lag_s": meta["lag_s"],
         "n_freq_green": meta["n_freq_green"],
         "n_freq_initial": meta["n_freq_initial"],
         "Q0": Q0,
         "M": M_w,
-        "q_max_ratio": float(np.max(mr.Q) / Q0),
-        "q_min_ratio": float(np.min(mr.Q) / Q0),
+        "q_max_ratio": float(np.max(Q) / Q0),
+        "q_min_ratio": float(np.min(Q) / Q0),
         "contact_loss": loss,
         "contact_loss_duration": float(sum(b - a for a, b in loss)),
         "energy_difference": energy_difference(P, P_c, dt),
         "status": status,
         "message": message,
+        "resolution_level": resolution_level(Q, Q0, num.f_max, dt),
         "timing": {
             "green_s": meta["green_s"],
             "initial_s": meta["initial_s"],
@@ -453,11 +516,11 @@ def vehicle_run(
     return Result(
         t=t,
         x=x,
-        Q=mr.Q,
-        w=mr.w,
-        u=mr.u,
+        Q=Q,
+        w=w,
+        u=u,
         w_dot=w_dot,
-        u_dot=mr.u_dot,
+        u_dot=u_dot,
         P=P,
         P_const=P_c,
         w_const=w_c,
@@ -467,6 +530,7 @@ def vehicle_run(
         message=message,
         _response=resp,
         _vehicle=vehicle,
+        _q_run_in=mr.Q[:N0].copy(),
     )
 
 
@@ -475,4 +539,4 @@ def with_mass(result: Result, M: float) -> Result:
     return vehicle_run(result.track_response(), replace(result._vehicle, M=M))
 
 
-__all__ = ["Result", "simulate", "speed", "vehicle_run", "with_mass"]
+__all__ = ["Result", "simulate", "speed", "trusted", "vehicle_run", "with_mass"]

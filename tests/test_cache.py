@@ -109,6 +109,13 @@ def test_cold_then_result_hit(cache_dir, calls):
     assert_same_arrays(again, first)
     assert again.status == first.status
     assert again.message == first.message
+    # elapsed_s is this request (measured around it here); compute_s the original
+    t0 = time.perf_counter()
+    third = SolverService(cache_dir).solve(BASE)
+    request_s = time.perf_counter() - t0
+    assert third.summary["elapsed_s"] <= request_s
+    assert third.summary["compute_s"] == first.summary["elapsed_s"]
+    assert first.summary["compute_s"] == first.summary["elapsed_s"]
 
 
 @pytest.mark.parametrize(
@@ -128,9 +135,35 @@ def test_vehicle_change_uses_response_layer(svc, calls, change):
     assert np.allclose(res.w, ref.w, rtol=1e-10, atol=1e-20)
     assert not np.allclose(res.Q, base.Q, rtol=1e-6), "the change had no effect"
     assert elapsed < 5.0
+    assert res.summary["elapsed_s"] <= elapsed
+    timing = res.summary["timing"]
+    assert res.summary["compute_s"] == pytest.approx(
+        timing["green_s"] + timing["initial_s"] + timing["march_s"]
+    )
     # and the new case is now a result hit of its own
     assert svc.solve(case).summary["cache_layer"] == "result"
     assert len(calls) == 1
+
+
+def test_every_dashboard_wheel_shares_the_automatic_domain(svc, calls):
+    """The automatic x_tc and L depend on the track, the transition, the speed and
+    the numerics only: every wheel mass of the dashboard's range reuses one track
+    response (computed once, for the first wheel) and settles in it."""
+    from app.state import CaseControls
+
+    lo, hi = CaseControls.param["M"].bounds
+    case = Case(
+        transition=Transition(p=5.0, x_tc=None),
+        numerics=Numerics(dx=0.1, f_max=2000.0),
+    )
+    domains = set()
+    for M in (750.0, lo, 300.0, 1500.0, hi):
+        res = svc.solve(case.replace(M=M))
+        # settled (whether f_max resolves a heavy wheel's ringing is another claim)
+        assert res.status != "unsettled", (M, res.message)
+        domains.add((res.summary["x_tc"], res.summary["length"]))
+    assert len(domains) == 1, domains
+    assert len(calls) == 1, f"the Green's function was computed {len(calls)} times"
 
 
 def test_track_change_misses_both_layers(svc, calls):

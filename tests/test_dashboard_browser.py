@@ -309,9 +309,16 @@ def test_shared_link_loads_exactly_its_case(server, browser):
 OFFLINE_SESSIONS = 10  # a class opening the page at once
 
 
-def test_every_resource_comes_from_the_server(server, browser):
-    """Ten sessions opened at once (a class): every request of every page goes
+@pytest.mark.parametrize("options", [(), ("--num-threads", "4")], ids=["loop", "pool"])
+def test_every_resource_comes_from_the_server(browser, options):
+    """Ten sessions opened at once (a class), on a fresh server as the container
+    runs it (a thread pool) and as the default: every request of every page goes
     to the transzone server itself, none to a CDN (holoviz/panel#7073)."""
+    with running_server(*options) as (url, _):
+        _class_opens_the_page(browser, url)
+
+
+def _class_opens_the_page(browser, server):
     host = urllib.parse.urlsplit(server).netloc
     foreign: list[str] = []
     requests: list[str] = []

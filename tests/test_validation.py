@@ -115,20 +115,63 @@ def test_with_mass_equals_full_run(case_a_quick):
 
 
 def test_homogeneous_track_stays_in_steady_state(homogeneous_quick):
-    """p = 1: the beam follows the eigenfield and Q stays at Q0 (after the first
-    few steps, where the truncated inversions of w^IC and w^ML meet)."""
+    """p = 1: the beam follows the eigenfield and Q stays at Q0."""
     r = homogeneous_quick
     ef = r._response.eigenfield(Q0)
     we = ef.w(0.0)
     assert np.abs(r.w_const / we - 1).max() < 2e-3
     assert np.abs(r.w / we - 1).max() < 2e-3
     settled = r.x > 1.0
-    assert np.abs(r.Q[settled] / Q0 - 1).max() < 2e-3
-    assert np.abs(r.Q / Q0 - 1).max() < 0.05
+    assert np.abs(r.Q / Q0 - 1).max() < 2e-3
     # power input equals the analytic steady value -Q0 dw^e/dt (errata item 15)
     p_exact = -Q0 * ef.w_dot(0.0)
     assert np.abs(r.P_const[settled] / p_exact - 1).max() < 0.01
     assert abs(r.summary["energy_difference"]) < 1e-3 * p_exact * r.t[-1]
+
+
+# resolution -> (numerics, allowed |Q/Q0 - 1| over the first metre)
+START_LIMITS = {
+    "draft": (Numerics(dx=0.1, f_max=2000.0), 0.02),
+    "paper": (Numerics(dx=0.05, f_max=8000.0), 0.005),
+}
+
+
+@pytest.mark.parametrize("resolution", list(START_LIMITS))
+def test_homogeneous_track_is_steady_from_start_to_end(resolution):
+    """p = 1: Q = Q0 from the first step (the run-in absorbs the beam's ringing
+    as it settles from the analytic eigenfield into its own discrete steady
+    state), and the last metres before L are as clean as the middle (the run
+    stops where the boundary closure's error has decayed)."""
+    num, start_tol = START_LIMITS[resolution]
+    r = simulate(
+        TRACK,
+        Transition(p=1.0, x_tc=10.0),
+        Vehicle(),
+        Numerics(dx=num.dx, f_max=num.f_max, length=40.0),
+    )
+    dev = np.abs(r.Q / Q0 - 1)
+    end = r.x[-1]
+    assert dev[r.x <= 1.0].max() <= start_tol
+    middle = dev[(r.x > 3.0) & (r.x < end - 6.0)].max()
+    last = dev[r.x >= end - 3.0].max()
+    assert last <= 1.5 * middle + 1e-4, (last, middle)
+    assert middle < 1e-3  # the numerical floor of a steady run
+    assert r.status == "ok", r.message
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "direction, x_tc", [("soft-to-stiff", 19.0), ("stiff-to-soft", 11.0)]
+)
+@pytest.mark.parametrize("resolution", list(START_LIMITS))
+def test_paper_cases_start_in_the_steady_state(resolution, direction, x_tc):
+    """Fig. 6: before the transition the wheel rolls in its steady state."""
+    num, start_tol = START_LIMITS[resolution]
+    r = simulate(
+        TRACK, Transition(p=5.0, direction=direction, x_tc=x_tc), Vehicle(), num
+    )
+    assert np.abs(r.Q[r.x <= 1.0] / Q0 - 1).max() <= start_tol
+    assert r.status == "ok", r.message
 
 
 def test_energy_balance_in_steady_state(homogeneous_quick):
@@ -152,7 +195,7 @@ def test_static_limit_winkler():
         TRACK,
         Transition(p=1.0, lt=0.0, x_tc=4.0),
         Vehicle(v_ratio=0.03),
-        Numerics(dx=0.1, f_max=2000.0, length=6.0),
+        Numerics(dx=0.1, f_max=2000.0, length=8.0),
     )
     beta = (K_L / (4 * EI)) ** 0.25
     w_static = -Q0 * beta / (2 * K_L)
@@ -210,7 +253,9 @@ def test_supercritical_stiff_to_soft_is_reported_unstable():
     assert r.status == "unstable" and "does not decay" in r.message
     assert r.summary["length"] < 200.0
     tail = r.Q[-len(r.Q) // 10 :] / Q0 - 1
-    assert np.abs(tail).max() > 0.01  # a real, sustained vibration
+    # a real, sustained vibration: well above the numerical floor behind a
+    # transition at this resolution (< 1e-3, see test_homogeneous_track_is_steady)
+    assert np.abs(tail).max() > 0.005
 
 
 def test_stiff_mass_is_reported_unresolved(case_a_quick):

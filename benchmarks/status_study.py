@@ -1,0 +1,143 @@
+"""How often is a run's status right? A calibration study of `Result.status`.
+
+Runs CASES (p, v/c_ph,min, l_t, direction, M) at the two resolutions the dashboard
+offers (draft: dx 0.1 m, f_max 2 kHz; paper: dx 0.05 m, f_max 8 kHz) and compares
+each with a converged run of the same case and domain (dx 0.025 m, f_max 12 kHz).
+A result is *accurate* when Q_max/Q0 and min Q/Q0 are within ACCURACY_Q (in units
+of Q0) and the energy difference within ACCURACY_E (relative, or ACCURACY_E_ABS J
+when it is small) of the converged values. The status 'ok' claims accuracy:
+
+* a miss is 'ok' on an inaccurate result (the claim is false);
+* a false alarm is a non-ok status on an accurate result.
+
+Prints one row per run and the two rates; writes the numbers to --out (JSON) so
+that docs/status.md can quote them. Usage:
+
+    python3 benchmarks/status_study.py [--out benchmarks/status_study.json]
+        [--quick]   # 4 cases, for a look (the full study takes ~1 h here)
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import random
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from solver.params import Numerics, Track, Transition, Vehicle  # noqa: E402
+from solver.simulate import ACCURACY_E, ACCURACY_E_ABS, ACCURACY_Q  # noqa: E402
+from solver.simulate import simulate  # noqa: E402
+
+RESOLUTIONS = {
+    "draft": Numerics(dx=0.1, f_max=2000.0),
+    "paper": Numerics(dx=0.05, f_max=8000.0),
+}
+CONVERGED = dict(dx=0.025, f_max=12000.0)
+P = (2.0, 5.0, 10.0)
+V = (0.5, 0.8, 0.95)
+LT = (0.1, 3.0)
+DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
+MASSES = (300.0, 750.0, 1500.0)
+
+
+def cases(quick: bool):
+    """20 cases (4 with --quick) spread over the grid of the five inputs (108
+    combinations), each at both resolutions: 40 runs."""
+    fig6 = [(5.0, 0.9, 0.1, d, 750.0) for d in DIRECTIONS]  # the paper's Fig. 6
+    grid = list(itertools.product(P, V, LT, DIRECTIONS, MASSES))
+    n = 4 if quick else 20
+    return fig6 + random.Random(7).sample(grid, n - len(fig6))
+
+
+def metrics(res) -> dict:
+    s = res.summary
+    return {
+        "q_max_ratio": s["q_max_ratio"],
+        "q_min_ratio": s["q_min_ratio"],
+        "energy_difference": s["energy_difference"],
+        "status": res.status,
+        "message": res.message,
+        "x_tc": s["x_tc"],
+        "length": s["length"],
+        "resolution_level": s.get("resolution_level"),
+        "elapsed_s": s["elapsed_s"],
+    }
+
+
+def accurate(run: dict, ref: dict) -> tuple[bool, dict]:
+    err = {
+        "q_max": abs(run["q_max_ratio"] - ref["q_max_ratio"]),
+        "q_min": abs(run["q_min_ratio"] - ref["q_min_ratio"]),
+        "energy": abs(run["energy_difference"] - ref["energy_difference"]),
+    }
+    e_tol = max(ACCURACY_E * abs(ref["energy_difference"]), ACCURACY_E_ABS)
+    ok = err["q_max"] <= ACCURACY_Q and err["q_min"] <= ACCURACY_Q
+    return ok and err["energy"] <= e_tol, err
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "status_study.json"))
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    rows = []
+    t_start = time.perf_counter()
+    for p, vr, lt, direction, M in cases(args.quick):
+        transition = Transition(p=p, lt=lt, direction=direction, x_tc=None)
+        vehicle = Vehicle(v_ratio=vr, M=M)
+        runs = {
+            name: metrics(simulate(Track(), transition, vehicle, num))
+            for name, num in RESOLUTIONS.items()
+        }
+        dom = runs["paper"]
+        ref_num = Numerics(length=dom["length"], **CONVERGED)
+        ref_tr = Transition(p=p, lt=lt, direction=direction, x_tc=dom["x_tc"])
+        ref = metrics(simulate(Track(), ref_tr, vehicle, ref_num))
+        for name, run in runs.items():
+            good, err = accurate(run, ref)
+            row = dict(
+                case=dict(p=p, v_ratio=vr, lt=lt, direction=direction, M=M),
+                resolution=name,
+                run=run,
+                converged=ref,
+                error=err,
+                accurate=good,
+            )
+            rows.append(row)
+            print(
+                f"{direction:13s} p {p:4g} v {vr:4g} lt {lt:3g} M {M:5g} {name:5s}"
+                f" {run['status']:10s} acc={good!s:5s} dQmax={err['q_max']:.4f}"
+                f" dQmin={err['q_min']:.4f} dE={err['energy']:.3g} J"
+                f" (ref E {ref['energy_difference']:.3g} J, status {ref['status']})"
+                f" res={run['resolution_level']}",
+                flush=True,
+            )
+    ok_rows = [r for r in rows if r["run"]["status"] == "ok"]
+    misses = [r for r in ok_rows if not r["accurate"]]
+    good_rows = [r for r in rows if r["accurate"]]
+    alarms = [r for r in good_rows if r["run"]["status"] != "ok"]
+    summary = {
+        "runs": len(rows),
+        "ok": len(ok_rows),
+        "accurate": len(good_rows),
+        "misses": len(misses),
+        "miss_rate": len(misses) / max(len(ok_rows), 1),
+        "false_alarms": len(alarms),
+        "false_alarm_rate": len(alarms) / max(len(good_rows), 1),
+        "accuracy": {"q": ACCURACY_Q, "energy_rel": ACCURACY_E, "energy_abs_J": ACCURACY_E_ABS},
+        "converged": CONVERGED,
+        "wall_s": time.perf_counter() - t_start,
+    }
+    print(json.dumps(summary, indent=2))
+    Path(args.out).write_text(json.dumps({"summary": summary, "rows": rows}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
