@@ -15,6 +15,11 @@ that docs/status.md can quote them. Usage:
 
     python3 benchmarks/status_study.py [--out benchmarks/status_study.json]
         [--quick]   # 4 cases, for a look (the full study takes ~1 h here)
+    python3 benchmarks/status_study.py --rescore benchmarks/status_study.json
+
+--rescore re-reads a study and scores it with the current RESOLVE_TOL: the
+resolution check is the last of the checks and reads only the run's recorded
+`resolution_level`, so a settled run's status follows from it without a rerun.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 
 from solver.params import Numerics, Track, Transition, Vehicle  # noqa: E402
 from solver.simulate import ACCURACY_E, ACCURACY_E_ABS, ACCURACY_Q  # noqa: E402
-from solver.simulate import simulate  # noqa: E402
+from solver.simulate import RESOLVE_TOL, simulate  # noqa: E402
 
 RESOLUTIONS = {
     "draft": Numerics(dx=0.1, f_max=2000.0),
@@ -44,6 +49,17 @@ V = (0.5, 0.8, 0.95)
 LT = (0.1, 3.0)
 DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
 MASSES = (300.0, 750.0, 1500.0)
+
+
+# Cases chosen to be hard: a light wheel whose contact resonance (~1.5 kHz at 30 kg)
+# sits at the draft f_max, an abrupt stiff jump near the critical speed, a heavy
+# wheel at the critical speed. --stress runs them and adds them to --out.
+STRESS = [
+    (5.0, 0.9, 0.1, "soft-to-stiff", 30.0),
+    (5.0, 0.9, 0.1, "soft-to-stiff", 100.0),
+    (10.0, 0.95, 0.0, "soft-to-stiff", 750.0),
+    (20.0, 0.9, 0.0, "soft-to-stiff", 2000.0),
+]
 
 
 def cases(quick: bool):
@@ -85,10 +101,23 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "status_study.json"))
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--rescore", metavar="JSON", help="score a finished study again")
+    ap.add_argument(
+        "--stress", action="store_true", help="run STRESS and add them to --out"
+    )
     args = ap.parse_args(argv)
+    if args.rescore:
+        data = json.loads(Path(args.rescore).read_text())
+        data["summary"] = {**data["summary"], **score(data["rows"])}
+        print(json.dumps(data["summary"], indent=2))
+        Path(args.rescore).write_text(json.dumps(data, indent=1))
+        return 0
     rows = []
     t_start = time.perf_counter()
-    for p, vr, lt, direction, M in cases(args.quick):
+    todo = STRESS if args.stress else cases(args.quick)
+    if args.stress and Path(args.out).exists():
+        rows = json.loads(Path(args.out).read_text())["rows"]
+    for p, vr, lt, direction, M in todo:
         transition = Transition(p=p, lt=lt, direction=direction, x_tc=None)
         vehicle = Vehicle(v_ratio=vr, M=M)
         runs = {
@@ -103,6 +132,7 @@ def main(argv=None) -> int:
             good, err = accurate(run, ref)
             row = dict(
                 case=dict(p=p, v_ratio=vr, lt=lt, direction=direction, M=M),
+                stress=bool(args.stress),
                 resolution=name,
                 run=run,
                 converged=ref,
@@ -118,11 +148,29 @@ def main(argv=None) -> int:
                 f" res={run['resolution_level']}",
                 flush=True,
             )
-    ok_rows = [r for r in rows if r["run"]["status"] == "ok"]
+    summary = score(rows)
+    summary["wall_s"] = time.perf_counter() - t_start
+    print(json.dumps(summary, indent=2))
+    Path(args.out).write_text(json.dumps({"summary": summary, "rows": rows}, indent=1))
+    return 0
+
+
+def rescored(status: str, level: float) -> str:
+    """The status with the current RESOLVE_TOL (settled runs only change)."""
+    if status in ("ok", "unresolved"):
+        return "unresolved" if level > RESOLVE_TOL else "ok"
+    return status
+
+
+def score(rows) -> dict:
+    """Misses and false alarms of the statuses (rescored with RESOLVE_TOL)."""
+    for r in rows:
+        r["status"] = rescored(r["run"]["status"], r["run"]["resolution_level"])
+    ok_rows = [r for r in rows if r["status"] == "ok"]
     misses = [r for r in ok_rows if not r["accurate"]]
     good_rows = [r for r in rows if r["accurate"]]
-    alarms = [r for r in good_rows if r["run"]["status"] != "ok"]
-    summary = {
+    alarms = [r for r in good_rows if r["status"] != "ok"]
+    return {
         "runs": len(rows),
         "ok": len(ok_rows),
         "accurate": len(good_rows),
@@ -130,13 +178,18 @@ def main(argv=None) -> int:
         "miss_rate": len(misses) / max(len(ok_rows), 1),
         "false_alarms": len(alarms),
         "false_alarm_rate": len(alarms) / max(len(good_rows), 1),
-        "accuracy": {"q": ACCURACY_Q, "energy_rel": ACCURACY_E, "energy_abs_J": ACCURACY_E_ABS},
+        "resolve_tol": RESOLVE_TOL,
+        "accuracy": {
+            "q": ACCURACY_Q,
+            "energy_rel": ACCURACY_E,
+            "energy_abs_J": ACCURACY_E_ABS,
+        },
         "converged": CONVERGED,
-        "wall_s": time.perf_counter() - t_start,
+        "max_error": {
+            k: max(r["error"][k] for r in ok_rows) if ok_rows else None
+            for k in ("q_max", "q_min", "energy")
+        },
     }
-    print(json.dumps(summary, indent=2))
-    Path(args.out).write_text(json.dumps({"summary": summary, "rows": rows}, indent=1))
-    return 0
 
 
 if __name__ == "__main__":

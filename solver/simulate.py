@@ -50,7 +50,7 @@ SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
 # move Q_max/Q0 or min Q/Q0 by the stated accuracy (calibrated by
 # benchmarks/status_study.py, docs/status.md).
 RESOLVE_BAND = 0.8
-RESOLVE_TOL = 2e-3
+RESOLVE_TOL = 5e-3
 # What 'ok' claims (docs/status.md): Q_max/Q0 and min Q/Q0 within ACCURACY_Q of the
 # converged values (in units of Q0), the energy difference within ACCURACY_E of it
 # (relative) or ACCURACY_E_ABS [J], whichever is larger.

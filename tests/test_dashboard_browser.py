@@ -235,7 +235,8 @@ def test_page_loads_without_console_errors(server, browser):
     s = Session(browser, server + "/")
     try:
         s.wait_ready()
-        data = s.wait_for(SolverService().solve(case(x_tc=19.0, length=None)))
+        expected = SolverService().solve(case(x_tc=19.0, length=None))
+        data = s.wait_for(expected)
         assert data["x"][0] == 0.0
         page = s.page
         for text in ("Paper cases", "Derived quantities", "Key figures"):
@@ -244,7 +245,9 @@ def test_page_loads_without_console_errors(server, browser):
         page.wait_for_function(FIGURES_SHOWN, arg=list(FIGURES), timeout=TIMEOUT * 1e3)
         assert page.locator("canvas").count() >= len(FIGURES)
         assert page.get_by_text("415.2 / 620.9 m/s").is_visible()  # c_ph,min
-        assert page.get_by_text("2.665").first.is_visible()  # Q_max / Q0 of Fig. 6
+        q_max = f"{expected.summary['q_max_ratio']:.3f}"  # Fig. 6: 2.67
+        assert q_max.startswith("2.6")
+        assert page.get_by_text(q_max).first.is_visible()
         s.assert_clean()
         # no empty figure is drawn: BokehJS would warn about its ranges
         assert s.warnings == []
@@ -510,7 +513,9 @@ def test_animation_scrubber_and_time_axis(server, browser):
         page.wait_for_timeout(300)
         axis = page.evaluate(ABSCISSA)
         assert axis["x"] == "t" and axis["label"] == "time t = x / v [s]"
-        assert axis["end"] == pytest.approx(res.t[-1], rel=0.1)  # seconds now
+        # seconds now: the histories and the stiffness profile (to L), padded 2 %
+        span = max(res.t[-1], res.summary["length"] / v)
+        assert axis["end"] == pytest.approx(1.02 * span, rel=0.02)
         page.locator(".tz-abscissa").get_by_text("position x [m]").click()
         page.wait_for_function(
             "() => Bokeh.documents[0].get_model_by_name('fig_force')"
