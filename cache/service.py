@@ -231,7 +231,7 @@ class SolverService:
             provider=provider,
             stream=stream,
         )
-        hit = bool(hits) and hits[-1]
+        hit = bool(hits) and all(hits)  # a hit only if no response was computed
         res.summary.update(cache_hit=hit, cache_layer="response" if hit else None)
         timing = res.summary["timing"]
         res.summary["compute_s"] = (

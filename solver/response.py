@@ -100,6 +100,17 @@ class TrackResponse:
         """Grid nodes [m] in the case's coordinates (x = 0 where the report starts)."""
         return np.arange(self.k_nodes.size) * self.numerics.dx - self.x0
 
+    def unit_constant_load(self):
+        """(C * 1, Ct * 1): the moving unit load's part of w and dw/dt along the
+        whole march [m/N, m/(N s)], computed once per response (every wheel's
+        constant-load reference is Q0 times w_ic1 - C*1)."""
+        if "const" not in self._cache:
+            from .contact import convolve
+
+            ones = np.ones(self.n_steps + 1)
+            self._cache["const"] = (convolve(self.C, ones), convolve(self.Ct, ones))
+        return self._cache["const"]
+
     def operator(self) -> BeamOperator:
         """The finite-difference operator of the computational domain (scaled)."""
         if "op" not in self._cache:

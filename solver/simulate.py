@@ -46,9 +46,10 @@ UNSTABLE_FACTOR = 3.0  # a non-decaying |Q/Q0 - 1| above this many settle_tol (t
 SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
 # Resolution check: the part of Q - Q0 in the top band of frequencies [RESOLVE_BAND
 # f_max, f_max], as its largest size in the time domain over Q0. The force's content
-# above f_max is cut off; where the band next to f_max is this small the cut cannot
-# move Q_max/Q0 or min Q/Q0 by the stated accuracy (calibrated by
-# benchmarks/status_study.py, docs/status.md).
+# above f_max is cut off; where the band next to it stays below RESOLVE_TOL, the
+# cut moved Q_max/Q0 and min Q/Q0 by at most 0.007 in the calibration study
+# (benchmarks/status_study.py, docs/status.md). The grid's own floor (the wheel
+# passing nodes at v / dx) reaches ~0.002 Q0 when v / dx is near f_max.
 RESOLVE_BAND = 0.8
 RESOLVE_TOL = 5e-3
 # What 'ok' claims (docs/status.md): Q_max/Q0 and min Q/Q0 within ACCURACY_Q of the
@@ -295,13 +296,23 @@ def simulate(
     # track response. Only a wheel that settles more slowly still extends it.
     wheels = [replace(REFERENCE_WHEEL, v_ratio=vehicle.v_ratio)] if auto_l else []
     wheels.append(vehicle)
+    resp, resp_length = None, None
     for wheel in wheels:
         final = wheel is vehicle
         tries = 0
         while True:
-            resp = provider(
-                track, transition, vehicle.v_ratio, numerics, x_tc, length, v, progress
-            )
+            if resp_length != length:  # the same domain: the same response
+                resp = provider(
+                    track,
+                    transition,
+                    vehicle.v_ratio,
+                    numerics,
+                    x_tc,
+                    length,
+                    v,
+                    progress,
+                )
+                resp_length = length
             if final:
                 res = vehicle_run(resp, wheel, progress, stream)
             else:
@@ -426,9 +437,9 @@ def vehicle_run(
     x = resp.v * t
     C, Ct = resp.C, resp.Ct
     w_ic, w_ic_t = Q0 * resp.w_ic1, Q0 * resp.w_ic1_t
-    ones = np.full(resp.n_steps + 1, Q0)
-    w_c = (w_ic - convolve(C, ones))[N0:]
-    w_dot_c = (w_ic_t - convolve(Ct, ones))[N0:]
+    c1, ct1 = resp.unit_constant_load()
+    w_c = (w_ic - Q0 * c1)[N0:]
+    w_dot_c = (w_ic_t - Q0 * ct1)[N0:]
     u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + Q0 * resp.we1
     P_c = power_input(Q0, w_dot_c)
     on_chunk = None
