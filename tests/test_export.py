@@ -29,9 +29,10 @@ DATA = Path(__file__).parent / "data" / "paper_figures_draft.json"
 RTOL, ATOL = 1e-5, 1e-9
 # Values of a run that is unresolved on purpose: Fig. 3b's M = 7.5 kg puts the
 # contact resonance near f_max, so its error e^B (a ratio to a w that passes near
-# zero) moves by ~1e-4 with the floating-point rounding of the machine (seen: the
-# same code and packages on two CPUs). Its trend, not its digits, is the figure.
-LOOSE = {"/facts/error_B/7.5/": 1e-3, "/curves/b/M = 7.5 kg/": 1e-3}
+# zero) follows the floating-point rounding: 1e-4 between two CPUs, 13 % between
+# numpy 2.0 and 2.4 (seen). Its digits are not compared, only its status (in
+# "statuses") and the trend (test_paper_behaviour_visible_at_draft_resolution).
+LOOSE = {"/facts/error_B/7.5/": math.inf, "/curves/b/M = 7.5 kg/": math.inf}
 SAMPLES = 11
 needs_browser = pytest.mark.skipif(
     not HAVE_BROWSER,
