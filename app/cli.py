@@ -1448,12 +1448,10 @@ def cmd_export(args: argparse.Namespace) -> int:
     if case is not None or args.sweep is not None:
         for item in done:
             print(_export_line(item))
-    doubt = 0
     for item in done:
         for text in item.warnings:
             _warning(f"{item.name}: {text}")
-        doubt += item.not_ok if args.strict else item.untrusted
-    return EXIT_NOT_OK if doubt else EXIT_OK
+    return _status_exit([st for item in done for st in item.statuses], args.strict)
 
 
 def _export_line(item) -> str:

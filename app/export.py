@@ -34,8 +34,6 @@ from pathlib import Path
 
 import numpy as np
 
-from solver.simulate import trusted
-
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
 # elsewhere: TRANSZONE_CHROMIUM, TRANSZONE_CHROMEDRIVER (read when an Exporter is made)
@@ -225,8 +223,13 @@ class Written:
     files: list[str] = field(default_factory=list)
     png_size: tuple[int, int] | None = None
     warnings: list[str] = field(default_factory=list)
-    not_ok: int = 0  # runs behind the figure that did not finish 'ok'
-    untrusted: int = 0  # ... whose status doubts the numbers (solver.simulate.trusted)
+    statuses: list[str] = field(default_factory=list)  # of the runs behind it
+
+    @property
+    def not_ok(self) -> int:
+        """Runs behind the output that did not finish 'ok'."""
+        return sum(1 for st in self.statuses if st != "ok")
+
     elapsed_s: float = 0.0
 
 
@@ -266,9 +269,7 @@ def export_paper_figure(
         executor=executor,
     )
     done = Written(fig.name, warnings=list(fig.warnings))
-    checked = [r["status"] for r in fig.runs if r["checked"]]
-    done.not_ok = sum(1 for st in checked if st != "ok")
-    done.untrusted = sum(1 for st in checked if not trusted(st))
+    done.statuses = [r["status"] for r in fig.runs if r["checked"]]
     base = Path(out) / fig.name
     if exporter is not None:
         done.png_size = exporter.png(fig.layout(width, height), f"{base}.png")
@@ -357,9 +358,8 @@ def export_case(
     result = service.solve(case, progress=progress)
     s = result.summary
     done = Written("case")
+    done.statuses = [result.status]
     if result.status != "ok":
-        done.not_ok = 1
-        done.untrusted = int(not trusted(result.status))
         done.warnings.append(
             f"the run finished with status {result.status!r}: {result.message}"
         )
@@ -463,8 +463,7 @@ def export_sweep(
     sweep_to_file(ds, f"{stem}.nc")
     done.files += [f"{stem}.csv", f"{stem}.nc"]
     statuses = [str(s) for s in ds["status"].values.ravel()]
-    done.not_ok = sum(1 for s in statuses if s != "ok")
-    done.untrusted = sum(1 for s in statuses if not trusted(s))
+    done.statuses = statuses
     if done.not_ok:
         done.warnings.append(f"{done.not_ok} of {len(statuses)} cells are not 'ok'")
     results = [done]
