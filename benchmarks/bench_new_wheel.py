@@ -5,6 +5,8 @@ and `--mass 2000` on the same cache: prints each command's wall time, its solver
 time (`elapsed_s`), the cache layer it was served from, its status, the domain and
 the number of length extensions (0: the Green's function was computed once), and
 each new wheel's solver time as a fraction of the cold one (target <= 1/20).
+The wall time includes the process's start (Python imports; numba loads the compiled
+march kernel when `solver.kernels` is imported), which `elapsed_s` does not.
 Extra arguments go to every `solve` (e.g. --dx 0.1 --f-max 2000).
 
     python3 benchmarks/bench_new_wheel.py [solve options]

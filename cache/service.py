@@ -7,6 +7,9 @@ Two layers on disk (diskcache, see `store.Store`):
   condition response), keyed by track + transition + speed + numerics + the resolved
   domain (x_tc, L). A new wheel mass, dead load or Hertz constant on a known track
   costs only the march.
+  The same layer keeps each automatic length decided (`solver.simulate.Domain`,
+  keyed by track + transition + speed + numerics), so that another wheel does not
+  repeat the reference wheel's runs that decided it.
 * ``results``: finished results keyed by the whole case, stored without their track
   response (which is fetched from the first layer when a field snapshot is asked for).
 
@@ -132,6 +135,21 @@ def response_key(track, transition, v_ratio, numerics, x_tc, length) -> str:
     )
 
 
+def domain_key(case: Case) -> str | None:
+    """Key of the automatic length decided for the case's track, transition, speed
+    and numerics (`solver.simulate.Domain`); None when the length is given."""
+    if case.numerics.length is not None:
+        return None
+    return "domain-" + digest(
+        {
+            "track": case.track.canonical(),
+            "transition": case.transition.canonical(),
+            "v_ratio": float(case.vehicle.v_ratio),
+            "numerics": case.numerics.canonical(),
+        }
+    )
+
+
 class SolverService:
     """Cached access to the solver; safe to share one directory between processes."""
 
@@ -222,6 +240,10 @@ class SolverService:
             hits.append(hit)
             return resp
 
+        # the automatic length, once decided for this track (by the reference
+        # wheel), is kept beside the responses: another wheel skips that decision
+        dkey = domain_key(case)
+        domain = responses.get(dkey) if dkey is not None else None
         res = simulate(
             case.track,
             case.transition,
@@ -230,7 +252,10 @@ class SolverService:
             progress=progress,
             provider=provider,
             stream=stream,
+            domain=domain,
         )
+        if dkey is not None and domain is None and res.domain is not None:
+            responses.set(dkey, res.domain)
         hit = bool(hits) and all(hits)  # a hit only if no response was computed
         res.summary.update(cache_hit=hit, cache_layer="response" if hit else None)
         timing = res.summary["timing"]

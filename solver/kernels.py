@@ -140,7 +140,19 @@ def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
     return G
 
 
-@numba.njit(cache=True, nogil=True)
+# Compiled eagerly (an explicit signature): the kernel is loaded from numba's disk
+# cache when this module is imported (~0.5-0.9 s once per process, numba's own
+# start-up), not inside the first solve. A new wheel on a cached track runs
+# nothing but this kernel, so its solve time is then the march's (milliseconds)
+# and not numba's start-up. The arguments are what `contact.march` passes.
+_F1 = "float64[::1]"
+MARCH_SIGNATURE = (
+    f"int64(float64[:, ::1], {_F1}, float64, float64, float64, float64, "
+    f"{_F1}, {_F1}, {_F1}, {_F1}, int64, int64, float64, int64)"
+)
+
+
+@numba.njit(MARCH_SIGNATURE, cache=True, nogil=True)
 def march_steps(C, w_ic, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
     """Steps n0 .. n1 - 1 (n0 >= 1) of the Hertz solve of `contact.march`, in place
     on the state arrays Q, w, u, ud (filled up to n0 - 1); returns the number of

@@ -105,10 +105,9 @@ class TrackResponse:
         whole march [m/N, m/(N s)], computed once per response (every wheel's
         constant-load reference is Q0 times w_ic1 - C*1)."""
         if "const" not in self._cache:
-            from .contact import convolve
-
-            ones = np.ones(self.n_steps + 1)
-            self._cache["const"] = (convolve(self.C, ones), convolve(self.Ct, ones))
+            # convolve(C, 1)[n] = sum over the lags m <= n of C[n, m], and the
+            # weights of the lags beyond n are zero (causality): row sums
+            self._cache["const"] = (self.C.sum(axis=1), self.Ct.sum(axis=1))
         return self._cache["const"]
 
     def operator(self) -> BeamOperator:

@@ -65,6 +65,21 @@ DIVERGE_Q = 1e3  # |Q| above this many Q0 is divergence
 PHYSICAL_STATUSES = ("ok", "unstable")
 
 
+@dataclass(frozen=True)
+class Domain:
+    """The automatic length decided for a track, transition, speed and numerics.
+
+    length [m] behind which the reference wheel (REFERENCE_WHEEL at the case's
+    speed) has settled, after `extensions` extensions of the first try. It does
+    not depend on the wheel being run, so a caller may keep it and hand it to
+    `simulate(domain=...)` for every other wheel on the same track: the
+    reference wheel's runs are then skipped.
+    """
+
+    length: float
+    extensions: int
+
+
 def trusted(status: str) -> bool:
     """True for a status whose numbers can be used (PHYSICAL_STATUSES)."""
     return str(status) in PHYSICAL_STATUSES
@@ -97,6 +112,8 @@ class Result:
     _vehicle: Vehicle | None = field(default=None, repr=False)
     # callable returning the TrackResponse when it is not held (cached results)
     _loader: object = field(default=None, repr=False, compare=False)
+    # the automatic length the reference wheel decided (None: length given)
+    domain: Domain | None = field(default=None, repr=False, compare=False)
     # the contact force during the run-in (before x = 0), for field snapshots
     _q_run_in: np.ndarray | None = field(default=None, repr=False, compare=False)
 
@@ -240,9 +257,15 @@ def simulate(
     progress=None,
     provider=None,
     stream=None,
+    domain: Domain | None = None,
 ) -> Result:
     """Run the case and return a Result (never raises for a physical failure: the
     status says 'ok', 'unsettled', 'unstable', 'unresolved' or 'diverged').
+
+    With an automatic length (numerics.length None) the domain is first decided
+    for the reference wheel; `domain` (the `Result.domain` of an earlier run of
+    the same track, transition, speed and numerics) hands that decision over and
+    skips those runs. It is ignored when the length is given.
 
     progress(stage, fraction) is called during the long stages ('green', 'initial',
     'march'). stream(n0, cols) receives the time histories while the march runs
@@ -294,11 +317,20 @@ def simulate(
     # of the dashboard's range), so that it depends on the track, the transition,
     # the speed and the numerics only: every wheel in that range then shares one
     # track response. Only a wheel that settles more slowly still extends it.
-    wheels = [replace(REFERENCE_WHEEL, v_ratio=vehicle.v_ratio)] if auto_l else []
-    wheels.append(vehicle)
+    decided = None
+    wheels = [vehicle]
+    if auto_l and domain is not None:
+        if not isinstance(domain, Domain):
+            raise TypeError(f"domain must be a Domain, got {type(domain).__name__}")
+        length, extensions = domain.length, domain.extensions
+        decided = domain
+    elif auto_l:
+        wheels.insert(0, replace(REFERENCE_WHEEL, v_ratio=vehicle.v_ratio))
     resp, resp_length = None, None
     for wheel in wheels:
         final = wheel is vehicle
+        if final and auto_l and decided is None:
+            decided = Domain(length=length, extensions=extensions)
         tries = 0
         while True:
             if resp_length != length:  # the same domain: the same response
@@ -339,6 +371,7 @@ def simulate(
     res.summary["length_extensions"] = extensions
     res.summary["x_tc_auto"] = auto_x
     res.summary["length_auto"] = auto_l
+    res.domain = decided
     return res
 
 
@@ -550,4 +583,12 @@ def with_mass(result: Result, M: float) -> Result:
     return vehicle_run(result.track_response(), replace(result._vehicle, M=M))
 
 
-__all__ = ["Result", "simulate", "speed", "trusted", "vehicle_run", "with_mass"]
+__all__ = [
+    "Domain",
+    "Result",
+    "simulate",
+    "speed",
+    "trusted",
+    "vehicle_run",
+    "with_mass",
+]

@@ -166,6 +166,40 @@ def test_every_dashboard_wheel_shares_the_automatic_domain(svc, calls):
     assert len(calls) == 1, f"the Green's function was computed {len(calls)} times"
 
 
+def test_a_new_wheel_marches_only_itself(svc, calls, monkeypatch):
+    """The automatic length, decided once by the reference wheel, is kept beside the
+    track response: a new wheel on that track runs one march (its own), and its
+    result is bit for bit the uncached run that decides the length again."""
+    import solver.simulate as sim
+
+    case = Case(
+        transition=Transition(p=5.0, x_tc=None),
+        numerics=Numerics(dx=0.2, f_max=800.0),
+    )
+    marches = []
+    original = sim.vehicle_run
+
+    def counting(resp, vehicle, *args, **kwargs):
+        marches.append(vehicle.M)
+        return original(resp, vehicle, *args, **kwargs)
+
+    monkeypatch.setattr(sim, "vehicle_run", counting)
+    svc.solve(case)
+    assert marches[0] == sim.REFERENCE_WHEEL.M and marches[-1] == 750.0, marches
+    marches.clear()
+    computed = len(calls)
+    wheel = case.replace(M=400.0, Q0=60e3)
+    res = svc.solve(wheel)
+    assert res.summary["cache_layer"] == "response"
+    assert marches == [400.0], marches
+    assert len(calls) == computed
+    ref = reference(wheel)
+    assert ref.domain == res.domain
+    assert ref.summary["length"] == res.summary["length"]
+    assert ref.summary["length_extensions"] == res.summary["length_extensions"]
+    assert_same_arrays(res, ref)
+
+
 def test_track_change_misses_both_layers(svc, calls):
     svc.solve(BASE)
     res = svc.solve(BASE.replace(p=4.0))

@@ -101,6 +101,19 @@ def test_jump_on_a_node_is_not_shifted():
     assert errs[0] < 1.5 * errs[1]
 
 
+def test_constant_load_row_sums_are_the_convolution(case_a_quick):
+    """The moving unit load's response (row sums of the causal weights) equals the
+    step-by-step convolution of the weights with Q = 1 (to rounding)."""
+    from solver.contact import convolve
+
+    resp = case_a_quick.track_response()
+    ones = np.ones(resp.n_steps + 1)
+    c1, ct1 = resp.unit_constant_load()
+    for got, C in ((c1, resp.C), (ct1, resp.Ct)):
+        want = convolve(C, ones)
+        assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
 def test_with_mass_equals_full_run(case_a_quick):
     """Reusing the Green's function for another wheel mass gives the same result."""
     fast = with_mass(case_a_quick, 500.0)
