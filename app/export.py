@@ -2,7 +2,7 @@
 
     with Exporter(scale=2) as ex:          # one browser for every figure of the call
         ex.png(layout, "out/fig06.png")    # -> (width, height) of the PNG in pixels
-    write_table("out/fig06.csv", {"x": x, "Q": Q})
+    write_table("out/fig06.csv", {"x": x, "Q": Q})  # app.outputs
 
 PNGs go through `bokeh.io.export_png` with a Selenium Chrome driver on
 /usr/bin/chromium and /usr/bin/chromedriver (or $TRANSZONE_CHROMIUM and
@@ -17,8 +17,8 @@ Missing browser pieces raise `BrowserMissing`, whose one-line message names
 the Debian package to install (`chromium`, `chromium-driver`).
 
 Jobs of `transzone export` (each returns a `Written` record): `export_paper_figure`
-(app.paper_figures), `export_case` (the dashboard's figures of app.figures plus
-the field snapshots) and `export_sweep` (app.sweep_figures of a saved sweep).
+(app.figures.paper), `export_case` (the dashboard's figures of app.figures.run plus
+the field snapshots) and `export_sweep` (app.figures.sweeps of a saved sweep).
 
 Depends on bokeh and selenium (imported when a PNG is made); no Panel.
 """
@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from app.outputs import write_json, write_table
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
@@ -196,15 +198,6 @@ def png_size(path) -> tuple[int, int]:
     return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
-def write_table(path, columns: Mapping, float_format: str = "%.9e") -> None:
-    """CSV with a header row from equal-length columns (NaN as 'nan')."""
-    import pandas as pd
-
-    pd.DataFrame(dict(columns)).to_csv(
-        path, index=False, float_format=float_format, na_rep="nan"
-    )
-
-
 def ensure_dir(path) -> Path:
     """The output directory, created if missing (OSError if impossible)."""
     p = Path(path)
@@ -233,13 +226,6 @@ class Written:
     elapsed_s: float = 0.0
 
 
-def write_json(path, document: Mapping) -> None:
-    """Strict JSON (numpy values converted, non-finite numbers as null)."""
-    from app.cli import write_json as _write
-
-    _write(path, dict(document))
-
-
 def export_paper_figure(
     number: int,
     out: Path,
@@ -255,7 +241,7 @@ def export_paper_figure(
 ) -> Written:
     """figNN.png (unless exporter is None), figNN.csv, figNN.json (the facts,
     runs and caption) and, for Figs. 10-15, figNN.nc (the sweep)."""
-    from app.paper_figures import paper_figure
+    from app.figures.paper import paper_figure
     from cache.sweep import sweep_to_file
 
     t0 = time.perf_counter()
@@ -296,9 +282,9 @@ def export_paper_figure(
 
 
 def _case_figures() -> tuple[str, ...]:
-    """The dashboard's figures of one run that a case export draws (app.figures;
+    """The dashboard's figures of one run that a case export draws (app.figures.run;
     not the deflection animation, whose frames a static export does not fill)."""
-    from app.figures import FIGURES
+    from app.figures.run import FIGURES
 
     return tuple(name for name in FIGURES if name != "fig_deflection")
 
@@ -320,7 +306,7 @@ def case_field_figure(x, t, W, v, width=560, height=320):
         y_axis_label="w [mm]",
         toolbar_location=None,
     )
-    from app.sweep_figures import LINE_COLORS, LINE_DASHES
+    from app.figures.sweeps import LINE_COLORS, LINE_DASHES
 
     for i, ti in enumerate(t):
         fig.line(
@@ -351,8 +337,8 @@ def export_case(
     stiffness) and of the field snapshots."""
     from dataclasses import asdict
 
-    from app.cli import write_csv
-    from app.figures import build_figures
+    from app.figures.run import build_figures
+    from app.outputs import write_csv
 
     t0 = time.perf_counter()
     result = service.solve(case, progress=progress)
@@ -411,7 +397,7 @@ def _combos(ds, keep):
 
 def _title(combo: Mapping) -> dict:
     """{'title': 'v = 0.50 c_ph,min, ...'} for a panel of further axes, else {}."""
-    from app.sweep_figures import legend_label
+    from app.quantities import legend_label
 
     if not combo:
         return {}
@@ -434,7 +420,7 @@ def export_sweep(
     further axis)."""
     from bokeh.layouts import gridplot
 
-    from app.sweep_figures import build_heatmap, build_lines
+    from app.figures.sweeps import build_heatmap, build_lines
     from cache.sweep import METRICS, load_sweep, sweep_to_file
 
     t0 = time.perf_counter()
@@ -507,5 +493,4 @@ __all__ = [
     "ensure_dir",
     "make_driver",
     "png_size",
-    "write_table",
 ]

@@ -1,6 +1,6 @@
 """The README's screenshot of the dashboard: `python3 scripts/screenshot.py [OUT]`.
 
-Serves the dashboard (`python -m app.serve`) on a free loopback port with a cache
+Serves the dashboard (`python -m app.web.server`) on a free loopback port with a cache
 directory of its own, opens the default case (the paper's Fig. 6, soft-to-stiff) in
 Debian's headless Chromium through Playwright, waits until every figure is drawn
 and the animation's snapshots have arrived, and writes a 1400 x 910 px PNG to OUT
@@ -54,7 +54,7 @@ def wait_live(url: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
 def main(out: Path) -> None:
     port = free_port()
     cache = tempfile.mkdtemp(prefix="transzone-screenshot-")
-    command = [sys.executable, "-m", "app.serve", "--address", "127.0.0.1"]
+    command = [sys.executable, "-m", "app.web.server", "--address", "127.0.0.1"]
     command += ["--port", str(port)]
     env = {**os.environ, "TRANSZONE_CACHE_DIR": cache}
     proc = subprocess.Popen(command, cwd=ROOT, env=env)

@@ -149,7 +149,7 @@ def test_every_dashboard_wheel_shares_the_automatic_domain(svc, calls):
     """The automatic x_tc and L depend on the track, the transition, the speed and
     the numerics only: every wheel mass of the dashboard's range reuses one track
     response (computed once, for the first wheel) and settles in it."""
-    from app.state import CaseControls
+    from app.web.state import CaseControls
 
     lo, hi = CaseControls.param["M"].bounds
     case = Case(

@@ -11,7 +11,8 @@ import sys
 import numpy as np
 import pytest
 
-from app import cli
+from app import cli, outputs
+from app.cli import exits
 from solver.params import Numerics, Track, Transition, Vehicle
 from solver.simulate import simulate
 
@@ -294,8 +295,13 @@ def test_progress_line_only_on_a_tty(tmp_path, monkeypatch, capsys, reference):
     monkeypatch.setattr(sys, "stderr", tty)
     assert cli.main(["solve", "--out", out]) == 0
     text = tty.getvalue()
-    assert "\r" in text and " 50%" in text and "100%" in text
-    assert text.count(" 50%") == 3  # repeated fractions are not rewritten
+    for label in (
+        "Green's function",
+        "initial-condition response",
+        "contact-force march",
+    ):
+        assert f"transzone: {label}" in text, text
+    assert "%|" in text  # a tqdm bar per stage (its redraws are rate-limited)
     assert text.endswith("\r") and "\n" not in text  # line erased at the end
 
     tty = _Tty()
@@ -306,7 +312,7 @@ def test_progress_line_only_on_a_tty(tmp_path, monkeypatch, capsys, reference):
 
 
 def test_jsonable_converts_numpy_and_non_finite():
-    doc = cli._jsonable(
+    doc = outputs.jsonable(
         {
             "a": np.float64(1.5),
             "b": np.int64(3),
@@ -363,8 +369,8 @@ def test_cache_size_flags_set_each_layer(tmp_path, capsys):
 
 @pytest.fixture
 def serve_args(monkeypatch):
-    """The options `transzone serve` hands to app.serve.run (the server not started)."""
-    import app.serve
+    """The options `transzone serve` hands to app.web.server.run (not started)."""
+    import app.web.server
 
     for name in (
         "TRANSZONE_PORT",
@@ -374,7 +380,7 @@ def serve_args(monkeypatch):
     ):
         monkeypatch.delenv(name, raising=False)
     seen = []
-    monkeypatch.setattr(app.serve, "run", lambda args: seen.append(args) or 0)
+    monkeypatch.setattr(app.web.server, "run", lambda args: seen.append(args) or 0)
     return seen
 
 
@@ -419,6 +425,6 @@ def test_serve_invalid_environment_names_the_variable(
     serve_args, monkeypatch, capsys, name, value
 ):
     monkeypatch.setenv(name, value)
-    assert cli.main(["serve"]) == cli.EXIT_INVALID
+    assert cli.main(["serve"]) == exits.EXIT_INVALID
     assert name in capsys.readouterr().err
     assert serve_args == []

@@ -14,13 +14,14 @@ import pytest
 from bokeh.document import Document
 from bokeh.models import ColumnDataSource, HoverTool
 
-from app import dashboard, figures, state
-from app.dashboard import STAGE_SPAN, Dashboard, derived_quantities
-from app.dashboard import key_figures_markdown
-from app.serve import add_arguments, websocket_origins
-from app.session_thread import SessionThread
-from app.state import CaseControls, error_field, from_query, to_query
-from app.streaming import ChunkBuffer
+from app.figures import run as figures
+from app.web import dashboard, state
+from app.web.dashboard import STAGE_SPAN, Dashboard, derived_quantities
+from app.web.dashboard import key_figures_markdown
+from app.web.server import add_arguments, websocket_origins
+from app.web.session_thread import SessionThread
+from app.web.state import CaseControls, error_field, from_query, to_query
+from app.web.streaming import ChunkBuffer
 from cache.service import Case, SolverService
 from solver.dispersion import c_ph_min, cutoff_frequency
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
@@ -608,7 +609,7 @@ def test_serve_options():
 
 
 def test_csv_is_the_cli_format(fig8_result):
-    from app.cli import CSV_COLUMNS
+    from app.outputs import CSV_COLUMNS
 
     case, res = fig8_result
     dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=released(res))

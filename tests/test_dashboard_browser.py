@@ -1,5 +1,5 @@
 """The served dashboard end to end: headless Chromium (Playwright driving
-/usr/bin/chromium) against `python -m app.serve` started here on a free loopback
+/usr/bin/chromium) against `python -m app.web.server` started here on a free loopback
 port, with its own cache directory, so every plotted value is the server's own
 solve. The expected values are `SolverService().solve` of the same Case in this
 process. Small domains at the dashboard resolution keep each solve near 1 s.
@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 from conftest import CHROMIUM, HAVE_CHROMIUM
 
-from app.figures import FIGURES, frame_times
+from app.figures.run import FIGURES, frame_times
 from cache.service import Case, SolverService
 from solver.params import Numerics, Track, Transition, Vehicle
 
@@ -88,8 +88,8 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def running_server(*options, command=("-m", "app.serve")):
-    """`python -m app.serve` (or `python <command>`) in its own process group on a
+def running_server(*options, command=("-m", "app.web.server")):
+    """`python -m app.web.server` (or `python <command>`) in its own process group on a
     free loopback port, polled on /liveness; yields (url, log path).
 
     Its cache and log live in a directory of their own, outside pytest's
@@ -677,8 +677,8 @@ def test_thread_pool_server(browser):
 
 
 def test_panel_serve_on_the_app_module(browser):
-    """`panel serve app/dashboard.py` serves the same dashboard at /dashboard."""
-    command = ("-m", "panel", "serve", "app/dashboard.py", "--liveness")
+    """`panel serve app/web/dashboard.py` serves the same dashboard at /dashboard."""
+    command = ("-m", "panel", "serve", "app/web/dashboard.py", "--liveness")
     with running_server(command=command) as (url, _):
         s = Session(browser, f"{url}/dashboard?p=3.0&{SMALL}")
         try:

@@ -1,5 +1,5 @@
-"""Headless figure export (`transzone export`, app.export, app.paper_figures,
-app.sweep_figures) at draft resolution.
+"""Headless figure export (`transzone export`, app.export, app.figures.paper,
+app.figures.sweeps) at draft resolution.
 
 Stored values: tests/data/paper_figures_draft.json holds, for every reproduced
 figure at draft resolution, the facts it reports (maximum contact force,
@@ -103,7 +103,7 @@ def _nan_to_none(obj):
 
 
 def _draft_figures(service):
-    from app.paper_figures import FIGURES, paper_figure
+    from app.figures.paper import FIGURES, paper_figure
 
     sweeps: dict = {}
     return {n: paper_figure(n, "draft", service, sweeps=sweeps) for n in FIGURES}
@@ -142,7 +142,7 @@ def assert_not_blank(path):
 
 
 def test_stored_values_cover_every_reproduced_figure():
-    from app.paper_figures import FIGURES, NOT_REPRODUCED
+    from app.figures.paper import FIGURES, NOT_REPRODUCED
 
     stored = json.loads(DATA.read_text())
     assert sorted(int(k) for k in stored) == list(FIGURES)
@@ -187,7 +187,7 @@ def test_figure_table_holds_every_curve(draft):
 
 
 def test_figure_5_and_unknown_figures_are_refused(service):
-    from app.paper_figures import paper_figure
+    from app.figures.paper import paper_figure
 
     with pytest.raises(ValueError, match="Ang and Dai"):
         paper_figure(5, "draft", service)
@@ -199,7 +199,7 @@ def test_figure_5_and_unknown_figures_are_refused(service):
 
 
 def test_heatmap_source_is_filled_cell_by_cell_from_streamed_rows():
-    from app.sweep_figures import heatmap_figure, heatmap_patch, heatmap_source
+    from app.figures.sweeps import heatmap_figure, heatmap_patch, heatmap_source
 
     axes = {"v_ratio": [0.5, 0.9], "lt": [0.1, 1.0, 5.0]}
     src = heatmap_source(axes, "contact_loss_duration")
@@ -219,7 +219,7 @@ def test_heatmap_source_is_filled_cell_by_cell_from_streamed_rows():
 
 
 def test_lines_and_maxima_follow_the_dataset(draft):
-    from app.sweep_figures import build_lines, lines_data, maxima_data
+    from app.figures.sweeps import build_lines, lines_data, maxima_data
 
     ds = draft[12].sweep
     sel = ds.sel(direction="soft-to-stiff")
@@ -246,6 +246,7 @@ def test_missing_chromium_or_driver_is_one_line_naming_the_package(
 ):
     """Whatever this machine has installed: each missing piece is named."""
     from app import cli
+    from app.cli import exits
 
     present = tmp_path / "present"  # an executable stand-in, never started
     present.write_text("#!/bin/sh\nexit 1\n")
@@ -260,7 +261,7 @@ def test_missing_chromium_or_driver_is_one_line_naming_the_package(
         monkeypatch.setenv("TRANSZONE_CHROMEDRIVER", driver)
         code = cli.main(["export", "--figure", "2", "--out", str(tmp_path / "o")])
         err = capsys.readouterr().err
-        assert code == cli.EXIT_BROWSER
+        assert code == exits.EXIT_BROWSER
         lines = [line for line in err.splitlines() if line.strip()]
         assert len(lines) == 1, err
         for package in packages:
@@ -289,6 +290,7 @@ def test_png_pixel_size_scale_and_not_blank(draft, tmp_path):
 @needs_browser
 def test_cli_exports_paper_figures_with_their_data(draft, service, tmp_path, capsys):
     from app import cli
+    from app.cli import exits
     from cache.sweep import load_sweep
 
     out = tmp_path / "figs"
@@ -297,7 +299,7 @@ def test_cli_exports_paper_figures_with_their_data(draft, service, tmp_path, cap
     args += ["--cache-dir", str(service.directory)]
     code = cli.main(args)
     printed = capsys.readouterr()
-    assert code in (cli.EXIT_OK, cli.EXIT_NOT_OK), printed.err
+    assert code in (exits.EXIT_OK, exits.EXIT_NOT_OK), printed.err
     for name in ("fig02.png", "fig02.csv", "fig02.json", "fig14.png", "fig14.nc"):
         assert (out / name).is_file(), name
     assert "fig14 png=640x240px" in printed.out
@@ -308,7 +310,7 @@ def test_cli_exports_paper_figures_with_their_data(draft, service, tmp_path, cap
     assert np.allclose(ds["q_max_ratio"].values, want["q_max_ratio"].values)
     meta = json.loads((out / "fig14.json").read_text())
     assert meta["resolution"] == "draft" and meta["facts"]["metric"] == "q_max_ratio"
-    if code == cli.EXIT_NOT_OK:
+    if code == exits.EXIT_NOT_OK:
         assert "did not finish 'ok'" in printed.err
     assert cli.main(args[:1] + ["--figure", "5", "--out", str(out)]) == 2
     assert "Ang and Dai" in capsys.readouterr().err
@@ -317,6 +319,8 @@ def test_cli_exports_paper_figures_with_their_data(draft, service, tmp_path, cap
 @needs_browser
 def test_case_csv_equals_what_the_service_returns(service, tmp_path, capsys):
     from app import cli
+    from app.cli import exits
+    from app.outputs import CSV_COLUMNS
     from cache.service import Case
     from solver.params import Numerics, Track, Transition, Vehicle
 
@@ -328,7 +332,7 @@ def test_case_csv_equals_what_the_service_returns(service, tmp_path, capsys):
         + ["--height", "200", "--scale", "1", "--cache-dir", str(service.directory)]
     )
     printed = capsys.readouterr()
-    assert code in (cli.EXIT_OK, cli.EXIT_NOT_OK), printed.err
+    assert code in (exits.EXIT_OK, exits.EXIT_NOT_OK), printed.err
     case = Case(
         Track(),
         Transition(p=5.0, lt=0.1, x_tc=8.0),
@@ -337,7 +341,7 @@ def test_case_csv_equals_what_the_service_returns(service, tmp_path, capsys):
     )
     res = service.solve(case)
     header = (out / "case.csv").read_text().splitlines()[0].split(",")
-    assert header == list(cli.CSV_COLUMNS)
+    assert header == list(CSV_COLUMNS)
     data = np.loadtxt(out / "case.csv", delimiter=",", skiprows=1)
     cols = res.columns()
     for j, name in enumerate(header):
@@ -356,6 +360,7 @@ def test_case_csv_equals_what_the_service_returns(service, tmp_path, capsys):
 @needs_browser
 def test_cli_exports_a_saved_sweep(draft, tmp_path, capsys):
     from app import cli
+    from app.cli import exits
     from cache.sweep import sweep_table, sweep_to_file
 
     ds = draft[10].sweep.sel(direction="soft-to-stiff")
@@ -367,7 +372,7 @@ def test_cli_exports_a_saved_sweep(draft, tmp_path, capsys):
         + ["--width", "300", "--height", "220"]
     )
     printed = capsys.readouterr()
-    assert code in (cli.EXIT_OK, cli.EXIT_NOT_OK), printed.err
+    assert code in (exits.EXIT_OK, exits.EXIT_NOT_OK), printed.err
     for kind in ("heatmap", "lines"):
         png = out / f"lt_q_max_ratio_{kind}.png"
         assert _png_pixels(png).shape == (220, 300, 3)
@@ -380,7 +385,7 @@ def test_cli_exports_a_saved_sweep(draft, tmp_path, capsys):
     code = cli.main(
         ["export", "--sweep", str(path), "--metric", "nope", "--out", str(out)]
     )
-    assert code == cli.EXIT_INVALID and "nope" in capsys.readouterr().err
+    assert code == exits.EXIT_INVALID and "nope" in capsys.readouterr().err
 
 
 # ------------------------------------------------------------------ regenerate

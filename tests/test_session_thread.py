@@ -1,4 +1,4 @@
-"""app.session_thread in a real Bokeh server session (Panel's server on a free
+"""app.web.session_thread in a real Bokeh server session (Panel's server on a free
 loopback port, the session opened by a plain HTTP request).
 
 Worker threads hand callables to the session while the session's own thread keeps
@@ -19,7 +19,7 @@ import pytest
 from bokeh.document import Document
 from bokeh.document.events import SessionCallbackAdded
 
-from app.session_thread import SessionThread
+from app.web.session_thread import SessionThread
 
 WORKERS, CALLS = 2, 3000
 

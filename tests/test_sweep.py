@@ -21,6 +21,8 @@ import pytest
 import xarray as xr
 
 from app import cli
+from app.cli.execution import Interrupt
+from app.cli.progress import CellProgress
 from cache import prewarm as prewarm_mod
 from cache import service as service_mod
 from cache import sweep as sweep_mod
@@ -557,7 +559,9 @@ def test_cli_sweep_writes_netcdf(tmp_path, capsys):
 
 def test_cli_sweep_csv_progress_and_ok(tmp_path, capsys, monkeypatch):
     """A settled case ('ok', exit 0) with a progress bar on a (fake) terminal."""
-    monkeypatch.setattr(cli, "_stderr_is_tty", lambda: True)
+    import app.cli.execution
+
+    monkeypatch.setattr(app.cli.execution, "stderr_is_tty", lambda: True)
     out = tmp_path / "s.csv"
     flags = ["--dx", "0.1", "--f-max", "2000", "--x-tc", "6", "--length", "40"]
     rc = cli.main(
@@ -565,7 +569,7 @@ def test_cli_sweep_csv_progress_and_ok(tmp_path, capsys, monkeypatch):
     )
     captured = capsys.readouterr()
     assert rc == 0, captured.err
-    assert "sweep [" in captured.err and "2/2" in captured.err
+    assert "transzone: sweep" in captured.err and "/2 [" in captured.err
     assert "cells=2 ok=2" in captured.out
     assert len(out.read_text().splitlines()) == 3
 
@@ -621,23 +625,26 @@ def test_cli_cache_prewarm_limit(tmp_path, capsys, tiny_dashboard):
 
 
 def test_sweep_progress_bar():
+    """The cell counter (tqdm): done/total, the cells not ok, and cleared at the end."""
     stream = io.StringIO()
-    bar = cli._SweepProgress(stream, 4)
+    bar = CellProgress(stream, 4)
     bar.update({"status": "ok"})
     bar.update({"status": "unsettled"})
+    bar.render()
     text = stream.getvalue()
-    assert "2/4" in text and "1 not ok" in text and "ETA" in text
+    assert "2/4" in text and "1 not ok" in text, text
     bar.update({"status": "ok"})
     bar.update({"status": "ok"})
-    assert "4/4" in stream.getvalue() and "done in" in stream.getvalue()
+    bar.render()
+    assert "4/4" in stream.getvalue()
     bar.close()
-    assert stream.getvalue().endswith("\r")
+    assert stream.getvalue().endswith("\r"), repr(stream.getvalue()[-40:])
 
 
 def test_first_ctrl_c_cancels_the_sweep(capsys):
     stop = threading.Event()
     before = signal.getsignal(signal.SIGINT)
-    with cli._Interrupt(stop):
+    with Interrupt(stop):
         signal.raise_signal(signal.SIGINT)
         assert stop.is_set()
         with pytest.raises(KeyboardInterrupt):

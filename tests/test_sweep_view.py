@@ -9,11 +9,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from app import state
-from app import sweep_figures as sf
-from app.dashboard import Dashboard
-from app.state import CaseControls
-from app.sweep_view import AXIS_DEFAULTS, SweepControls, SweepView, sweep_dataset
+from app.web import state
+from app import quantities
+from app.figures import sweeps as sf
+from app.web.dashboard import Dashboard
+from app.web.state import CaseControls
+from app.web.sweep_view import AXIS_DEFAULTS, SweepControls, SweepView, sweep_dataset
 from cache.service import SolverService
 from cache.sweep import DEFAULT_METRICS
 
@@ -285,7 +286,7 @@ def test_sweeps_run_on_the_dask_cluster_named_by_the_environment(tmp_path, monke
     """TRANSZONE_SCHEDULER (compose.yaml) sends the tab's cells to a real
     LocalCluster; the heatmap holds the numbers the service gives locally."""
     distributed = pytest.importorskip("distributed")
-    import app.sweep_view as sv
+    import app.web.sweep_view as sv
 
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=1, dashboard_address=None
@@ -319,7 +320,7 @@ def test_sweeps_run_on_the_dask_cluster_named_by_the_environment(tmp_path, monke
 
 
 def test_an_unreachable_scheduler_falls_back_to_this_process(monkeypatch):
-    import app.sweep_view as sv
+    import app.web.sweep_view as sv
 
     monkeypatch.setenv("TRANSZONE_SCHEDULER", "tcp://127.0.0.1:9")
     monkeypatch.setattr(sv, "_clients", {})
@@ -341,11 +342,13 @@ def test_heatmap_cells_and_axes_stay_in_the_valid_range():
     edges lie half-way between the samples, except that the outer ones stop at
     l_t = 0 and v = 1.2 c_ph,min (CaseControls' bounds) instead of -2.375 m and
     1.25."""
-    assert sf.valid_range("lt") == CaseControls.param["lt"].bounds == (0.0, 10.0)
+    assert (
+        quantities.valid_range("lt") == CaseControls.param["lt"].bounds == (0.0, 10.0)
+    )
     c = SweepControls(x_n=3, y_n=3)
     axes = c.axes()
     np.testing.assert_allclose(axes["lt"], [0.1, 5.05, 10.0])
-    src = sf.heatmap_source(axes, "q_max_ratio", limits=sf.valid_ranges(axes))
+    src = sf.heatmap_source(axes, "q_max_ratio", limits=quantities.valid_ranges(axes))
     fig = sf.heatmap_figure(src)
     assert fig.x_range.start >= 0 and fig.x_range.start == 0.0
     assert fig.x_range.end == 10.0
@@ -361,7 +364,9 @@ def test_heatmap_cells_and_axes_stay_in_the_valid_range():
     assert (bottom <= src.data["y"]).all() and (src.data["y"] <= top).all()
     # a sample out of the bounds (a saved CLI sweep) keeps its cell around it
     wide = sf.heatmap_source(
-        {"p": [0.5, 2.0], "lt": [0.1, 1.0]}, "q_max_ratio", limits=sf.valid_ranges("p")
+        {"p": [0.5, 2.0], "lt": [0.1, 1.0]},
+        "q_max_ratio",
+        limits=quantities.valid_ranges("p"),
     )
     lo, hi = _edges(wide.data, "yc", "height")
     assert lo[0] == 0.5 and hi[-1] == pytest.approx(2.75)
@@ -429,7 +434,7 @@ def test_colour_bar_title_is_short_and_the_toolbar_above():
     assert fig.toolbar_location == "above"
     assert fig.min_border_right >= sf.COLORBAR_ROOM
     for m in DEFAULT_METRICS:  # every metric of the tab: at most ~20 characters
-        assert len(sf.quantity(m).bar_label()) <= 20, m
+        assert len(quantities.quantity(m).bar_label()) <= 20, m
 
 
 def test_the_maxima_have_a_legend_entry():

@@ -8,11 +8,11 @@ under the inputs as they are typed, and Run is off while there is one;
 own on the case of the time-history controls (the other fields, the dashboard
 resolution), through a process-wide pool of solver threads (the compiled kernels
 release the GIL), so the server's event loop never waits. Each cell that finishes
-is buffered (`app.streaming.Coalescer`) and patched into the heatmap source on the
+is buffered (`app.web.streaming.Coalescer`) and patched into the heatmap source on the
 session's thread (`schedule`), at most one push per 0.1 s. Cancel stops submitting
 and keeps what finished. A newer run supersedes an older one (its rows are
 dropped). Clicking a cell (TapTool) loads its case into the time-history
-controls, whose URL sync follows. The figures come from `app.sweep_figures`: one
+controls, whose URL sync follows. The figures come from `app.figures.sweeps`: one
 heatmap and one line plot per session, set for each sweep (`configure_heatmap`,
 `configure_lines`), never replaced.
 """
@@ -31,10 +31,11 @@ import panel as pn
 import param
 from bokeh.models import ColumnDataSource, Range1d, TapTool
 
-from app import sweep_figures as sf
-from app.session_thread import SessionThread
-from app.state import CaseControls
-from app.streaming import Coalescer, shared_pool
+from app.figures import sweeps as sf
+from app.quantities import axis_label, valid_ranges
+from app.web.session_thread import SessionThread
+from app.web.state import CaseControls
+from app.web.streaming import Coalescer, shared_pool
 from cache.service import SolverService
 from cache.sweep import DEFAULT_METRICS, METRICS, iter_sweep, status_kind
 from cache.sweep import sweep_table
@@ -185,7 +186,7 @@ class SweepControls(param.Parameterized):
         if not 1 <= n <= MAX_POINTS:
             raise ValueError(f"{a} axis 'points' = {n} is outside [1, {MAX_POINTS}]")
         lo, hi = CaseControls.param[name].bounds
-        valid = f"[{lo:g}, {hi:g}] ({sf.axis_label(name)})"
+        valid = f"[{lo:g}, {hi:g}] ({axis_label(name)})"
         start, end = getattr(self, f"{a}_start"), getattr(self, f"{a}_end")
         for label, value in (("from", start), ("to", end)):
             if value is None:
@@ -315,7 +316,7 @@ class SweepView(pn.viewable.Viewer):
                 pn.widgets.Select.from_param(
                     c.param[f"{a}_axis"],
                     label=f"{a} axis",
-                    options={sf.axis_label(n): n for n in AXES},
+                    options={axis_label(n): n for n in AXES},
                     css_classes=[f"tz-sweep-{a}-axis"],
                 ),
                 pn.widgets.FloatInput.from_param(
@@ -344,7 +345,7 @@ class SweepView(pn.viewable.Viewer):
         self._metric = pn.widgets.Select.from_param(
             c.param.metric,
             label="metric",
-            options={sf.axis_label(m): m for m in DEFAULT_METRICS},
+            options={axis_label(m): m for m in DEFAULT_METRICS},
             css_classes=["tz-sweep-metric"],
         )
         self._run = pn.widgets.Button(
@@ -469,9 +470,7 @@ class SweepView(pn.viewable.Viewer):
         # the new sweep's empty cells, made here (off the document) and set on
         # the session's thread before the first patch (a callback scheduled from
         # within a Panel handler may run after the sweep thread's)
-        cells = sf.heatmap_source(
-            axes, metric, x=x, y=y, limits=sf.valid_ranges((x, y))
-        )
+        cells = sf.heatmap_source(axes, metric, x=x, y=y, limits=valid_ranges((x, y)))
         self._to_install = (run_id, axes, dict(cells.data), list(cells.tags))
         self._schedule(self._install)
         total = int(np.prod([len(v) for v in axes.values()]))

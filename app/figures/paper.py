@@ -10,7 +10,7 @@ display units as labelled), `facts` the numbers the paper states about the
 figure (maximum contact force, loss-of-contact events, errors, ...), `runs` the
 statuses of the runs behind it and `warnings` what did not finish 'ok'.
 Figures 10-15 are sweeps (`cache.sweep`): `PaperFigure.sweep` is the xarray
-Dataset and the panels are drawn by `app.sweep_figures.build_lines`.
+Dataset and the panels are drawn by `app.figures.sweeps.build_lines`.
 
 Resolutions (RESOLUTIONS): 'draft' (dx 0.1 m, f_max 2 kHz, few points per
 sweep curve: quick, for tests and previews), 'medium' (dx 0.05 m, f_max 4 kHz,
@@ -240,7 +240,7 @@ class PaperFigure:
         from bokeh.layouts import gridplot
 
         if self.sweep is not None:
-            from app.sweep_figures import build_lines
+            from app.figures.sweeps import build_lines
 
             figs = [
                 build_lines(self.sweep, width=width, height=height, **kw)

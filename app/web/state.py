@@ -2,9 +2,10 @@
 
 `CaseControls` mirrors `cache.service.Case` (SI units, Table 1 defaults, the
 dashboard's reduced resolution) and converts to it with `to_case`. The bounds of the
-slider parameters are the ranges offered in the UI; the advanced parameters carry
-no bounds of their own, so that the solver's validation (`solver.params`) is the
-only judge and its message is what the user reads. No Panel import here: the model
+slider parameters are the ranges offered in the UI (`app.quantities.SLIDER_RANGES`);
+the advanced parameters carry no bounds of their own, so that the solver's
+validation (`solver.params`) is the only judge and its message is what the user
+reads. No Panel import here: the model
 is tested, and reused, without a server.
 """
 
@@ -18,6 +19,7 @@ from collections.abc import Mapping
 
 import param
 
+from app.quantities import SLIDER_RANGES
 from cache.service import Case
 from solver.params import DIRECTIONS, Numerics, ParameterError, Track, Transition
 from solver.params import Vehicle
@@ -78,22 +80,27 @@ class CaseControls(param.Parameterized):
 
     # -- the sliders
     p = param.Number(
-        5.0, bounds=(1.0, 20.0), step=0.1, doc="Stiffness ratio stiff/soft p [-]."
+        5.0,
+        bounds=SLIDER_RANGES["p"],
+        step=0.1,
+        doc="Stiffness ratio stiff/soft p [-].",
     )
     v_ratio = param.Number(
         0.9,
-        bounds=(0.1, 1.2),
+        bounds=SLIDER_RANGES["v_ratio"],
         step=0.01,
         doc="Speed v / c_ph,min of the soft domain [-].",
     )
     lt = param.Number(
         0.1,
-        bounds=(0.0, 10.0),
+        bounds=SLIDER_RANGES["lt"],
         softbounds=(0.1, 10.0),
         step=0.1,
         doc="Length of the sine-squared transition l_t [m]; 0 is an abrupt jump.",
     )
-    M = param.Number(750.0, bounds=(100.0, 2000.0), step=10.0, doc="Wheel mass M [kg].")
+    M = param.Number(
+        750.0, bounds=SLIDER_RANGES["M"], step=10.0, doc="Wheel mass M [kg]."
+    )
     direction = param.Selector(
         default="soft-to-stiff",
         objects=list(DIRECTIONS),

@@ -1,4 +1,5 @@
-"""Start the dashboard server: `serve(...)`, `python -m app.serve`, `transzone serve`.
+"""Start the dashboard server: `serve(...)`, `python -m app.web.server` or
+`transzone serve`.
 
 Panel is imported only when the server starts, so building the command line's
 parser with `add_arguments` stays fast and GUI-free.
@@ -44,7 +45,7 @@ def serve(
     """
     import panel as pn
 
-    from app.dashboard import TITLE, create_app
+    from app.web.dashboard import TITLE, create_app
 
     if num_threads is not None:
         pn.config.nthreads = int(num_threads)
@@ -63,7 +64,7 @@ def serve(
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of `transzone serve` (and of `python -m app.serve`)."""
+    """The options of `transzone serve` (and of `python -m app.web.server`)."""
     parser.add_argument(
         "--address",
         default=DEFAULT_ADDRESS,
@@ -126,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m app.serve", description="Serve the transzone dashboard."
+        prog="python -m app.web.server", description="Serve the transzone dashboard."
     )
     add_arguments(parser)
     return run(parser.parse_args(argv))

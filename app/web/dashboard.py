@@ -1,13 +1,13 @@
-"""The interactive dashboard: `panel serve app/dashboard.py` or `transzone serve`.
+"""The interactive dashboard: `panel serve app/web/dashboard.py` or `transzone serve`.
 
 One `Dashboard` (a pn.viewable.Viewer) per browser session. Its `CaseControls`
-(app.state) hold the case; every change validates it with the solver's own rules,
+(app.web.state) hold the case; every change validates it with the solver's own rules,
 refreshes the derived quantities at once, and submits a solve of the cached solver
 service (cache.service) to a process-wide worker pool. The newest request wins:
 each one carries a generation number, a queued job that is no longer the newest
 returns without solving, and a running one is stopped at its next progress report.
 Results reach the Bokeh sources on the session's own thread
-(app.session_thread: through the event loop, since a Bokeh document is not safe to
+(app.web.session_thread: through the event loop, since a Bokeh document is not safe to
 touch from a worker thread, not even to add a callback), so the server's event
 loop never waits for a solve.
 """
@@ -26,8 +26,8 @@ import numpy as np
 import panel as pn
 import param
 
-from app.cli import write_csv
-from app.figures import (
+from app.outputs import write_csv
+from app.figures.run import (
     FRAME_JS,
     FRAMES,
     HISTORY_FIGURES,
@@ -45,10 +45,10 @@ from app.figures import (
     set_abscissa,
     update_sources,
 )
-from app.session_thread import SessionThread
-from app.streaming import ChunkBuffer, shared_pool
-from app.sweep_view import SweepView
-from app.state import (
+from app.web.session_thread import SessionThread
+from app.web.streaming import ChunkBuffer, shared_pool
+from app.web.sweep_view import SweepView
+from app.web.state import (
     ADVANCED_PARAMETERS,
     CASE_PARAMETERS,
     PRESETS,

@@ -1,0 +1,226 @@
+"""The options the commands share: the case and numerics flags, the cache flags,
+number parsing, output-path checks and input-error messages in the user's words.
+
+`flag_message` rewrites the solver's backticked field names (`M`) as the flag the
+user typed (`--mass`), using `FIELD_FLAGS`. The solver and the cache are imported
+only when a command runs (`case_from_args`, `service_from_args`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keep the epilog's layout; show defaults where an option has one."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if (
+            "%(default)" not in text
+            and action.default not in (None, argparse.SUPPRESS, False)
+            and action.option_strings
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
+def number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def number_or_auto(text: str) -> float | None:
+    """A float in metres, or 'auto' (None: automatic placement)."""
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a number in metres or 'auto', got {text!r}"
+        ) from None
+
+
+def check_output_path(path: str | None) -> str | None:
+    """None if the file can be created, else the reason."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.is_dir():
+        return f"cannot write {path!r}: it is a directory"
+    if not p.parent.is_dir():
+        return f"cannot write {path!r}: directory {str(p.parent)!r} does not exist"
+    return None
+
+
+# The flag of each case field, so that an input error names what the user typed
+# (the solver's ParameterError names the field in backticks: `M`).
+FIELD_FLAGS = {
+    "direction": "--direction",
+    "p": "--p",
+    "v_ratio": "--v-ratio",
+    "lt": "--lt",
+    "M": "--mass",
+    "Q0": "--q0",
+    "x_tc": "--x-tc",
+    "length": "--length",
+    "f_max": "--f-max",
+    "dx": "--dx",
+}
+
+
+def flag_message(exc: BaseException, names: dict | None = None) -> str:
+    """The message of an input error with each backticked case field written as
+    its flag (or as `names` gives it, e.g. a sweep axis as the user spelled it).
+    Other errors (already in the user's words) are left as they are."""
+    from solver.params import ParameterError
+
+    if not isinstance(exc, ParameterError):
+        return str(exc)
+    names = FIELD_FLAGS if names is None else {**FIELD_FLAGS, **names}
+    return re.sub(
+        r"`([A-Za-z_][A-Za-z_0-9]*)`",
+        lambda m: f"`{names.get(m[1], m[1])}`",
+        str(exc),
+    )
+
+
+def add_case_arguments(p: argparse.ArgumentParser) -> None:
+    """The case and numerics flags shared by `solve`, `sweep` and `export`."""
+    g = p.add_argument_group("case")
+    g.add_argument(
+        "--direction",
+        choices=("soft-to-stiff", "stiff-to-soft"),
+        default="soft-to-stiff",
+        help="direction of travel across the transition",
+    )
+    g.add_argument(
+        "--p",
+        type=number,
+        default=5.0,
+        metavar="P",
+        help="stiffness ratio stiff/soft [-], in [1, 100]",
+    )
+    g.add_argument(
+        "--v-ratio",
+        type=number,
+        default=0.9,
+        metavar="R",
+        help="speed as a fraction of c_ph,min of the soft side [-], in (0, 3]",
+    )
+    g.add_argument(
+        "--lt",
+        type=number,
+        default=0.1,
+        metavar="M",
+        help="length of the sine-squared transition [m], 0 for a jump",
+    )
+    g.add_argument(
+        "--mass",
+        type=number,
+        default=750.0,
+        metavar="KG",
+        help="wheel mass M [kg]",
+    )
+    g.add_argument(
+        "--q0",
+        type=number,
+        default=80000.0,
+        metavar="N",
+        help="dead load Q0 [N] (pushes the beam down)",
+    )
+    g.add_argument(
+        "--x-tc",
+        type=number_or_auto,
+        default=19.0,
+        metavar="M",
+        help="centre of the transition [m], or 'auto' to place it where the "
+        "initial eigenfield has decayed",
+    )
+    n = p.add_argument_group("numerics")
+    n.add_argument(
+        "--length",
+        type=number_or_auto,
+        default=None,
+        metavar="M",
+        help="computational length L [m] (default: automatic, extended until "
+        "the contact force settles; 'auto' is accepted too)",
+    )
+    n.add_argument(
+        "--f-max",
+        type=number,
+        default=8000.0,
+        metavar="HZ",
+        help="truncation frequency [Hz] (time step 1/(2 f_max) per substep)",
+    )
+    n.add_argument(
+        "--dx",
+        type=number,
+        default=0.05,
+        metavar="M",
+        help="grid step [m]",
+    )
+
+
+def case_from_args(args: argparse.Namespace):
+    """cache.service.Case from the case flags (raises ParameterError)."""
+    from cache.service import Case
+    from solver.params import Numerics, Track, Transition, Vehicle
+
+    return Case(
+        track=Track(),
+        transition=Transition(
+            p=args.p, lt=args.lt, direction=args.direction, x_tc=args.x_tc
+        ),
+        vehicle=Vehicle(v_ratio=args.v_ratio, M=args.mass, Q0=args.q0),
+        numerics=Numerics(dx=args.dx, f_max=args.f_max, length=args.length),
+    )
+
+
+def add_cache_arguments(p: argparse.ArgumentParser) -> None:
+    """--no-cache, --cache-dir, --cache-size (shared by the cached commands)."""
+    c = p.add_argument_group("cache")
+    c.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="compute without reading or writing the disk cache",
+    )
+    c.add_argument(
+        "--cache-dir",
+        default=None,
+        metavar="DIR",
+        help="cache directory (default: $TRANSZONE_CACHE_DIR or ~/.cache/transzone)",
+    )
+    c.add_argument(
+        "--cache-size",
+        type=number,
+        default=None,
+        metavar="MIB",
+        help="size limit of the track-response layer [MiB] (default: "
+        "$TRANSZONE_CACHE_SIZE_MB or 4096)",
+    )
+    c.add_argument(
+        "--cache-results-size",
+        type=number,
+        default=None,
+        metavar="MIB",
+        help="size limit of the finished-results layer [MiB] (default: "
+        "$TRANSZONE_CACHE_RESULTS_MB or 1024)",
+    )
+
+
+def service_from_args(args: argparse.Namespace):
+    """The cached solver service configured by the cache flags."""
+    from cache.service import SolverService
+
+    return SolverService(
+        directory=getattr(args, "cache_dir", None),
+        responses_mb=getattr(args, "cache_size", None),
+        results_mb=getattr(args, "cache_results_size", None),
+        enabled=not getattr(args, "no_cache", False),
+    )

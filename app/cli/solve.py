@@ -1,0 +1,165 @@
+"""`transzone solve`: one run of the model, written to CSV (time histories) and
+JSON (summary).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import asdict
+from pathlib import Path
+
+from app.outputs import write_csv, write_json
+
+from .exits import (
+    EXIT_CODES_HELP,
+    EXIT_INVALID,
+    EXIT_IO,
+    add_strict_argument,
+    error,
+    status_exit,
+    warning,
+)
+from .options import (
+    HelpFormatter,
+    add_cache_arguments,
+    add_case_arguments,
+    case_from_args,
+    check_output_path,
+    flag_message,
+    service_from_args,
+)
+from .progress import StageProgress, stderr_is_tty
+
+
+SOLVE_EPILOG = f"""\
+The defaults are the soft-to-stiff case of Fig. 6 of the paper: p = 5,
+v = 0.9 c_ph,min of the soft side, lt = 0.1 m, M = 750 kg, Q0 = 80 kN, transition
+centre x_tc = 19 m, computational length chosen automatically.
+
+CSV columns (header row, comma-separated, SI units; w and u positive upward):
+  t [s], x = v t [m], Q contact force [N] (>= 0 pushes the beam down),
+  w beam displacement under the wheel [m], u wheel displacement [m],
+  w_dot, u_dot [m/s], P = -Q dw/dt power input [W], P_const the same for the
+  moving constant load Q0 [W]. With --load constant the columns describe the
+  moving constant load: Q = Q0, P = P_const, and u, u_dot are nan.
+
+The stdout summary line and the JSON summary always describe the oscillator
+run (q_max_ratio = max(Q)/Q0, ...); the JSON adds "inputs" (the parameter
+objects used) and "load". Non-finite numbers are written to JSON as null.
+
+{EXIT_CODES_HELP}"""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "solve",
+        help="run one case and write its time histories (CSV) and summary (JSON)",
+        description=(
+            "Run one case: a loaded one-mass oscillator (Hertzian contact) moving "
+            "at constant speed over a beam on a Kelvin foundation whose stiffness "
+            "changes across a transition zone."
+        ),
+        epilog=SOLVE_EPILOG,
+        formatter_class=HelpFormatter,
+    )
+    add_case_arguments(p)
+    add_cache_arguments(p)
+    o = p.add_argument_group("output")
+    o.add_argument(
+        "--load",
+        choices=("oscillator", "constant"),
+        default="oscillator",
+        help="which load's histories go into the CSV",
+    )
+    o.add_argument(
+        "--out",
+        default="result.csv",
+        metavar="FILE",
+        help="CSV file of the time histories",
+    )
+    o.add_argument(
+        "--json",
+        default=None,
+        metavar="FILE",
+        help="also write the run's summary as JSON to FILE",
+    )
+    o.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress line on stderr (it is shown only on a terminal anyway)",
+    )
+    add_strict_argument(p)
+    p.set_defaults(func=cmd_solve)
+    return p
+
+
+def _summary_line(summary: dict, out: str, json_path: str | None) -> str:
+    def num(key, fmt):
+        value = summary.get(key)
+        try:
+            return format(float(value), fmt)
+        except (TypeError, ValueError):
+            return "nan"
+
+    parts = [
+        f"status={summary.get('status')}",
+        f"q_max_ratio={num('q_max_ratio', '.6g')}",
+        f"q_min_ratio={num('q_min_ratio', '.6g')}",
+        f"contact_loss_events={len(summary.get('contact_loss') or [])}",
+        f"energy_difference={num('energy_difference', '.6g')} J",
+        f"elapsed={num('elapsed_s', '.2f')} s",
+        f"csv={out}",
+    ]
+    if json_path is not None:
+        parts.append(f"json={json_path}")
+    return " ".join(parts)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from solver.params import ParameterError
+
+    for path in (args.out, args.json):
+        reason = check_output_path(path)
+        if reason is not None:
+            error(reason)
+            return EXIT_INVALID
+    if args.json is not None and Path(args.json).resolve() == Path(args.out).resolve():
+        error("--out and --json must be different files")
+        return EXIT_INVALID
+
+    progress = None
+    if not args.quiet and stderr_is_tty():
+        progress = StageProgress()
+    try:
+        case = case_from_args(args)
+        service = service_from_args(args)
+        result = service.solve(case, progress=progress)
+    except (ParameterError, ValueError) as exc:
+        error(flag_message(exc))
+        return EXIT_INVALID
+    finally:
+        if progress is not None:
+            progress.close()
+
+    summary = dict(result.summary)
+    document = dict(summary)
+    document["load"] = args.load
+    document["inputs"] = {
+        "track": asdict(case.track),
+        "transition": asdict(case.transition),
+        "vehicle": asdict(case.vehicle),
+        "numerics": asdict(case.numerics),
+    }
+    try:
+        write_csv(args.out, result.columns(args.load))
+        if args.json is not None:
+            write_json(args.json, document)
+    except OSError as exc:
+        error(f"cannot write the outputs: {exc}")
+        return EXIT_IO
+
+    status = summary.get("status", result.status)
+    if status != "ok":
+        warning(f"the run finished with status {status!r}: {result.message}")
+    print(_summary_line(summary, args.out, args.json))
+    return status_exit([status], args.strict)
