@@ -968,8 +968,11 @@ def _serve_resources_locally(doc) -> None:
 
 def create_app(service: SolverService | None = None) -> Dashboard:
     """A new session's dashboard; its case is synced with the URL when served."""
-    if pn.state.curdoc is not None and pn.state.served:
-        _serve_resources_locally(pn.state.curdoc)
+    doc = pn.state.curdoc
+    # in a server session (`pn.state.served` is not the test: it inspects its
+    # caller's module name, True only in a script run by `panel serve`)
+    if doc is not None and doc.session_context is not None:
+        _serve_resources_locally(doc)
     controls = CaseControls()
     refused = {}
     if pn.state.curdoc is not None and pn.state.location is not None:
