@@ -1,5 +1,10 @@
-"""Semi-infinite domains as exact non-reflective boundaries (Section 2.2.3).
+"""The paper's continuum semi-infinite domains (Section 2.2.3, Eqs. 30-34).
 
+The solver closes its domain with their exact finite-difference counterpart
+(`closure`: the decaying modes of the discrete beam), because the continuum
+dynamic stiffness with central-difference ghost nodes reflects at O((k h)^2). The
+continuum forms stay as the reference: the discrete ends approach them at second
+order, and the errata's corrections are checked on them (tests/test_boundary.py).
 Everything is in the Laplace domain, scaled by EI, and vectorised over s. The
 derivation (branch choice, D1, V^L and M^L) is written out in docs/boundary.md.
 Notation: k_h is the fourth root of -rho s^2 - c_h s - k_h with Re > 0, Im < 0
@@ -67,39 +72,3 @@ def moving_load_term(s, kr, v, L, Q0):
     q = s / v
     common = (Q0 / v) * np.exp(-q * L) / ((q + kr) * (q + 1j * kr))
     return -(q + (1 + 1j) * kr) * common, common
-
-
-def ghost_rows(K, h):
-    """Boundary rows of the finite-difference operator after eliminating ghost nodes.
-
-    The left-domain relation (w''', w'')(0) = K (w, w')(0) - D with central
-    differences at node 0 gives w_{-1} and w_{-2} in terms of w_0, w_1, w_2. Inserting
-    them in the stencils of rows 0 and 1, and halving row 0 (the boundary cell has
-    length h/2, errata item 3), gives a complex-symmetric operator because
-    K21 = -K12. The right end is the mirror image (x -> L - x) with the same K form
-    (see BeamOperator). Returns the stencil coefficients (times h^4)
-
-        a00, a01 (row 0 on w0, w1; the w2 entry is 1), a10, a11 (row 1 on w0, w1),
-
-    and the load vectors r0, r1 (final right-hand-side entries, not times h^4) such
-    that the boundary term D = (D_shear, D_moment) adds r0 . D to row 0 and r1 . D
-    to row 1 of the right-hand side.
-    """
-    K11, K12, K21, K22 = K
-    den = 1.0 / h**2 + K22 / (2 * h)
-    al0 = (K21 + 2.0 / h**2) / den
-    al1 = (K22 / (2 * h) - 1.0 / h**2) / den
-    gam = 2.0 + h**2 * K12
-    be0 = gam * al0 - 2 * h**3 * K11
-    be1 = gam * al1 - 2.0 - h**2 * K12
-    a00 = 0.5 * (be0 - 4 * al0 + 6.0)
-    a01 = 0.5 * (be1 - 4 * al1 - 4.0)
-    a10 = al0 - 4.0
-    a11 = al1 + 6.0
-    # Constant parts: al_c = -D_m/den, be_c = gam al_c + 2 h^3 D_s; they enter the
-    # stencils as 0.5 (be_c - 4 al_c)/h^4 (row 0) and al_c/h^4 (row 1), moved to RHS.
-    r0_shear = -0.5 * 2 * h**3 / h**4 * np.ones_like(den)
-    r0_moment = 0.5 * (gam - 4.0) / den / h**4
-    r1_shear = np.zeros_like(den)
-    r1_moment = 1.0 / den / h**4
-    return (a00, a01, a10, a11), ((r0_shear, r0_moment), (r1_shear, r1_moment))

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
-from .boundary import initial_condition_term, moving_load_term
+from .closure import exponential_particular, hat_transform
 from .dispersion import Eigenfield
 from .inversion import FrequencyGrid, chunks
 from .operator import BeamOperator, SymmetricBandLU
@@ -96,17 +96,13 @@ class InitialResponse:
         self.x = x
         self.w0 = field.w(x, 0.0)
         self.w0_dot = field.w_dot(x, 0.0)
-        cl, kl = op.left
         self.remainder = np.empty((op.n, grid.n), dtype=complex)  # r-hat on nodes
         for sl in chunks(grid.n, IC_CHUNK):
             s = grid.s[sl]
             lu = SymmetricBandLU(*op.diagonals(s))
             rhs = np.multiply.outer(self.w0, op.rho * s) + (op.c * self.w0)[:, None]
             rhs += (op.rho * self.w0_dot)[:, None]
-            rhs *= op.row_weight[:, None]
-            kl_s, _ = op.wavenumbers(s)
-            d1 = initial_condition_term(s, kl_s, field, op.rho, cl, kl)
-            rhs += op.boundary_rhs(s, d_left=d1)
+            rhs += op.end_rhs(s, left=tuple(left_particular(op, s, field)))
             w_hat = lu.solve(rhs)
             self.remainder[:, sl] = w_hat - self._analytic(s)
             if progress is not None:
@@ -159,7 +155,56 @@ def moving_on_response(op: BeamOperator, grid: FrequencyGrid, v, L, Q0s, t):
     for sl in chunks(grid.n, IC_CHUNK):
         s = grid.s[sl]
         lu = SymmetricBandLU(*op.diagonals(s))
-        _, kr = op.wavenumbers(s)
-        rhs = op.boundary_rhs(s, d_right=moving_load_term(s, kr, v, L, Q0s))
+        rhs = moving_on_rhs(op, s, v, L, Q0s)
         acc += lu.solve(rhs).imag @ grid.kernel(np.array([t]), sl)[:, 0]
     return acc
+
+
+def left_particular(op: BeamOperator, s, field: Eigenfield):
+    """(p_-2, p_-1, p_0, p_1): the left domain's response to its initial conditions.
+
+    At t = 0 the left domain (x < 0, the load at x = 0) carries the eigenfield behind
+    the load, w0 = sum_a A_a e^{mu_a x} with mu = -i k2, -i k3 (Eq. 10), moving as
+    w0(x - v t), so its initial-condition load (rho s + c) w0 + rho w0_dot is
+    sum_a A_a [(rho s + c) - rho v mu_a] e^{mu_a x}: a sum of FD eigenvectors
+    (`closure.exponential_particular`; the discrete form of D1 in Eq. 32).
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=complex))
+    cl, kl = op.left
+    lam = op.rho * s * s + cl * s + kl
+    mus = [-1j * field.k[j] for j in (1, 2)]
+    loads = [
+        field.amp[j] * ((op.rho * s + cl) - op.rho * field.v * mu)
+        for j, mu in zip((1, 2), mus, strict=True)
+    ]
+    x = np.arange(-2, 2) * op.h
+    return exponential_particular(loads, mus, lam, x, op.h)
+
+
+def moving_on_rhs(op: BeamOperator, s, v, L, Q0s):
+    """Right-hand side (N+1, F) of the load Q0s (scaled, pushing down) moving on past
+    x = L (the last node) at speed v from t = L/v: the discrete form of Eq. (34).
+
+    Each node's load is the force spread over its hat function, so a node x_n > L
+    carries -(Q0/v) H(q h) e^{-q x_n}, q = s/v (`closure.hat_transform`): the right
+    domain's particular solution follows (`closure.exponential_particular`). The last
+    node's hat reaches h past L: that part of the load enters its own row.
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=complex))
+    h = op.h
+    q = s / v
+    cr, kr = op.right
+    lam = op.rho * s * s + cr * s + kr
+    amp = -(Q0s / v) * hat_transform(q * h)
+    x = L + np.array([2, 1, 0, -1]) * h
+    p = exponential_particular([amp], [-q], lam, x, h)
+    rhs = op.end_rhs(s, right=tuple(p))
+    # the part x in [L, L + h] of the last node's hat: int_0^h (1 - y/h) e^{-q y} dy
+    qh = q * h
+    small = np.abs(qh) < 1e-4
+    safe = np.where(small, 1.0, qh)
+    part = np.where(
+        small, h * (0.5 - qh / 6.0), h * (1.0 / safe - (1 - np.exp(-safe)) / safe**2)
+    )
+    rhs[-1] += -(Q0s / (v * h)) * np.exp(-q * L) * part
+    return rhs

@@ -5,12 +5,14 @@ is the O(h^2) central-difference form of Eq. (14),
 
     w'''' + (rho s^2 + c_n s + k_n) w = f,
 
-with the ghost nodes of the end stencils eliminated through the semi-infinite domains'
-dynamic stiffness (`boundary.ghost_rows`) and the end rows halved (half cells,
-Eq. 27). The matrix is complex symmetric and pentadiagonal. It is stored as five
-diagonals of shape (N+1, F), one column per Laplace variable s_f, so that the banded
-factorisation runs once for all frequencies (numpy vectorises over F; scipy's
-solve_banded handles one matrix per call).
+with the ghost nodes of the end stencils eliminated through the decaying modes of
+the discrete semi-infinite domains (`closure`), so that the domain is an exact
+window into the infinite finite-difference beam: no end reflects, and a nodal load
+is f_n = (load per unit length) on every node, the end nodes included. The matrix
+is complex symmetric and pentadiagonal. It is stored as five diagonals of shape
+(N+1, F), one column per Laplace variable s_f, so that the banded factorisation runs
+once for all frequencies (numpy vectorises over F; scipy's solve_banded handles one
+matrix per call).
 
 Scaled units (by EI): rho [s^2/m^4], c [s/m^4], k [1/m^4].
 """
@@ -19,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .boundary import ghost_rows, stiffness_left
+from .closure import end_load, end_rows, end_sums
 from .dispersion import wavenumber
 
 
@@ -36,15 +38,21 @@ class BeamOperator:
             raise ValueError("the computational domain needs at least 6 nodes")
         self.left = (float(c_left), float(k_left))
         self.right = (float(c_right), float(k_right))
-        w = np.ones(self.n)
-        w[0] = w[-1] = 0.5
-        self.row_weight = w  # half cells at the ends
 
     def wavenumbers(self, s):
         """(k_l, k_r): fourth-root wavenumbers of the two semi-infinite domains."""
         cl, kl = self.left
         cr, kr = self.right
         return wavenumber(s, self.rho, cl, kl), wavenumber(s, self.rho, cr, kr)
+
+    def side_lam(self, s):
+        """(lam_l, lam_r) = rho s^2 + c s + k of the two semi-infinite domains."""
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        return tuple(self.rho * s * s + c * s + k for c, k in (self.left, self.right))
+
+    def end_sums(self, s):
+        """((S, P) left, (S, P) right) of the decaying FD modes (`closure`)."""
+        return tuple(end_sums(lam, self.h) for lam in self.side_lam(s))
 
     def diagonals(self, s):
         """Diagonals (offsets 2, 1, 0), each (N+1, F), of A(s) for s of shape (F,)."""
@@ -57,40 +65,35 @@ class BeamOperator:
         d2 = np.full((n, F), 1.0 / h4, dtype=complex)  # d2[i] = A[i, i+2]
         d1[-1] = 0.0
         d2[-2:] = 0.0
-        kl, kr = self.wavenumbers(s)
-        for end, kh in ((0, kl), (1, kr)):
-            (a00, a01, a10, a11), _ = ghost_rows(stiffness_left(kh), self.h)
+        for end, (S, P) in enumerate(self.end_sums(s)):
+            a00, a01, a11 = end_rows(S, P, self.h)
             i0, i1 = (0, 1) if end == 0 else (n - 1, n - 2)
-            d0[i0] = a00 / h4 + 0.5 * lam[i0]
-            d0[i1] = a11 / h4 + lam[i1]
-            # off-diagonal between the two boundary rows (a01 == a10 by symmetry)
-            if end == 0:
-                d1[0] = a01 / h4
-            else:
-                d1[n - 2] = a01 / h4
-        # symmetric (a01 == a10, tests/test_boundary.py): the sub-diagonals equal
-        # the super-diagonals, so only these three are stored
+            d0[i0] = a00 + lam[i0]
+            d0[i1] = a11 + lam[i1]
+            d1[0 if end == 0 else n - 2] = a01
+        # symmetric (closure.end_rows): the sub-diagonals equal the super-diagonals,
+        # so only these three are stored
         return d2, d1, d0
 
-    def boundary_rhs(self, s, d_left=None, d_right=None):
-        """Right-hand-side vectors (N+1, F) of boundary terms D (left) and D~ (right).
+    def end_rhs(self, s, left=None, right=None):
+        """Right-hand-side vectors (N+1, F) of particular solutions outside the ends.
 
-        d_left = (D_shear, D_moment) enters as in Eq. (30): (w''', w'') = K (w, w') - D.
-        d_right = (V, M) as in Eq. (31); mirrored (x -> L - x) it acts like
-        D~ = (-V, M) on the left form.
+        left = (p_-2, p_-1, p_0, p_1), each (F,): a particular solution of the left
+        domain's rows with their load (e.g. its initial conditions), at the two
+        ghosts and the two end nodes; right = (p_N+2, p_N+1, p_N, p_N-1) likewise
+        for the right domain (mirrored order). See `closure.end_load`.
         """
         s = np.atleast_1d(np.asarray(s, dtype=complex))
         out = np.zeros((self.n, s.size), dtype=complex)
-        kl, kr = self.wavenumbers(s)
-        if d_left is not None:
-            _, ((r0s, r0m), (r1s, r1m)) = ghost_rows(stiffness_left(kl), self.h)
-            out[0] += r0s * d_left[0] + r0m * d_left[1]
-            out[1] += r1s * d_left[0] + r1m * d_left[1]
-        if d_right is not None:
-            _, ((r0s, r0m), (r1s, r1m)) = ghost_rows(stiffness_left(kr), self.h)
-            dsh, dmo = -np.asarray(d_right[0]), np.asarray(d_right[1])
-            out[-1] += r0s * dsh + r0m * dmo
-            out[-2] += r1s * dsh + r1m * dmo
+        (Sl, Pl), (Sr, Pr) = self.end_sums(s)
+        if left is not None:
+            r0, r1 = end_load(Sl, Pl, left, self.h)
+            out[0] += r0
+            out[1] += r1
+        if right is not None:
+            r0, r1 = end_load(Sr, Pr, right, self.h)
+            out[-1] += r0
+            out[-2] += r1
         return out
 
     def dense(self, s):

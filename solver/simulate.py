@@ -28,7 +28,7 @@ from .energy import (
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
 from .response import TrackResponse, boundary_margin, track_response
 
-SOLVER_VERSION = "0.2.0"
+SOLVER_VERSION = "0.3.0"  # 0.3.0: exact discrete ends (solver.closure)
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
@@ -59,6 +59,17 @@ ACCURACY_Q = 0.02
 ACCURACY_E = 0.05
 ACCURACY_E_ABS = 0.5
 DIVERGE_Q = 1e3  # |Q| above this many Q0 is divergence
+# Node passing: a wheel on the finite-difference beam is excited at v/dx (its load
+# moves from node to node), which the march samples at 1/dt. A run that does not
+# settle because more than NODE_SHARE of the deviation's energy at its end lies
+# within NODE_BAND (relative) of that frequency is a grid effect: 'unresolved'.
+# The check needs NODE_PERIODS periods of that line in the stretch, and applies to
+# small deviations only (the node-passing ripple is O(h^2): 3e-4 Q0 at the paper's
+# resolution, 5e-3 at the draft one in the hardest case seen, 1.2 c_ph,min).
+NODE_BAND = 0.05
+NODE_SHARE = 0.5
+NODE_PERIODS = 12
+NODE_MAX_DEV = 0.02
 # Statuses that are a verdict on the physics, not a doubt about the numbers: the
 # results are as accurate as 'ok' claims ('unstable': the wheel's vibration grows
 # or does not die out, e.g. above the critical speed; it is computed faithfully).
@@ -205,8 +216,27 @@ def eigenfield_length(track, k_left, v, Q0, tol) -> float:
     return dist
 
 
-def _check(result_arrays, Q0, f_max, dt, settle_tol):
-    """(status, message) from the histories."""
+def node_passing_share(dev, dt, node_rate) -> tuple[float, float]:
+    """(share, f_alias): the part of the energy of dev (Q/Q0 - 1 over a stretch)
+    within NODE_BAND (or the window's resolution) of the wheel's node-passing
+    frequency v/dx as the march
+    samples it (folded into [0, 1/(2 dt)]), and that folded frequency [Hz]."""
+    fs = 1.0 / dt
+    f_alias = abs(node_rate - fs * np.round(node_rate / fs))
+    d = np.asarray(dev, dtype=float)
+    d = (d - d.mean()) * np.hanning(d.size)
+    power = np.abs(np.fft.rfft(d)) ** 2
+    f = np.fft.rfftfreq(d.size, dt)
+    total = power[1:].sum()
+    if total <= 0.0:
+        return 0.0, float(f_alias)
+    # the Hann window's main lobe is 2 bins either side of a line
+    near = np.abs(f - f_alias) <= max(NODE_BAND * f_alias, 3.0 * f[1])
+    return float(power[near].sum() / total), float(f_alias)
+
+
+def _check(result_arrays, Q0, f_max, dt, settle_tol, node_rate=None):
+    """(status, message) from the histories (node_rate = v/dx [1/s])."""
     Q = result_arrays["Q"]
     for name, arr in result_arrays.items():
         if not np.all(np.isfinite(arr)):
@@ -219,6 +249,17 @@ def _check(result_arrays, Q0, f_max, dt, settle_tol):
     dev_prev = np.max(np.abs(Q[-2 * k : -k] / Q0 - 1.0))
     level = resolution_level(Q, Q0, f_max, dt)
     if dev_end > settle_tol:
+        if node_rate is not None and dev_end <= NODE_MAX_DEV:
+            share, f_alias = node_passing_share(Q[-k:] / Q0 - 1.0, dt, node_rate)
+            # only where the stretch resolves the line (NODE_PERIODS of it)
+            if share > NODE_SHARE and k * dt * f_alias >= NODE_PERIODS:
+                return "unresolved", (
+                    f"the contact force keeps ringing (|Q/Q0 - 1| = {dev_end:.3g} "
+                    f"over the last {SETTLE_STRETCH:.0%}) at the wheel's node-passing "
+                    f"frequency v/dx = {node_rate:.4g} Hz as the time step samples it "
+                    f"({f_alias:.4g} Hz): a grid effect, not physics; refine dx "
+                    "(and f_max)"
+                )
         if dev_end > 1.5 * dev_prev and dev_end > 0.05:
             return "unstable", (
                 f"the contact force grows towards the end of the domain "
@@ -517,7 +558,9 @@ def vehicle_run(
         w_const=w_c,
     )
     num = resp.numerics
-    status, message = _check(arrays, Q0, num.f_max, dt, num.settle_tol)
+    status, message = _check(
+        arrays, Q0, num.f_max, dt, num.settle_tol, node_rate=resp.v / num.dx
+    )
     loss = contact_loss_intervals(t, Q)
     meta = resp.meta
     summary = {

@@ -20,13 +20,13 @@ import numpy as np
 import pytest
 
 from solver.boundary import (
-    ghost_rows,
     initial_condition_term,
     moving_load_term,
     stiffness_left,
     stiffness_right,
 )
 from solver.dispersion import c_ph_min, eigenfield, wavenumber
+from solver.initial import left_particular
 from solver.operator import BeamOperator
 
 EI = 6.42e6  # N m^2
@@ -245,58 +245,14 @@ def test_moving_load_term_from_right_domain_solution(s):
 
 
 # ---------------------------------------------------------------------------
-# Ghost-node elimination against a direct 2x2 elimination
-# ---------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("s", S_LIST[2:4])
-def test_ghost_rows_against_direct_elimination(s):
-    """Compared: rows 0 (halved) and 1 of h^4 w'''' computed with ghost values
-    w_{-1}, w_{-2} solved here from the central-difference form of
-    (w''', w'')(0) = K_l (w, w')(0) - D, against `ghost_rows` coefficients and load
-    vectors (RHS). Random w0..w3 and D. Tolerance 1e-10 relative."""
-    rng = np.random.default_rng(3)
-    h = 0.05
-    kh = complex(wavenumber(s, RHO, C, K))
-    Kl = stiffness_left(kh)
-    K11, K12, K21, K22 = Kl
-    (a00, a01, a10, a11), ((r0s, r0m), (r1s, r1m)) = ghost_rows(Kl, h)
-    assert abs(a01 - a10) <= 1e-12 * abs(a10)
-    w = rng.normal(size=4) + 1j * rng.normal(size=4)  # w0..w3
-    D = rng.normal(size=2) + 1j * rng.normal(size=2)  # (D_shear, D_moment)
-    # unknowns (w_{-2}, w_{-1}); equations: w''' and w'' central differences
-    M = np.array(
-        [
-            [-1 / (2 * h**3), 2 / (2 * h**3) + K12 / (2 * h)],
-            [0.0, 1 / h**2 + K22 / (2 * h)],
-        ]
-    )
-    rhs = np.array(
-        [
-            K11 * w[0] + K12 * w[1] / (2 * h) - D[0] - (w[2] - 2 * w[1]) / (2 * h**3),
-            K21 * w[0] + K22 * w[1] / (2 * h) - D[1] - (w[1] - 2 * w[0]) / h**2,
-        ]
-    )
-    wm2, wm1 = np.linalg.solve(M, rhs)
-    row0 = 0.5 * (wm2 - 4 * wm1 + 6 * w[0] - 4 * w[1] + w[2])
-    row1 = wm1 - 4 * w[0] + 6 * w[1] - 4 * w[2] + w[3]
-    code0 = a00 * w[0] + a01 * w[1] + w[2] - h**4 * (r0s * D[0] + r0m * D[1])
-    code1 = a10 * w[0] + a11 * w[1] - 4 * w[2] + w[3] - h**4 * (r1s * D[0] + r1m * D[1])
-    np.testing.assert_allclose([code0, code1], [row0, row1], rtol=1e-10)
-
-
-# ---------------------------------------------------------------------------
 # 5. End-to-end FD Green's function (errata items 2, 3)
 # ---------------------------------------------------------------------------
 
 
-def _fd_green(h, j, s, length=10.0, double_row0=False):
-    """FD g-hat for a unit source on node j: RHS entry 1/h (row 0 already halved)."""
+def _fd_green(h, j, s, length=10.0):
+    """FD g-hat for a unit source on node j: RHS entry 1/h (every node a full cell)."""
     op = homogeneous_op(h, length)
     A = op.dense(s)
-    if double_row0:
-        A = A.copy()
-        A[0] *= 2.0  # full instead of half boundary cell
     b = np.zeros(op.n, dtype=complex)
     b[j] = 1.0 / h
     x = np.arange(op.n) * h
@@ -333,19 +289,6 @@ def test_fd_green_function_second_order_and_non_reflective():
     assert _rel_err(g, exact) <= 1.5 * errs["mid"][1]
 
 
-@pytest.mark.parametrize("f", [50.0, 2000.0])
-def test_full_boundary_row_halves_end_response(f):
-    """Compared: end-node FD response with row 0 doubled (a full boundary cell, the
-    unhalved Eq. 27) against the exact g-hat: off by ~50 % (measured 0.4998 at
-    50 Hz, 0.5003 at 2 kHz), while the halved row is within 2 % (measured 0.05 %
-    and 0.96 %) (errata item 3)."""
-    s = 2.0 + 2j * np.pi * f
-    g, exact, _ = _fd_green(0.05, 0, s)
-    g_full, _, _ = _fd_green(0.05, 0, s, double_row0=True)
-    assert abs(g[0] / exact[0] - 1) < 2e-2
-    assert abs(abs(g_full[0] / exact[0] - 1) - 0.5) < 0.02
-
-
 # ---------------------------------------------------------------------------
 # 6. D1 end-to-end: free motion from the eigenfield (Eq. 24)
 # ---------------------------------------------------------------------------
@@ -379,32 +322,29 @@ def _exact_ic_response(x, s, fe):
 
 
 def _fd_ic_response(h, s, fe, variant="code", length=30.0):
-    """FD response of Eq. (24): RHS = row_weight [(rho s + c) w0 + rho w0_dot]
-    + boundary_rhs(s, d_left=D1); variant 'printed' uses D1' = K p + (p''', p'')
-    (Eq. 32 as printed, p of errata item 5), 'zero' drops D1."""
+    """FD response of Eq. (24): RHS = (rho s + c) w0 + rho w0_dot on the nodes plus
+    the left domain's initial conditions through the exact discrete end
+    (`initial.left_particular`, the discrete D1); variant 'zero' drops them,
+    'flipped' reverses their sign (as the printed sign of Eq. 32 would)."""
     op = homogeneous_op(h, length)
     x = np.arange(op.n) * h
     w0, w0d = fe.w(x), fe.w_dot(x)
-    kl, _ = op.wavenumbers(s)
-    d1 = np.array(
-        [np.atleast_1d(d)[0] for d in initial_condition_term(s, kl, fe, RHO, C, K)]
-    )
-    if variant == "printed":
-        p = _exp_particular(s, fe)
-        d1 = d1 + 2 * np.array([p[3], p[2]])
-    elif variant == "zero":
-        d1 = 0 * d1
-    rhs = op.row_weight * ((RHO * s + C) * w0 + RHO * w0d)
-    rhs = rhs + op.boundary_rhs(s, d_left=(d1[:1], d1[1:]))[:, 0]
+    sa = np.array([s])
+    sign = {"code": 1.0, "zero": 0.0, "flipped": -1.0}[variant]
+    p = sign * left_particular(op, sa, fe)
+    rhs = (RHO * s + C) * w0 + RHO * w0d
+    rhs = rhs + op.end_rhs(sa, left=tuple(p))[:, 0]
     return x, np.linalg.solve(op.dense(s), rhs)
 
 
 @pytest.mark.parametrize("f", [5.0, 50.0, 200.0])
 def test_d1_end_to_end_free_motion(f):
     """Compared: FD w_IC-hat (h = 0.05 m, L = 30 m, where the eigenfield ahead is
-    e^{-21}) against the exact transform, max-norm relative. With D1: < 3e-3
-    (measured 4e-4, 4e-4, 2.2e-3 at 5, 50, 200 Hz). With the printed sign of Eq. (32)
-    the error is > 0.2 (measured 0.77, 0.83, 0.23), and > 0.2 without D1."""
+    e^{-21}) against the exact transform, max-norm relative. With the left domain's
+    initial conditions (the discrete form of D1, `left_particular`): < 3e-3. With
+    their sign flipped (as the printed sign of Eq. 32 does to D1) or without them
+    the error is > 0.2. (The continuum D1 itself is checked against the exact
+    convolution above.)"""
     s = 2.0 + 2j * np.pi * f
     fe = field()
     assert fe.imag_residual(np.linspace(-10, 10, 401)) < 1e-12
@@ -412,7 +352,7 @@ def test_d1_end_to_end_free_motion(f):
     exact = _exact_ic_response(x, s, fe)
     err_ok = _rel_err(w_ok, exact)
     assert err_ok < 3e-3
-    for variant in ("printed", "zero"):
+    for variant in ("flipped", "zero"):
         _, w_bad = _fd_ic_response(0.05, s, fe, variant)
         assert _rel_err(w_bad, exact) > 0.2 > 50 * err_ok, variant
 

@@ -253,22 +253,46 @@ def test_short_domain_is_reported_unsettled():
     assert "length" in r.message
 
 
-def test_supercritical_stiff_to_soft_is_reported_unstable():
+def test_supercritical_stiff_to_soft_draft_rings_at_the_node_passing_frequency():
     """Breaking the wave-velocity barrier from the stiff into the soft domain (v =
-    1.2 c_ph,min of the soft side): the wheel keeps vibrating behind the transition
-    and the run says so instead of extending the domain for ever."""
+    1.2 c_ph,min of the soft side, 498 m/s) at the draft resolution: the wheel does
+    not settle, but what keeps ringing is the grid, not the physics. Reference,
+    independent of the status code: the tail's spectral peak lies at the wheel's
+    node-passing frequency v/dx = 4.98 kHz folded by the march's sampling rate
+    1/dt = 4 kHz (982 Hz), within 5 %. The run says 'unresolved' and names it
+    (before the exact discrete ends it was called 'unstable': the continuum
+    closure's reflection made the last metres grow)."""
     r = simulate(
         TRACK,
         Transition(p=5.0, lt=0.1, direction="stiff-to-soft"),
         Vehicle(v_ratio=1.2),
         Numerics(dx=0.1, f_max=2000.0),
     )
-    assert r.status == "unstable" and "does not decay" in r.message
-    assert r.summary["length"] < 200.0
+    assert r.status == "unresolved" and "node-passing" in r.message
+    tail = r.Q[-len(r.Q) // 5 :] / Q0 - 1
+    assert np.abs(tail).max() > 0.002  # above settle_tol: it really does not settle
+    dt = r.t[1] - r.t[0]
+    spec = np.abs(np.fft.rfft((tail - tail.mean()) * np.hanning(tail.size)))
+    f_peak = np.fft.rfftfreq(tail.size, dt)[np.argmax(spec)]
+    folded = abs(r.summary["v"] / 0.1 - 1.0 / dt)
+    assert abs(f_peak - folded) < 0.05 * folded, (f_peak, folded)
+
+
+@pytest.mark.slow
+def test_supercritical_stiff_to_soft_settles_at_paper_resolution():
+    """The same crossing at the paper's resolution (dx 0.05 m, f_max 8 kHz, L = 45 m):
+    the wheel's vibration after breaking through the barrier dies out: status 'ok'
+    and |Q/Q0 - 1| < 1e-3 over the last 10 % (measured 3e-4; 4.6e-3 at the draft
+    resolution, the grid's node-passing line)."""
+    r = simulate(
+        TRACK,
+        Transition(p=5.0, lt=0.1, direction="stiff-to-soft"),
+        Vehicle(v_ratio=1.2),
+        Numerics(dx=0.05, f_max=8000.0, length=45.0),
+    )
+    assert r.status == "ok", r.message
     tail = r.Q[-len(r.Q) // 10 :] / Q0 - 1
-    # a real, sustained vibration: well above the numerical floor behind a
-    # transition at this resolution (< 1e-3, see test_homogeneous_track_is_steady)
-    assert np.abs(tail).max() > 0.005
+    assert np.abs(tail).max() < 1e-3
 
 
 def test_stiff_mass_is_reported_unresolved(case_a_quick):
