@@ -104,16 +104,41 @@ def main():
     )
     print(
         f"  cold run (Green's function + IC + march): {cold:.2f} s   "
-        f"[target < 5 s]  status {s['status']}"
+        f"[target <= 1 s]  status {s['status']}"
     )
     for key, val in stages.items():
-        print(f"    {key:16s} {val:7.3f} s")
+        if isinstance(val, float) and not key.startswith("green.edge"):
+            print(f"    {key:16s} {val:7.3f} s")
     print(
-        f"  another wheel mass (march only):         {remass:.3f} s   [target < 0.1 s]"
+        f"    window: {stages['green.window_nodes']} of "
+        f"{int(round(s['length'] / s['dx'])) + 1 + int(round(2.0 / s['dx']))} nodes "
+        f"take the recursion (columns {stages['green.window_lo']}-"
+        f"{stages['green.window_hi']}, reach {stages['green.reach']} m, "
+        f"{stages['green.passes']} pass(es))"
+    )
+    res100, _, cold100, _, _, stages100 = cold_and_mass(100.0)
+    solver_50 = s["timing"]["green_s"] + s["timing"]["initial_s"]
+    t100 = res100.summary["timing"]
+    solver_100 = t100["green_s"] + t100["initial_s"]
+    print(
+        f"  cost against the domain (Green's function + IC): "
+        f"L = 50 m {solver_50:.2f} s, "
+        f"L = 100 m {solver_100:.2f} s: ratio {solver_100 / solver_50:.2f}   "
+        f"[target <= 1.2]"
+    )
+    print(
+        f"    L = 100 m: green {t100['green_s']:.2f} s (window "
+        f"{stages100['green.window_nodes']} nodes), initial {t100['initial_s']:.2f} s, "
+        f"cold run {cold100:.2f} s"
+    )
+    print(
+        f"  another wheel mass (march only):         {remass:.3f} s   "
+        "[target <= 0.02 s]"
     )
     print(
         f"  peak traced memory:                      {peak / 2**20:.0f} MiB; "
-        f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB"
+        f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB "
+        "[target <= 300 MiB]"
     )
     print(
         f"  q_max/Q0 = {s['q_max_ratio']:.3f} (M = 750 kg), "

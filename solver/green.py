@@ -21,11 +21,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.linalg import solve_banded
 from threadpoolctl import threadpool_limits
 
 from .dispersion import wavenumber
+from .closure import infinite_inverse
 from .inversion import FrequencyGrid, chunks
 from .kernels import band_inverse_imag, gather_path, parallel_section
 from .operator import BeamOperator, SymmetricBandLU
@@ -39,6 +41,11 @@ LAG_STRIDE = 8
 LAST_TIMING: dict = {}
 LAG_F_MAX = 1000.0
 LAG_T_MAX = 0.25  # s, longest lag considered
+# The window of source columns computed exactly (see green_path): first reach [m]
+# beyond the foundation's changes, and the largest difference (relative to the
+# peak of the lag tables) allowed between a window's edge column and its side.
+WINDOW_REACH = 15.0
+WINDOW_TOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -135,30 +142,144 @@ def sine_kernels(grid: FrequencyGrid, lags, sl=slice(None)):
     return Kg, grid.sigma * Kg + om * Kc
 
 
+@dataclass(frozen=True)
+class Window:
+    """The source columns whose band of A^-1 is computed exactly (`green_path`).
+
+    Columns lo..hi (grid nodes) come from the recursion on the factors of the
+    short domain of nodes start..stop (stop = hi + 4 or the last node), started at
+    column hi + 1 from the right side's band unless the window reaches the end;
+    every column left of lo is the left side's infinite-beam band
+    (`closure.infinite_inverse`), every column right of hi the right side's. With
+    the exact discrete ends the short domain's factors are the full one's where
+    they are used, and a column outside the window differs from the infinite beam
+    only by the transition's reflection, which `green_path` checks at the window's
+    edges (WINDOW_TOL).
+    """
+
+    lo: int
+    hi: int
+    start: int
+    stop: int
+    n_nodes: int
+
+    @property
+    def full(self) -> bool:
+        return self.lo == 0 and self.hi == self.n_nodes - 1
+
+    @property
+    def columns(self) -> int:
+        """Columns that need their own sine sums: the window and two sides."""
+        return max(self.hi - self.lo + 1, 0) + 2
+
+
+def homogeneous_extent(op: BeamOperator) -> tuple[int, int]:
+    """(i_l, i_r): the nodes 0..i_l carry the left side's foundation, i_r..N the
+    right side's (exactly, to 1e-12 relative); i_l = -1 / i_r = N + 1 if none."""
+    out = []
+    for (c, k), order in ((op.left, slice(None)), (op.right, slice(None, None, -1))):
+        same = np.isclose(op.k[order], k, rtol=1e-12, atol=0.0) & np.isclose(
+            op.c[order], c, rtol=1e-12, atol=0.0
+        )
+        run = op.n if same.all() else int(np.argmin(same))
+        out.append(run)
+    return out[0] - 1, op.n - out[1]
+
+
+def window_for(op: BeamOperator, W: int, reach: float) -> Window:
+    """The window of columns within `reach` [m] of the foundation's changes.
+
+    A column left of it has its whole band (rows b - 2 .. b + W) at least `reach`
+    before the first node that differs from the left side, one right of it lies
+    `reach` after the last such node.
+    """
+    i_l, i_r = homogeneous_extent(op)
+    last = op.n - 1
+    if i_l >= last or i_r <= 0:  # homogeneous: no column needs the recursion
+        return Window(lo=1, hi=0, start=0, stop=-1, n_nodes=op.n)
+    n_r = int(np.ceil(reach / op.h))
+    lo = max(0, i_l - W - n_r)
+    hi = min(last, i_r + n_r)
+    # the factors of rows <= hi + 2 do not depend on rows beyond hi + 4 (where the
+    # short domain's right end closes), and the recursion starts at column hi + 1
+    # from the right side's band (`_band_chunks`)
+    return Window(
+        lo=lo, hi=hi, start=max(0, lo - 2), stop=min(last, hi + 4), n_nodes=op.n
+    )
+
+
+def _sub_operator(op: BeamOperator, start: int, stop: int) -> BeamOperator:
+    if start == 0 and stop == op.n - 1:
+        return op
+    sl = slice(start, stop + 1)
+    return BeamOperator(op.h, op.rho, op.c[sl], op.k[sl], *op.left, *op.right)
+
+
+def _side_band(op: BeamOperator, s, W: int, side: int):
+    """Im of the infinite-beam band of a side, rows d + 2, d = -2..W: (W + 3, F)."""
+    lam = op.side_lam(s)[side]
+    return infinite_inverse(np.arange(-2, W + 1), lam, op.h).imag
+
+
 def _band_chunks(
-    op, grid, geom, W, size, plan, starts, stops, order, lags, Tg, Tt, timing, progress
+    op,
+    grid,
+    geom,
+    W,
+    size,
+    plan,
+    starts,
+    stops,
+    order,
+    lags,
+    Tg,
+    Tt,
+    timing,
+    progress,
+    window,
 ):
-    """Accumulate the lag tables Tg, Tt over the frequency chunks (see green_path)."""
-    nb = op.n
+    """Accumulate the lag tables Tg, Tt (rows, window.columns) over the frequency
+    chunks (see green_path): the window's columns, then the left and right sides."""
+    sub = (
+        _sub_operator(op, window.start, window.stop) if window.hi >= window.lo else None
+    )
+    cols = slice(window.lo - window.start, window.hi - window.start + 1)
+    nwin = max(window.hi - window.lo + 1, 0)
     buffers = {}
     done = 0
     for sl in chunks(grid.n, size):
         s = grid.s[sl]
+        ImE = np.empty((W + 3, nwin + 2, s.size))
         t0 = time.perf_counter()
-        lu = SymmetricBandLU(*op.diagonals(s))
-        timing["factor"] += time.perf_counter() - t0
-        if s.size not in buffers:
-            buffers[s.size] = np.zeros((W + 3, nb, s.size))
-        ImE = buffers[s.size]
-        t0 = time.perf_counter()
-        with parallel_section:
-            band_inverse_imag(lu.l1, lu.l2, lu.u0, W, ImE)
+        if sub is not None:
+            lu = SymmetricBandLU(*sub.diagonals(s))
+            timing["factor"] += time.perf_counter() - t0
+            if s.size not in buffers:
+                buffers[s.size] = np.zeros((W + 3, sub.n, s.size))
+            band = buffers[s.size]
+            t0 = time.perf_counter()
+            if window.stop == op.n - 1:  # nothing beyond the domain: zeros
+                p_stop = sub.n
+                start = np.zeros((2, W + 1, s.size), dtype=complex)
+            else:
+                p_stop = window.hi + 1 - window.start
+                lam = op.side_lam(s)[1]
+                start = np.broadcast_to(
+                    infinite_inverse(np.arange(W + 1), lam, op.h), (2, W + 1, s.size)
+                ).copy()
+            with parallel_section:
+                band_inverse_imag(
+                    lu.l1, lu.l2, lu.u0, W, band, p_stop, start, numba.get_num_threads()
+                )
+            ImE[:, :nwin] = band[:, cols]
+        ImE[:, nwin] = _side_band(op, s, W, 0)
+        ImE[:, nwin + 1] = _side_band(op, s, W, 1)
         t1 = time.perf_counter()
         Kg, Kt = sine_kernels(grid, lags, sl)
         Kplan = np.concatenate([Kg.T, Kt.T])[order]  # (2 R, F)
         for (e, _, _), a0, a1 in zip(plan, starts, stops, strict=True):
             k = a1 - a0
-            out = Kplan[2 * a0 : 2 * a1] @ ImE[e].T  # (2 k, N + 1)
+            out = Kplan[2 * a0 : 2 * a1] @ ImE[e].T  # (2 k, columns)
             Tg[a0:a1] += out[:k]
             Tt[a0:a1] += out[k:]
         timing["band"] += t1 - t0
@@ -168,8 +289,34 @@ def _band_chunks(
             progress("green", done / grid.n)
 
 
+def _edge_error(Tg, Tt, window: Window, rows) -> float:
+    """Largest difference, relative to the tables' peak, between a window's edge
+    column and the side it borders (only where the side has columns, and only the
+    entries whose row b + d lies on the grid). rows: the offset d of each table
+    row."""
+    nwin = window.hi - window.lo + 1
+    err = 0.0
+    on_grid = window.hi + rows <= window.n_nodes - 1
+    for T in (Tg, Tt):
+        peak = np.max(np.abs(T))
+        if peak == 0.0:
+            continue
+        if window.lo > 0:
+            err = max(err, np.max(np.abs(T[:, 0] - T[:, nwin])) / peak)
+        if window.hi < window.n_nodes - 1 and on_grid.any():
+            diff = np.abs(T[on_grid, nwin - 1] - T[on_grid, nwin + 1])
+            err = max(err, np.max(diff) / peak)
+    return float(err)
+
+
 def green_path(
-    op: BeamOperator, grid: FrequencyGrid, geom: PathGeometry, EI: float, progress=None
+    op: BeamOperator,
+    grid: FrequencyGrid,
+    geom: PathGeometry,
+    EI: float,
+    progress=None,
+    reach: float | None | str = "auto",
+    tol: float | None = None,
 ):
     """Production G[n, m], Gt[n, m] (m per N s, and m/s per N s) for the march.
 
@@ -177,51 +324,87 @@ def green_path(
     the inverse band (compiled Takahashi recursion), and for every band row one
     matrix product with the sine kernels of the lags that use it. progress(stage,
     fraction), if given, is called after every chunk.
+
+    Translation invariance: with the exact discrete ends, a source column whose band
+    lies `reach` [m] or more into a homogeneous side has the infinite beam's band
+    (`closure.infinite_inverse`) but for the transition's reflection. Only the
+    columns near the foundation's changes (`Window`) take the recursion, on a short
+    domain around them, and their own sine sums; each side takes one. If an edge
+    column of the window still differs from its side by more than WINDOW_TOL of the
+    peak, the reach doubles and the stage runs again. reach: 'auto' (WINDOW_REACH),
+    a distance [m], or None: every column exactly (the reference the window is
+    tested against); tol: the edge tolerance (None: WINDOW_TOL).
     """
+    reach = WINDOW_REACH if reach == "auto" else reach
+    tol = WINDOW_TOL if tol is None else float(tol)
     W = max(geom.width, 2)
     nb = op.n
-    per_freq = 8 * (W + 3) * nb + 16 * 12 * nb
-    size = int(max(32, min(grid.n, CHUNK_BYTES // per_freq)))
-    n_chunks = -(-grid.n // size)
-    size = -(-grid.n // n_chunks)  # equal chunks: one reusable band buffer
-    timing = {"factor": 0.0, "band": 0.0, "sine": 0.0}
+    timing = {"factor": 0.0, "band": 0.0, "sine": 0.0, "passes": 0}
     D, plan = _offset_plan(geom)
     # lag tables in plan order: rows [start_e, stop_e) belong to band row e
     sizes = np.array([len(ms) for _, _, ms in plan])
     stops = np.cumsum(sizes)
     starts = stops - sizes
-    Tg = np.zeros((int(stops[-1]), nb))
-    Tt = np.zeros_like(Tg)
     lags = np.arange(geom.n_lags + 1) * geom.dt
     M1 = geom.n_lags + 1
     # kernel rows in plan order, both kernels of a band row stacked: one product each
     order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
-    # Many small products: one BLAS thread is as fast, and idle BLAS threads spinning
-    # between calls would halve the speed of the compiled band recursion.
-    with threadpool_limits(limits=1, user_api="blas"):
-        _band_chunks(
-            op,
-            grid,
-            geom,
-            W,
-            size,
-            plan,
-            starts,
-            stops,
-            order,
-            lags,
-            Tg,
-            Tt,
-            timing,
-            progress,
-        )
+    # the band offset d = e - 2 of every table row (row e of the band)
+    row_offsets = np.concatenate([np.full(len(ms), e - 2) for e, _, ms in plan])
+    while True:
+        if reach is None:
+            window = Window(lo=0, hi=nb - 1, start=0, stop=nb - 1, n_nodes=nb)
+        else:
+            window = window_for(op, W, reach)
+        n_sub = max(window.stop - window.start + 1, 0)
+        per_freq = 8 * (W + 3) * (n_sub + window.columns) + 16 * 12 * max(n_sub, 1)
+        size = int(max(32, min(grid.n, CHUNK_BYTES // per_freq)))
+        n_chunks = -(-grid.n // size)
+        size = -(-grid.n // n_chunks)  # equal chunks: one reusable band buffer
+        Tg = np.zeros((int(stops[-1]), window.columns))
+        Tt = np.zeros_like(Tg)
+        timing["passes"] += 1
+        # Many small products: one BLAS thread is as fast, and idle BLAS threads
+        # spinning between calls would halve the speed of the compiled recursion.
+        with threadpool_limits(limits=1, user_api="blas"):
+            _band_chunks(
+                op,
+                grid,
+                geom,
+                W,
+                size,
+                plan,
+                starts,
+                stops,
+                order,
+                lags,
+                Tg,
+                Tt,
+                timing,
+                progress,
+                window,
+            )
+        if reach is None or window.full or window.hi < window.lo:
+            break
+        edge = _edge_error(Tg, Tt, window, row_offsets)
+        timing.setdefault("edge_errors", []).append(edge)
+        if edge <= tol:
+            break
+        reach *= 2.0
+    timing.update(
+        window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub, reach=reach
+    )
     js = np.concatenate([j for _, j, _ in plan])
     ms = np.concatenate([m for _, _, m in plan])
+    nwin = max(window.hi - window.lo + 1, 0)
+    lo, hi = window.lo, window.lo + nwin
     t0 = time.perf_counter()
     out = []
     for Tp in (Tg, Tt):
-        T = np.zeros((6, geom.n_lags + 1, nb))
-        T[js, ms, :] = Tp
+        T = np.empty((6, geom.n_lags + 1, nb))
+        T[js, ms, :lo] = Tp[:, nwin][:, None]
+        T[js, ms, lo:hi] = Tp[:, :nwin]
+        T[js, ms, hi:] = Tp[:, nwin + 1][:, None]
         out.append(
             gather_path(
                 T, D, geom.delta, geom.n_steps, geom.n_lags, nb, 1.0 / (EI * op.h)

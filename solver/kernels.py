@@ -56,44 +56,60 @@ parallel_section = (contextlib.nullcontext if THREADSAFE else threading.Lock)()
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
-def band_inverse_imag(l1, l2, u0, W, out):
+def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, n_threads):
     """Im Z[p + d, p], d = -2..W, of Z = A^{-1} for A = L D L^T (see
     `SymmetricBandLU.inverse_band`), for every frequency f (last axis).
 
     l1, l2: (n + 2, F) sub-diagonals of L (zero-padded); u0: (n, F) pivots;
     out: (W + 3, n, F) float64, filled with out[d + 2, p, f] = Im Z_f[p + d, p].
-    The recursion runs over the columns p from right to left keeping three columns;
-    within a column the offsets d are independent and run in parallel, with the
-    frequencies innermost (contiguous).
+    The recursion runs over the columns p from right to left keeping three columns.
+    The frequencies are independent: each thread takes a block of them and runs the
+    whole recursion on it, so the threads never wait for each other (a barrier per
+    column made the kernel up to 90 times slower when another process held a core).
+
+    p_stop: the recursion starts at column p_stop - 1 (n for the whole matrix).
+    start: (2, W + 1, F) complex, Z[p + d, p] (d = 0..W) of the columns p_stop and
+    p_stop + 1, the recursion's start values (zeros for p_stop = n: nothing lies
+    beyond the matrix). Entries of out in columns >= p_stop are not written.
+    n_threads: blocks of frequencies (`numba.get_num_threads()`).
     """
     n, F = u0.shape
-    lo = np.zeros((3, W + 1, F), dtype=np.complex128)
-    for p in range(n - 1, -1, -1):
-        cur = p % 3
-        nx1 = (p + 1) % 3
-        nx2 = (p + 2) % 3
-        for d in numba.prange(1, W + 1):
-            for f in range(F):
-                a = l1[p + 1, f]
-                b = l2[p + 2, f]
-                if d == 1:
-                    z = -(a * lo[nx1, 0, f] + b * lo[nx1, 1, f])
-                else:
-                    z = -(a * lo[nx1, d - 1, f] + b * lo[nx2, d - 2, f])
-                lo[cur, d, f] = z
-                out[d + 2, p, f] = z.imag
-        for f in range(F):
-            z0 = (
-                1.0 / u0[p, f]
-                - l1[p + 1, f] * lo[cur, 1, f]
-                - l2[p + 2, f] * lo[cur, 2, f]
-            )
-            lo[cur, 0, f] = z0
-            out[2, p, f] = z0.imag
-            if p + 1 < n:
-                out[1, p + 1, f] = lo[cur, 1, f].imag
-            if p + 2 < n:
-                out[0, p + 2, f] = lo[cur, 2, f].imag
+    n_blocks = max(1, min(F, n_threads))
+    size = (F + n_blocks - 1) // n_blocks
+    for blk in numba.prange(n_blocks):
+        f0 = blk * size
+        f1 = min(F, f0 + size)
+        lo = np.zeros((3, W + 1, f1 - f0), dtype=np.complex128)
+        lo[p_stop % 3] = start[0, :, f0:f1]
+        lo[(p_stop + 1) % 3] = start[1, :, f0:f1]
+        for p in range(p_stop - 1, -1, -1):
+            cur = p % 3
+            nx1 = (p + 1) % 3
+            nx2 = (p + 2) % 3
+            for d in range(1, W + 1):
+                for f in range(f0, f1):
+                    k = f - f0
+                    a = l1[p + 1, f]
+                    b = l2[p + 2, f]
+                    if d == 1:
+                        z = -(a * lo[nx1, 0, k] + b * lo[nx1, 1, k])
+                    else:
+                        z = -(a * lo[nx1, d - 1, k] + b * lo[nx2, d - 2, k])
+                    lo[cur, d, k] = z
+                    out[d + 2, p, f] = z.imag
+            for f in range(f0, f1):
+                k = f - f0
+                z0 = (
+                    1.0 / u0[p, f]
+                    - l1[p + 1, f] * lo[cur, 1, k]
+                    - l2[p + 2, f] * lo[cur, 2, k]
+                )
+                lo[cur, 0, k] = z0
+                out[2, p, f] = z0.imag
+                if p + 1 < p_stop:
+                    out[1, p + 1, f] = lo[cur, 1, k].imag
+                if p + 2 < p_stop:
+                    out[0, p + 2, f] = lo[cur, 2, k].imag
     return out
 
 

@@ -37,6 +37,21 @@ def homogeneous_quick():
     )
 
 
+def path_geometry(op, f_max=800.0, ratio=0.9):
+    """(PathGeometry, FrequencyGrid) of a wheel at ratio * c_ph,min of the soft side
+    crossing the operator's domain, dt = 1/(4 f_max), the lag cut of the soft side."""
+    from solver.dispersion import c_ph_min
+    from solver.green import PathGeometry, lag_cut
+    from solver.inversion import FrequencyGrid
+
+    v = ratio * c_ph_min(EI, TRACK.rho, TRACK.k_soft)
+    dt = 0.5 / (2 * f_max)
+    nt = int((op.n - 1) * op.h / (v * dt)) - 1
+    M = min(lag_cut(RHO, C_SOFT, K_SOFT, v, dt, f_max, 2.0, 3e-4), nt)
+    geom = PathGeometry(h=op.h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=op.n)
+    return geom, FrequencyGrid.for_span(f_max, M * dt, 2.5, 2.0)
+
+
 def rel_err(a, b):
     return np.abs(np.asarray(a) - np.asarray(b)) / np.max(np.abs(b))
 

@@ -5,11 +5,11 @@ reference, reciprocity, causality) and the contact march (compiled vs Python).""
 import numpy as np
 import pytest
 from scipy.integrate import simpson
-from conftest import C_SOFT, EI, K_SOFT, RHO, TRACK
+from conftest import EI, K_SOFT, RHO, TRACK, path_geometry
 
 from solver.contact import march, march_coefficients, march_python
 from solver.dispersion import c_ph_min
-from solver.green import PathGeometry, green_path, green_path_reference, lag_cut
+from solver.green import PathGeometry, green_path, green_path_reference
 from solver.inversion import FrequencyGrid, invert
 from solver.operator import BeamOperator, SymmetricBandLU
 
@@ -52,20 +52,10 @@ def test_band_lu_solve_and_inverse_band_match_dense():
             assert np.allclose(band[d + 2, p, f], Z[p + d, p], rtol=1e-9, atol=1e-13)
 
 
-def _geometry(op, f_max=800.0, ratio=0.9):
-    v = ratio * c_ph_min(EI, TRACK.rho, TRACK.k_soft)
-    dt = 0.5 / (2 * f_max)
-    nt = int((op.n - 1) * op.h / (v * dt)) - 1
-    M = min(lag_cut(RHO, C_SOFT, K_SOFT, v, dt, f_max, 2.0, 3e-4), nt)
-    geom = PathGeometry(h=op.h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=op.n)
-    grid = FrequencyGrid.for_span(f_max, M * dt, 2.5, 2.0)
-    return geom, grid
-
-
 def test_green_path_production_equals_reference():
     """Band inverse + matrix products + compiled gather vs one solve per source."""
     op = _op(n=41, h=0.2)
-    geom, grid = _geometry(op)
+    geom, grid = path_geometry(op)
     G, Gt = green_path(op, grid, geom, EI)
     Gr, Gtr = green_path_reference(op, grid, geom, EI)
     assert np.max(np.abs(G - Gr)) < 1e-10 * np.max(np.abs(Gr))

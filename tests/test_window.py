@@ -1,0 +1,98 @@
+"""The translation-invariance lever (`solver.green`, `Window`): source columns away
+from the foundation's changes take the infinite beam's band instead of the
+recursion.
+
+References, computed independently of the window: the same Green's function with
+every column exact (`green_path(..., reach=None)`), and, for the march, the same
+run with the window switched off (WINDOW_REACH = None).
+"""
+
+import numpy as np
+import pytest
+from conftest import EI, K_SOFT, RHO, TRACK, path_geometry
+
+from solver import green
+from solver.green import (
+    green_path,
+    homogeneous_extent,
+    window_for,
+)
+from solver.operator import BeamOperator
+from solver.params import Numerics, Transition, Vehicle
+from solver.simulate import simulate
+
+
+def _op(n, h, x_step=None, p=5.0):
+    x = np.arange(n) * h
+    k = (
+        np.full(n, K_SOFT)
+        if x_step is None
+        else np.where(x < x_step, K_SOFT, p * K_SOFT)
+    )
+    c = 2 * TRACK.zeta * np.sqrt(RHO * k)
+    return BeamOperator(h, RHO, c, k, c[0], k[0], c[-1], k[-1])
+
+
+def _rel(a, b):
+    return np.max(np.abs(a - b)) / np.max(np.abs(b))
+
+
+def test_homogeneous_track_needs_no_recursion_and_is_exact():
+    """p = 1 over 60 m: no column takes the recursion (every one is the infinite
+    beam's band), and G, Gt equal the all-exact computation to 1e-10 of the peak:
+    with the exact discrete ends the domain's inverse is the infinite beam's."""
+    op = _op(n=301, h=0.2)
+    geom, grid = path_geometry(op)
+    assert homogeneous_extent(op) == (300, 0)
+    win = window_for(op, geom.width, 15.0)
+    assert win.hi < win.lo  # empty
+    G, Gt = green_path(op, grid, geom, EI)
+    assert green.LAST_TIMING["window_nodes"] == 0
+    Gr, Gtr = green_path(op, grid, geom, EI, reach=None)
+    assert _rel(G, Gr) < 1e-10 and _rel(Gt, Gtr) < 1e-10
+
+
+def test_window_around_a_step_matches_the_exact_columns():
+    """A p = 5 step at 20 m of a 70 m domain (dx 0.2 m, 800 Hz): the window covers
+    the columns within reach of the step only; G and Gt within 1e-5 of the peak of
+    the all-exact computation. With a tolerance the first reach cannot meet, the
+    reach doubles until the edge columns agree with their sides."""
+    op = _op(n=351, h=0.2, x_step=20.0)
+    geom, grid = path_geometry(op)
+    i_l, i_r = homogeneous_extent(op)
+    assert (i_l, i_r) == (99, 100)
+    Gr, Gtr = green_path(op, grid, geom, EI, reach=None)
+    G, Gt = green_path(op, grid, geom, EI, reach=10.0)
+    timing = dict(green.LAST_TIMING)
+    assert timing["window_hi"] < op.n - 100 and timing["window_nodes"] < op.n / 2
+    assert _rel(G, Gr) < 1e-5 and _rel(Gt, Gtr) < 1e-5
+    G2, _ = green_path(op, grid, geom, EI, reach=2.0, tol=1e-9)
+    assert green.LAST_TIMING["passes"] > 1
+    assert (
+        green.LAST_TIMING["edge_errors"][-1] <= 1e-9
+        or green.LAST_TIMING["window_hi"] == op.n - 1
+    )
+    assert _rel(G2, Gr) < 1e-7
+
+
+@pytest.mark.parametrize(
+    "direction, x_tc", [("soft-to-stiff", 19.0), ("stiff-to-soft", 11.0)]
+)
+def test_fig6_contact_force_unchanged_by_the_window(monkeypatch, direction, x_tc):
+    """Fig. 6 (p = 5, 0.9 c_ph,min) at the draft resolution on a 60 m domain: the
+    contact force with the window (default reach and tolerance) against the run with
+    every column exact: within 1e-5 Q0 everywhere (measured 2e-7 at the paper's
+    resolution, L = 50 m)."""
+    case = (
+        TRACK,
+        Transition(p=5.0, lt=0.1, x_tc=x_tc, direction=direction),
+        Vehicle(v_ratio=0.9),
+        Numerics(dx=0.1, f_max=2000.0, length=60.0),
+    )
+    r = simulate(*case)
+    assert green.LAST_TIMING["window_nodes"] < 0.8 * r.track_response().k_nodes.size
+    monkeypatch.setattr(green, "WINDOW_REACH", None)
+    ref = simulate(*case)
+    Q0 = r.summary["Q0"]
+    assert np.max(np.abs(r.Q - ref.Q)) / Q0 < 1e-5
+    assert r.status == ref.status == "ok"
