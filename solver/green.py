@@ -195,8 +195,9 @@ def window_for(op: BeamOperator, W: int, reach: float) -> Window:
     """
     i_l, i_r = homogeneous_extent(op)
     last = op.n - 1
-    if i_l >= last or i_r <= 0:  # homogeneous: no column needs the recursion
+    if i_l >= last and i_r <= 0:  # homogeneous: no column needs the recursion
         return Window(lo=1, hi=0, start=0, stop=-1, n_nodes=op.n)
+    # (a side whose foundation no node carries puts its change at that end)
     n_r = int(np.ceil(reach / op.h))
     lo = max(0, i_l - W - n_r)
     hi = min(last, i_r + n_r)

@@ -96,3 +96,20 @@ def test_fig6_contact_force_unchanged_by_the_window(monkeypatch, direction, x_tc
     Q0 = r.summary["Q0"]
     assert np.max(np.abs(r.Q - ref.Q)) / Q0 < 1e-5
     assert r.status == ref.status == "ok"
+
+
+def test_a_change_at_the_domain_end_takes_the_window():
+    """Every node soft but the right side stiff (the change at x = L): not mistaken
+    for a homogeneous track; the window reaches the end and G is within 1e-5 of the
+    peak of the all-exact computation (measured 4e-6)."""
+    n, h = 301, 0.2
+    k = np.full(n, K_SOFT)
+    c = 2 * TRACK.zeta * np.sqrt(RHO * k)
+    kr = 5 * K_SOFT
+    op = BeamOperator(h, RHO, c, k, c[0], k[0], 2 * TRACK.zeta * np.sqrt(RHO * kr), kr)
+    geom, grid = path_geometry(op)
+    win = window_for(op, geom.width, 15.0)
+    assert win.lo > 0 and win.hi == n - 1
+    G, Gt = green_path(op, grid, geom, EI)
+    Gr, Gtr = green_path(op, grid, geom, EI, reach=None)
+    assert _rel(G, Gr) < 1e-5 and _rel(Gt, Gtr) < 1e-5

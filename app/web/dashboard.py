@@ -232,8 +232,9 @@ STATUS_TEXT = {
     "numerical floor (at the dashboard's coarse grid a ripple of a few tenths "
     "of a per cent of Q0 can remain behind the transition).",
     "unresolved": "The contact force has content close to the truncation "
-    "frequency f_max, so its fastest parts are not resolved: raise f_max in the "
-    "advanced card.",
+    "frequency f_max, so its fastest parts are not resolved, or it keeps ringing "
+    "at the frequency at which the wheel passes the grid's nodes: raise f_max or "
+    "refine dx in the advanced card (the message says which).",
     "unstable": "The wheel's vibration grows or does not die out behind the "
     "transition: unstable or super-critical motion (a speed near or above the "
     "critical velocity). The figures show it as computed.",
