@@ -107,7 +107,7 @@ def main():
         f"[target <= 1 s]  status {s['status']}"
     )
     for key, val in stages.items():
-        if isinstance(val, float) and not key.startswith("green.edge"):
+        if isinstance(val, float) and key != "green.reach":
             print(f"    {key:16s} {val:7.3f} s")
     print(
         f"    window: {stages['green.window_nodes']} of "
@@ -115,6 +115,11 @@ def main():
         f"take the recursion (columns {stages['green.window_lo']}-"
         f"{stages['green.window_hi']}, reach {stages['green.reach']} m, "
         f"{stages['green.passes']} pass(es))"
+    )
+    print(
+        f"  peak traced memory:                      {peak / 2**20:.0f} MiB; "
+        f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB "
+        "[target <= 300 MiB]"
     )
     res100, _, cold100, _, _, stages100 = cold_and_mass(100.0)
     solver_50 = s["timing"]["green_s"] + s["timing"]["initial_s"]
@@ -134,11 +139,6 @@ def main():
     print(
         f"  another wheel mass (march only):         {remass:.3f} s   "
         "[target <= 0.02 s]"
-    )
-    print(
-        f"  peak traced memory:                      {peak / 2**20:.0f} MiB; "
-        f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB "
-        "[target <= 300 MiB]"
     )
     print(
         f"  q_max/Q0 = {s['q_max_ratio']:.3f} (M = 750 kg), "

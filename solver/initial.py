@@ -67,6 +67,23 @@ def interpolation_matrix(x, h, n_nodes):
     )
 
 
+def _dense_rows(P):
+    """(rows, weights), each (J, K): the nonzeros of each row of the CSR matrix P,
+    padded with weight 0 on node 0 (K the longest row)."""
+    P = P.tocsr()
+    P.sum_duplicates()
+    counts = np.diff(P.indptr)
+    K = max(int(counts.max()) if counts.size else 1, 1)
+    J = P.shape[0]
+    rows = np.zeros((J, K), dtype=np.int64)
+    wts = np.zeros((J, K))
+    pos = np.arange(P.indices.size) - np.repeat(P.indptr[:-1], counts)
+    line = np.repeat(np.arange(J), counts)
+    rows[line, pos] = P.indices
+    wts[line, pos] = P.data
+    return rows, wts
+
+
 def nodal_slope(f, h):
     """d f/dx on the nodes: central inside, one-sided first order at the ends."""
     out = np.empty_like(f)
@@ -96,7 +113,8 @@ class InitialResponse:
         self.x = x
         self.w0 = field.w(x, 0.0)
         self.w0_dot = field.w_dot(x, 0.0)
-        self.remainder = np.empty((op.n, grid.n), dtype=complex)  # r-hat on nodes
+        # Im r-hat on the nodes: the inversion of Eq. (28) reads the imaginary part only
+        self.remainder_imag = np.empty((op.n, grid.n))
         for sl in chunks(grid.n, IC_CHUNK):
             s = grid.s[sl]
             lu = SymmetricBandLU(*op.diagonals(s))
@@ -104,7 +122,7 @@ class InitialResponse:
             rhs += (op.rho * self.w0_dot)[:, None]
             rhs += op.end_rhs(s, left=tuple(left_particular(op, s, field)))
             w_hat = lu.solve(rhs)
-            self.remainder[:, sl] = w_hat - self._analytic(s)
+            self.remainder_imag[:, sl] = (w_hat - self._analytic(s)).imag
             if progress is not None:
                 progress("initial", sl.stop / grid.n)
 
@@ -124,16 +142,30 @@ class InitialResponse:
         omega cos) on the remainder (which starts from rest) and the exact rate of
         the analytic term.
         """
-        from .green import sine_kernels
+        from .kernels import parallel_section, path_inversion
 
+        t = np.ascontiguousarray(t, dtype=float)
         P = interpolation_matrix(x, self.op.h, self.op.n)
-        Kg, Kt = sine_kernels(self.grid, t)  # (F, J)
-        rem = P @ self.remainder.imag  # (J, F)
+        rows, wts = _dense_rows(P)
+        w = np.empty(t.size)
+        rate = np.empty(t.size)
+        grid = self.grid
+        with parallel_section:
+            path_inversion(
+                rows,
+                wts,
+                self.remainder_imag,
+                grid.d_omega,
+                np.ascontiguousarray(grid.weights),
+                grid.sigma,
+                t,
+                w,
+                rate,
+            )
         w0, w0d = P @ self.w0, P @ self.w0_dot
         a = self.a
         ea = np.exp(-a * t)
-        w = np.einsum("jf,fj->j", rem, Kg) + ea * (w0 + (w0d + a * w0) * t)
-        rate = np.einsum("jf,fj->j", rem, Kt)
+        w += ea * (w0 + (w0d + a * w0) * t)
         rate[t == 0] = 0.0  # the remainder starts from rest: r(0) = r'(0) = 0 exactly
         wt = rate + ea * (w0d - a * (w0d + a * w0) * t)
         return w, wt
@@ -141,7 +173,7 @@ class InitialResponse:
     def on_grid(self, t: float):
         """w^IC(x_n, t) on all nodes at one time t [s]."""
         kern = self.grid.kernel(np.array([t]))[:, 0]
-        return self.remainder.imag @ kern + self._analytic_time(self.w0, self.w0_dot, t)
+        return self.remainder_imag @ kern + self._analytic_time(self.w0, self.w0_dot, t)
 
 
 def moving_on_response(op: BeamOperator, grid: FrequencyGrid, v, L, Q0s, t):

@@ -241,3 +241,36 @@ def band_solve(l1, l2, u0, u1, u2, b, x):
         for i in range(n - 3, -1, -1):
             r = y[i] - u1[i, f] * x[i + 1, f] - u2[i, f] * x[i + 2, f]
             x[i, f] = r / u0[i, f]
+
+
+@numba.njit(cache=True, parallel=True, nogil=True)
+def path_inversion(rows, wts, spec, d_omega, weights, sigma, t, out_w, out_rate):
+    """The sine inversion (Eq. 28) of nodal spectra interpolated to moving points.
+
+    For every point j: r_f = sum_k wts[j, k] spec[rows[j, k], f] (an interpolation
+    row), then out_w[j] = e^{sigma t_j} sum_f weights[f] r_f sin(omega_f t_j) and
+    out_rate[j] = e^{sigma t_j} sum_f weights[f] r_f (sigma sin + omega_f cos)
+    (omega_f t_j), omega_f = (f + 1) d_omega. The phases e^{i omega_f t_j} come
+    from the recurrence z^(f+1), z = e^{i d_omega t_j} (one complex product per
+    term instead of a sine and a cosine; drift ~F 1e-16). spec: (N, F) float64
+    (the imaginary part of a spectrum on the nodes); rows, wts: (J, K).
+    """
+    J, K = rows.shape
+    F = spec.shape[1]
+    for j in numba.prange(J):
+        tj = t[j]
+        z = complex(np.cos(d_omega * tj), np.sin(d_omega * tj))
+        acc = z
+        s1 = 0j
+        s2 = 0j
+        for f in range(F):
+            r = 0.0
+            for k in range(K):
+                r += wts[j, k] * spec[rows[j, k], f]
+            c = weights[f] * r
+            s1 += c * acc
+            s2 += (c * (f + 1) * d_omega) * acc
+            acc *= z
+        e = np.exp(sigma * tj)
+        out_w[j] = e * s1.imag
+        out_rate[j] = e * (sigma * s1.imag + s2.real)

@@ -215,3 +215,30 @@ def test_concurrent_solves_on_any_threading_layer(layer):
     for p, q in ((3.0, q0), (4.0, q1)):
         ref = simulate(None, Transition(x_tc=6.0, p=p), None, num)
         assert float(q) == pytest.approx(ref.summary["q_max_ratio"], rel=1e-12)
+
+
+def test_path_inversion_equals_the_sine_kernels():
+    """The compiled inversion along moving points (phases by recurrence) against the
+    sine and cosine kernels of Eq. (28) evaluated directly (`green.sine_kernels`),
+    with the same interpolation rows: within 1e-11 of the peak, for 3000
+    frequencies and times up to 0.5 s."""
+    from solver.green import sine_kernels
+    from solver.initial import _dense_rows, interpolation_matrix
+    from solver.kernels import path_inversion
+
+    rng = np.random.default_rng(5)
+    n, h = 200, 0.1
+    grid = FrequencyGrid.for_span(8000.0, 0.15, 2.5, 2.0)
+    spec = rng.standard_normal((n, grid.n)) / np.arange(1, grid.n + 1) ** 1.5
+    t = np.linspace(0.0, 0.5, 401)
+    x = np.linspace(0.0, (n - 1) * h, t.size)
+    P = interpolation_matrix(x, h, n)
+    rows, wts = _dense_rows(P)
+    w, rate = np.empty(t.size), np.empty(t.size)
+    path_inversion(rows, wts, spec, grid.d_omega, grid.weights, grid.sigma, t, w, rate)
+    Kg, Kt = sine_kernels(grid, t)
+    r = P @ spec
+    w_ref = np.einsum("jf,fj->j", r, Kg)
+    rate_ref = np.einsum("jf,fj->j", r, Kt)
+    assert np.max(np.abs(w - w_ref)) < 1e-11 * np.max(np.abs(w_ref))
+    assert np.max(np.abs(rate - rate_ref)) < 1e-11 * np.max(np.abs(rate_ref))
