@@ -244,20 +244,26 @@ def _band_chunks(
     sub = (
         _sub_operator(op, window.start, window.stop) if window.hi >= window.lo else None
     )
-    cols = slice(window.lo - window.start, window.hi - window.start + 1)
     nwin = max(window.hi - window.lo + 1, 0)
+    # One buffer per chunk size: the short domain's band with two spare columns;
+    # the sides' bands go right after the window's last column (columns the
+    # recursion does not write), so the window and the sides are one view.
+    if sub is None:
+        n_cols, first = 2, 0
+    else:
+        n_cols, first = sub.n + 2, window.lo - window.start
+    side_col = first + nwin
     buffers = {}
     done = 0
     for sl in chunks(grid.n, size):
         s = grid.s[sl]
-        ImE = np.empty((W + 3, nwin + 2, s.size))
+        if s.size not in buffers:
+            buffers[s.size] = np.zeros((W + 3, n_cols, s.size))
+        band = buffers[s.size]
         t0 = time.perf_counter()
         if sub is not None:
             lu = SymmetricBandLU(*sub.diagonals(s))
             timing["factor"] += time.perf_counter() - t0
-            if s.size not in buffers:
-                buffers[s.size] = np.zeros((W + 3, sub.n, s.size))
-            band = buffers[s.size]
             t0 = time.perf_counter()
             if window.stop == op.n - 1:  # nothing beyond the domain: zeros
                 p_stop = sub.n
@@ -272,9 +278,9 @@ def _band_chunks(
                 band_inverse_imag(
                     lu.l1, lu.l2, lu.u0, W, band, p_stop, start, numba.get_num_threads()
                 )
-            ImE[:, :nwin] = band[:, cols]
-        ImE[:, nwin] = _side_band(op, s, W, 0)
-        ImE[:, nwin + 1] = _side_band(op, s, W, 1)
+        band[:, side_col] = _side_band(op, s, W, 0)
+        band[:, side_col + 1] = _side_band(op, s, W, 1)
+        ImE = band[:, first : side_col + 2]  # (W + 3, window + 2 sides, F), a view
         t1 = time.perf_counter()
         Kg, Kt = sine_kernels(grid, lags, sl)
         Kplan = np.concatenate([Kg.T, Kt.T])[order]  # (2 R, F)
