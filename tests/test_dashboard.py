@@ -438,8 +438,8 @@ def test_url_errors_name_only_the_refused_values():
 def test_status_banner_says_what_to_change():
     for status, change in [
         ("unsettled", "increase the computational length L"),
-        ("unresolved", "raise f_max"),
-        ("unstable", "unstable or super-critical"),
+        ("unresolved", "raise f_max or refine dx"),
+        ("unstable", "a result about the physics"),
         ("diverged", "not meaningful"),
     ]:
         text = dashboard.status_text(status, "the solver's message")

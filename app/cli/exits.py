@@ -31,8 +31,8 @@ exit codes:
      or 'diverged' (with --strict: any status but 'ok', 'unstable' included);
      the outputs are still written and the status message is printed as a
      warning on stderr. 'unstable' (the wheel's vibration grows or does not
-     die out, e.g. above the critical speed) is a result about the physics: it
-     exits 0 with the warning.
+     die out behind the transition) is a result about the physics: it exits 0
+     with the warning.
 """
 
 

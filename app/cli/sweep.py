@@ -46,7 +46,7 @@ exit codes:
   {EXIT_NOT_OK}  some cells' numbers are in doubt ('unsettled', 'unresolved',
      'diverged'), are missing (an invalid combination, an error) or, with
      --strict, did not finish 'ok'; the file is still written. Cells that
-     are 'unstable' (super-critical, say) are data: they exit 0
+     are 'unstable' (a vibration that does not die out) are data: they exit 0
   130  interrupted (Ctrl-C): the cells finished so far are written, the others
      are marked 'cancelled' (a second Ctrl-C stops at once, writing nothing)
 """

@@ -236,8 +236,8 @@ STATUS_TEXT = {
     "at the frequency at which the wheel passes the grid's nodes: raise f_max or "
     "refine dx in the advanced card (the message says which).",
     "unstable": "The wheel's vibration grows or does not die out behind the "
-    "transition: unstable or super-critical motion (a speed near or above the "
-    "critical velocity). The figures show it as computed.",
+    "transition, well above the grid's own floor: a result about the physics. "
+    "The figures show it as computed.",
     "diverged": "The computation diverged: the results are not meaningful.",
 }
 
