@@ -28,7 +28,7 @@ from .energy import (
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
 from .response import TrackResponse, boundary_margin, track_response
 
-SOLVER_VERSION = "0.3.0"  # 0.3.0: exact discrete ends (solver.closure)
+SOLVER_VERSION = "0.3.0"  # exact discrete ends, the window, the node-passing check
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
@@ -72,7 +72,7 @@ NODE_PERIODS = 12
 NODE_MAX_DEV = 0.02
 # Statuses that are a verdict on the physics, not a doubt about the numbers: the
 # results are as accurate as 'ok' claims ('unstable': the wheel's vibration grows
-# or does not die out, e.g. above the critical speed; it is computed faithfully).
+# or does not die out; it is computed faithfully).
 PHYSICAL_STATUSES = ("ok", "unstable")
 
 
@@ -219,8 +219,8 @@ def eigenfield_length(track, k_left, v, Q0, tol) -> float:
 def node_passing_share(dev, dt, node_rate) -> tuple[float, float]:
     """(share, f_alias): the part of the energy of dev (Q/Q0 - 1 over a stretch)
     within NODE_BAND (or the window's resolution) of the wheel's node-passing
-    frequency v/dx as the march
-    samples it (folded into [0, 1/(2 dt)]), and that folded frequency [Hz]."""
+    frequency v/dx as the march samples it (folded into [0, 1/(2 dt)]), and that
+    folded frequency [Hz]."""
     fs = 1.0 / dt
     f_alias = abs(node_rate - fs * np.round(node_rate / fs))
     d = np.asarray(dev, dtype=float)
