@@ -48,8 +48,8 @@ def end_sums(lam, h: float):
 def end_rows(S, P, h: float):
     """Stencil coefficients of the two end rows after the ghosts are eliminated.
 
-    Returns (a00, a01, a11) without lam (times 1 / h^4 added by the caller):
-    row 0 reads a00 z_0 + a01 z_1 + z_2 / h^4 + lam_0 z_0, row 1
+    Returns (a00, a01, a11), already divided by h^4, without lam (the caller adds
+    it): row 0 reads a00 z_0 + a01 z_1 + z_2 / h^4 + lam_0 z_0, row 1
     a01 z_0 + a11 z_1 - 4 z_2 / h^4 + z_3 / h^4 + lam_1 z_1 (a10 = a01 by the
     identity S (1 + P) = 4 P).
     """
