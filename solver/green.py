@@ -216,12 +216,6 @@ def _sub_operator(op: BeamOperator, start: int, stop: int) -> BeamOperator:
     return BeamOperator(op.h, op.rho, op.c[sl], op.k[sl], *op.left, *op.right)
 
 
-def _side_band(op: BeamOperator, s, W: int, side: int):
-    """Im of the infinite-beam band of a side, rows d + 2, d = -2..W: (W + 3, F)."""
-    lam = op.side_lam(s)[side]
-    return infinite_inverse(np.arange(-2, W + 1), lam, op.h).imag
-
-
 def _band_chunks(
     op,
     grid,
@@ -261,6 +255,9 @@ def _band_chunks(
             buffers[s.size] = np.zeros((W + 3, n_cols, s.size))
         band = buffers[s.size]
         t0 = time.perf_counter()
+        # the sides' infinite-beam bands, rows d + 2, d = -2..W: (W + 3, F) each
+        offsets = np.arange(-2, W + 1)
+        g_l, g_r = (infinite_inverse(offsets, lam, op.h) for lam in op.side_lam(s))
         if sub is not None:
             lu = SymmetricBandLU(*sub.diagonals(s))
             timing["factor"] += time.perf_counter() - t0
@@ -270,16 +267,13 @@ def _band_chunks(
                 start = np.zeros((2, W + 1, s.size), dtype=complex)
             else:
                 p_stop = window.hi + 1 - window.start
-                lam = op.side_lam(s)[1]
-                start = np.broadcast_to(
-                    infinite_inverse(np.arange(W + 1), lam, op.h), (2, W + 1, s.size)
-                ).copy()
+                start = np.broadcast_to(g_r[2:], (2, W + 1, s.size)).copy()
             with parallel_section:
                 band_inverse_imag(
                     lu.l1, lu.l2, lu.u0, W, band, p_stop, start, numba.get_num_threads()
                 )
-        band[:, side_col] = _side_band(op, s, W, 0)
-        band[:, side_col + 1] = _side_band(op, s, W, 1)
+        band[:, side_col] = g_l.imag
+        band[:, side_col + 1] = g_r.imag
         ImE = band[:, first : side_col + 2]  # (W + 3, window + 2 sides, F), a view
         t1 = time.perf_counter()
         Kg, Kt = sine_kernels(grid, lags, sl)

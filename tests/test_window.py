@@ -9,7 +9,7 @@ run with the window switched off (WINDOW_REACH = None).
 
 import numpy as np
 import pytest
-from conftest import EI, K_SOFT, RHO, TRACK, path_geometry
+from conftest import EI, K_SOFT, RHO, TRACK, path_geometry, rel_err
 
 from solver import green
 from solver.green import (
@@ -33,10 +33,6 @@ def _op(n, h, x_step=None, p=5.0):
     return BeamOperator(h, RHO, c, k, c[0], k[0], c[-1], k[-1])
 
 
-def _rel(a, b):
-    return np.max(np.abs(a - b)) / np.max(np.abs(b))
-
-
 def test_homogeneous_track_needs_no_recursion_and_is_exact():
     """p = 1 over 60 m: no column takes the recursion (every one is the infinite
     beam's band), and G, Gt equal the all-exact computation to 1e-10 of the peak:
@@ -49,7 +45,7 @@ def test_homogeneous_track_needs_no_recursion_and_is_exact():
     G, Gt = green_path(op, grid, geom, EI)
     assert green.LAST_TIMING["window_nodes"] == 0
     Gr, Gtr = green_path(op, grid, geom, EI, reach=None)
-    assert _rel(G, Gr) < 1e-10 and _rel(Gt, Gtr) < 1e-10
+    assert rel_err(G, Gr).max() < 1e-10 and rel_err(Gt, Gtr).max() < 1e-10
 
 
 def test_window_around_a_step_matches_the_exact_columns():
@@ -65,14 +61,14 @@ def test_window_around_a_step_matches_the_exact_columns():
     G, Gt = green_path(op, grid, geom, EI, reach=10.0)
     timing = dict(green.LAST_TIMING)
     assert timing["window_hi"] < op.n - 100 and timing["window_nodes"] < op.n / 2
-    assert _rel(G, Gr) < 1e-5 and _rel(Gt, Gtr) < 1e-5
+    assert rel_err(G, Gr).max() < 1e-5 and rel_err(Gt, Gtr).max() < 1e-5
     G2, _ = green_path(op, grid, geom, EI, reach=2.0, tol=1e-9)
     assert green.LAST_TIMING["passes"] > 1
     assert (
         green.LAST_TIMING["edge_errors"][-1] <= 1e-9
         or green.LAST_TIMING["window_hi"] == op.n - 1
     )
-    assert _rel(G2, Gr) < 1e-7
+    assert rel_err(G2, Gr).max() < 1e-7
 
 
 @pytest.mark.parametrize(
@@ -112,4 +108,4 @@ def test_a_change_at_the_domain_end_takes_the_window():
     assert win.lo > 0 and win.hi == n - 1
     G, Gt = green_path(op, grid, geom, EI)
     Gr, Gtr = green_path(op, grid, geom, EI, reach=None)
-    assert _rel(G, Gr) < 1e-5 and _rel(Gt, Gtr) < 1e-5
+    assert rel_err(G, Gr).max() < 1e-5 and rel_err(Gt, Gtr).max() < 1e-5
