@@ -238,9 +238,11 @@ def export_paper_figure(
     on_result=None,
     sweeps: dict | None = None,
     executor="serial",
+    refine: int = 0,
 ) -> Written:
     """figNN.png (unless exporter is None), figNN.csv, figNN.json (the facts,
-    runs and caption) and, for Figs. 10-15, figNN.nc (the sweep)."""
+    runs and caption) and, for Figs. 10-15, figNN.nc (the sweep). refine: see
+    `app.figures.paper.paper_figure`."""
     from app.figures.paper import paper_figure
     from cache.sweep import sweep_to_file
 
@@ -253,6 +255,7 @@ def export_paper_figure(
         on_result=on_result,
         sweeps=sweeps,
         executor=executor,
+        refine=refine,
     )
     done = Written(fig.name, warnings=list(fig.warnings))
     done.statuses = [r["status"] for r in fig.runs if r["checked"]]
@@ -330,6 +333,7 @@ def export_case(
     width: int,
     height: int,
     progress=None,
+    refine: int = 0,
 ) -> Written:
     """case.csv (the histories, exactly as `transzone solve` writes them),
     case.json (the summary), case_spectrum.csv, case_field.csv and the PNGs of
@@ -341,7 +345,7 @@ def export_case(
     from app.outputs import write_csv
 
     t0 = time.perf_counter()
-    result = service.solve(case, progress=progress)
+    result = service.solve(case, progress=progress, refine=refine)
     s = result.summary
     done = Written("case")
     done.statuses = [result.status]

@@ -32,7 +32,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from solver.params import Numerics, Track, Transition, Vehicle
+from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
 from solver.response import track_response
 from solver.simulate import SOLVER_VERSION, Result, simulate
 
@@ -150,6 +150,35 @@ def domain_key(case: Case) -> str | None:
     )
 
 
+MAX_REFINE = 3  # refinements a command may ask for (each costs ~8x the last run)
+
+
+def solve_refined(solve, case: Case, refine: int) -> Result:
+    """solve(case), then while the result is 'unresolved' and fewer than `refine`
+    refinements were made: solve the case at the next finer resolution
+    (`Numerics.refined`). A refinement beyond the valid ranges stops the loop
+    (the last result stands, with its status)."""
+    refine = int(refine)
+    if not 0 <= refine <= MAX_REFINE:
+        raise ValueError(f"refine = {refine}: an integer in [0, {MAX_REFINE}]")
+    res = solve(case)
+    done = 0
+    asked = {"dx": case.numerics.dx, "f_max": case.numerics.f_max}
+    while done < refine and res.status == "unresolved":
+        try:
+            finer = replace(case, numerics=case.numerics.refined())
+        except ParameterError:
+            break
+        case, note = finer, res.message
+        res = solve(case)
+        done += 1
+        res.summary["refined_because"] = note
+    res.summary["refinements"] = done
+    if done:
+        res.summary["requested"] = asked
+    return res
+
+
 class SolverService:
     """Cached access to the solver; safe to share one directory between processes."""
 
@@ -193,7 +222,23 @@ class SolverService:
         self.__dict__.update(state)
         self._lock = threading.Lock()
 
-    def solve(self, case: Case, progress=None, stream=None) -> Result:
+    def solve(self, case: Case, progress=None, stream=None, refine: int = 0) -> Result:
+        """The result of `case`, refined up to `refine` times while 'unresolved'.
+
+        refine: how often an 'unresolved' result may be replaced by the run of
+        the same case at the next finer resolution (`Numerics.refined`: dx
+        halved, f_max doubled); 0 (the default) returns the case as asked.
+        summary['refinements'] says how many were made (its dx and f_max are the
+        ones used) and, if any, summary['requested'] holds the asked dx and f_max.
+        The other keys as in `solve_once`.
+        """
+        return solve_refined(
+            lambda c: self.solve_once(c, progress=progress, stream=stream),
+            case,
+            refine,
+        )
+
+    def solve_once(self, case: Case, progress=None, stream=None) -> Result:
         """The result of `case`; summary['cache_hit'] and ['cache_layer'] say how.
 
         cache_layer is 'result' (the finished result was stored), 'response' (the

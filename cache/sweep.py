@@ -88,7 +88,7 @@ from solver.params import (
 )
 from solver.simulate import SOLVER_VERSION, compute_response, simulate
 
-from .service import Case, SolverService, result_key, response_key
+from .service import Case, SolverService, result_key, response_key, solve_refined
 
 # ------------------------------------------------------------------ axes, metrics
 
@@ -316,14 +316,18 @@ def track_group_key(case: Case) -> str:
 # ------------------------------------------------------------------ worker side
 
 
-def service_config(service: SolverService, numba_threads: int | None = None) -> dict:
-    """The picklable configuration a worker rebuilds the service from."""
+def service_config(
+    service: SolverService, numba_threads: int | None = None, refine: int = 0
+) -> dict:
+    """The picklable configuration a worker rebuilds the service from (and the
+    refinements its cases may take, `SolverService.solve`)."""
     return {
         "directory": str(service.directory),
         "responses_mb": float(service.responses_mb),
         "results_mb": float(service.results_mb),
         "enabled": bool(service.enabled),
         "numba_threads": numba_threads,
+        "refine": int(refine),
     }
 
 
@@ -401,7 +405,7 @@ def _set_numba_threads(n) -> None:
 
 def _nan_row(status: str, message: str = "") -> dict:
     row = {m: math.nan for m in METRICS}
-    row.update(status=status, message=message, cache_layer=None)
+    row.update(status=status, message=message, cache_layer=None, refinements=0)
     return row
 
 
@@ -416,6 +420,7 @@ def summary_row(summary: dict) -> dict:
     row["status"] = str(summary.get("status"))
     row["message"] = str(summary.get("message", ""))
     row["cache_layer"] = summary.get("cache_layer")
+    row["refinements"] = int(summary.get("refinements", 0))
     return row
 
 
@@ -437,6 +442,7 @@ def run_cases(config: dict, cases: Sequence[Case]) -> list[dict]:
     _set_numba_threads(config.get("numba_threads"))
     _tune_malloc()
     service = _service_for(config)
+    refine = int(config.get("refine", 0))
     memo: dict = {}
 
     def provider(track, transition, v_ratio, numerics, x_tc, length, v, prog):
@@ -452,14 +458,14 @@ def run_cases(config: dict, cases: Sequence[Case]) -> list[dict]:
     for case in cases:
         try:
             if service.enabled:
-                summary = service.solve(case).summary
+                summary = service.solve(case, refine=refine).summary
             else:
-                summary = simulate(
-                    case.track,
-                    case.transition,
-                    case.vehicle,
-                    case.numerics,
-                    provider=provider,
+                summary = solve_refined(
+                    lambda c: simulate(
+                        c.track, c.transition, c.vehicle, c.numerics, provider=provider
+                    ),
+                    case,
+                    refine,
                 ).summary
                 summary = dict(summary, cache_hit=False, cache_layer=None)
             rows.append(summary_row(summary))
@@ -468,8 +474,10 @@ def run_cases(config: dict, cases: Sequence[Case]) -> list[dict]:
     return rows
 
 
-def _cached_row(service: SolverService, case: Case) -> dict | None:
-    """The row of a case whose finished result is stored, else None (no compute)."""
+def _cached_row(service: SolverService, case: Case, refine: int = 0) -> dict | None:
+    """The row of a case whose finished result is stored, else None (no compute).
+    With refine > 0 an 'unresolved' stored result is not final: None (the worker
+    reads it and refines it)."""
     if not service.enabled:
         return None
     try:
@@ -477,7 +485,7 @@ def _cached_row(service: SolverService, case: Case) -> dict | None:
         res = results.get(result_key(case)) if results is not None else None
     except Exception:
         return None
-    if res is None:
+    if res is None or (refine > 0 and res.status == "unresolved"):
         return None
     return summary_row(dict(res.summary, cache_hit=True, cache_layer="result"))
 
@@ -638,6 +646,7 @@ def iter_sweep(
     max_workers: int | None = None,
     limit: int | None = None,
     numba_threads: int | None = None,
+    refine: int = 0,
 ) -> Iterator[tuple[tuple[int, ...], dict, dict]]:
     """Yield (index, values, row) for every cell as it finishes (any order).
 
@@ -655,7 +664,9 @@ def iter_sweep(
     task, `numba.set_num_threads`); default: CPUs // workers for the local pool,
     unchanged for other executors -- pass 1 for a Dask cluster with one worker per
     core (NUMBA_NUM_THREADS in the workers' environment only works if numba is
-    not imported before it is set). Closing the generator early cancels the rest.
+    not imported before it is set). refine: how often an 'unresolved' cell is
+    rerun at the next finer resolution (`SolverService.solve`; row
+    'refinements'). Closing the generator early cancels the rest.
     """
     axes = normalize_axes(axes)
     _check_executor(executor)
@@ -669,7 +680,7 @@ def iter_sweep(
         if isinstance(case, ParameterError):
             yield index, values, _error_row(case)
             continue
-        row = _cached_row(service, case)
+        row = _cached_row(service, case, refine)
         if row is not None:
             yield index, values, row
             continue
@@ -695,7 +706,7 @@ def iter_sweep(
         backend, auto_threads = _make_backend(executor, len(todo), max_workers)
         if numba_threads is None:
             numba_threads = auto_threads
-        config = service_config(service, numba_threads)
+        config = service_config(service, numba_threads, refine)
         max_inflight = 2 * backend.n_workers
 
         def emit(task, rows):
@@ -803,6 +814,7 @@ def sweep(
     *,
     max_workers: int | None = None,
     numba_threads: int | None = None,
+    refine: int = 0,
 ):
     """Run the product grid of `axes` on `base_case` -> xarray.Dataset.
 
@@ -810,6 +822,9 @@ def sweep(
     'v-ratio', 'mass'); dims follow their order. metrics: names from METRICS.
     on_result(index, values, row) is called for every cell as it finishes (see
     `iter_sweep` for row, executor, cancel, max_workers and numba_threads).
+    refine > 0: an 'unresolved' cell is rerun up to `refine` times at the next
+    finer resolution (dx halved, f_max doubled); the Dataset then has the
+    variable 'refinements' (per cell, 0 where the asked resolution was kept).
     """
     import xarray as xr
 
@@ -820,6 +835,7 @@ def sweep(
     data = {m: np.full(shape, np.nan) for m in metrics}
     status = np.full(shape, "", dtype=object)
     message = np.full(shape, "", dtype=object)
+    refinements = np.zeros(shape, dtype=np.int64)
     t0 = time.perf_counter()
     for index, values, row in iter_sweep(
         base_case,
@@ -829,11 +845,13 @@ def sweep(
         cancel,
         max_workers=max_workers,
         numba_threads=numba_threads,
+        refine=refine,
     ):
         for m in metrics:
             data[m][index] = row[m]
         status[index] = row["status"]
         message[index] = row["message"]
+        refinements[index] = row.get("refinements", 0)
         if on_result is not None:
             on_result(index, values, row)
     elapsed = time.perf_counter() - t0
@@ -866,10 +884,21 @@ def sweep(
     variables["message"] = xr.Variable(
         dims, message.astype(str), {"long_name": "status message of the run"}
     )
+    if refine:
+        variables["refinements"] = xr.Variable(
+            dims,
+            refinements,
+            {
+                "long_name": "refinements of the cell's resolution",
+                "description": "k: the cell was 'unresolved' at the base case's "
+                "resolution and was rerun at dx / 2**k and f_max * 2**k",
+            },
+        )
     attrs = {
         "title": "transzone parameter sweep",
         "base_case": case_to_json(base_case),
         "solver_version": SOLVER_VERSION,
+        "refine": int(refine),
         "axes": json.dumps(list(dims)),
         "metrics": json.dumps(list(metrics)),
         **status_counts(status.ravel().tolist()),

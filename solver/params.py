@@ -9,7 +9,7 @@ positive upward; the dead load Q0 and the contact force Q push the beam down.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
@@ -240,6 +240,15 @@ class Numerics:
     def dt(self) -> float:
         """Time step [s]: the Nyquist step 1/(2 f_max) divided by `substeps`."""
         return 0.5 / (self.f_max * self.substeps)
+
+    def refined(self) -> Numerics:
+        """The next finer resolution: dx halved and f_max doubled (so dt halves).
+
+        Both at once: with f_max alone, the finite-difference beam would have fewer
+        nodes per wavelength at the new top frequency. Raises ParameterError when
+        that leaves the valid ranges (dx >= 1e-3 m, f_max <= 1e5 Hz).
+        """
+        return replace(self, dx=self.dx / 2.0, f_max=self.f_max * 2.0)
 
     def canonical(self) -> dict:
         return _canonical(self)

@@ -24,6 +24,7 @@ from .options import (
     HelpFormatter,
     add_cache_arguments,
     add_case_arguments,
+    add_refine_argument,
     case_from_args,
     flag_message,
     number,
@@ -162,6 +163,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     add_case_arguments(p)
     add_cache_arguments(p)
+    add_refine_argument(
+        p,
+        None,
+        "Default: 1 for --figure/--all (the transition runs and sweep cells; the "
+        "limit cases of Figs. 2-4 study the resolution and are never refined), 0 "
+        "for --case (as solve).",
+    )
     add_strict_argument(p)
     p.set_defaults(func=cmd_export)
     return p
@@ -234,6 +242,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     tty = not args.quiet and stderr_is_tty()
     resolution = args.resolution or "paper"
+    refine = args.refine if args.refine is not None else (0 if case else 1)
     executor = "serial" if args.workers == 1 else None
     done = []
     try:
@@ -242,7 +251,14 @@ def cmd_export(args: argparse.Namespace) -> int:
             try:
                 done.append(
                     export_case(
-                        case, out, service, exporter, args.width, args.height, progress
+                        case,
+                        out,
+                        service,
+                        exporter,
+                        args.width,
+                        args.height,
+                        progress,
+                        refine=refine,
                     )
                 )
             finally:
@@ -289,6 +305,7 @@ def cmd_export(args: argparse.Namespace) -> int:
                             else None,
                             sweeps=sweeps,
                             executor=executor,
+                            refine=refine,
                         )
                     )
                 finally:

@@ -224,3 +224,34 @@ def service_from_args(args: argparse.Namespace):
         results_mb=getattr(args, "cache_results_size", None),
         enabled=not getattr(args, "no_cache", False),
     )
+
+
+def refine_count(text: str) -> int:
+    """--refine N: an integer in [0, cache.service.MAX_REFINE]."""
+    from cache.service import MAX_REFINE
+
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer in [0, {MAX_REFINE}], got {text!r}"
+        ) from None
+    if not 0 <= n <= MAX_REFINE:
+        raise argparse.ArgumentTypeError(
+            f"{n} is outside [0, {MAX_REFINE}] (each refinement costs about 8 "
+            "times the run before it)"
+        )
+    return n
+
+
+def add_refine_argument(p: argparse.ArgumentParser, default, what: str) -> None:
+    """--refine N: rerun an 'unresolved' run at dx/2 and 2 f_max, up to N times."""
+    p.add_argument(
+        "--refine",
+        type=refine_count,
+        default=default,
+        metavar="N",
+        help="rerun a run that is 'unresolved' at the next finer resolution (dx "
+        "halved, f_max doubled; about 8 times the cost), up to N times; the JSON "
+        f"says 'refinements' and the dx and f_max used. {what}",
+    )

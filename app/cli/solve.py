@@ -23,6 +23,7 @@ from .options import (
     HelpFormatter,
     add_cache_arguments,
     add_case_arguments,
+    add_refine_argument,
     case_from_args,
     check_output_path,
     flag_message,
@@ -88,6 +89,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="no progress line on stderr (it is shown only on a terminal anyway)",
     )
+    add_refine_argument(p, 0, "")
     add_strict_argument(p)
     p.set_defaults(func=cmd_solve)
     return p
@@ -133,7 +135,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     try:
         case = case_from_args(args)
         service = service_from_args(args)
-        result = service.solve(case, progress=progress)
+        result = service.solve(case, progress=progress, refine=args.refine)
     except (ParameterError, ValueError) as exc:
         error(flag_message(exc))
         return EXIT_INVALID

@@ -28,6 +28,7 @@ from .options import (
     HelpFormatter,
     add_cache_arguments,
     add_case_arguments,
+    add_refine_argument,
     case_from_args,
     check_output_path,
     flag_message,
@@ -135,6 +136,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     add_cache_arguments(p)
     add_execution_arguments(p)
+    add_refine_argument(p, 0, "Per cell; the table gets a 'refinements' column.")
     add_strict_argument(p)
     p.set_defaults(func=cmd_sweep)
     return p
@@ -282,6 +284,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             on_result=(lambda i, v, row: on_row(row)) if on_row else None,
             cancel=cancel,
             max_workers=max_workers,
+            refine=args.refine,
         )
     try:
         sweep_to_file(ds, args.out)

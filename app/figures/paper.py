@@ -384,14 +384,20 @@ def _bench_params(track: Track) -> dict:
 def _run(fig: PaperFigure, label: str, res, expect_ok: bool = True) -> None:
     """Record a run; `expect_ok` False for runs whose status does not concern the
     figure (limit case A draws the constant load, not the oscillator)."""
-    fig.runs.append(
-        {
-            "label": label,
-            "status": res.status,
-            "message": res.message,
-            "checked": expect_ok,
-        }
-    )
+    run = {
+        "label": label,
+        "status": res.status,
+        "message": res.message,
+        "checked": expect_ok,
+    }
+    if res.summary.get("refinements"):  # rerun finer: say at what resolution
+        run.update(
+            refinements=res.summary["refinements"],
+            dx=res.summary["dx"],
+            f_max=res.summary["f_max"],
+            refined_because=res.summary.get("refined_because", ""),
+        )
+    fig.runs.append(run)
     if expect_ok and res.status != "ok":
         fig.warnings.append(f"{label}: status {res.status!r}: {res.message}")
 
@@ -421,7 +427,9 @@ def _case_facts(res) -> dict:
 # ------------------------------------------------------------------ builders
 
 
-def fig02(resolution: str, service: SolverService, progress=None) -> PaperFigure:
+def fig02(
+    resolution: str, service: SolverService, progress=None, refine=0
+) -> PaperFigure:
     from solver.foundation import make_foundation
 
     fig = PaperFigure(2, CAPTIONS[2], resolution, ncols=1)
@@ -454,7 +462,9 @@ def _limit_runs(resolution, service, progress):
     return runs
 
 
-def fig03(resolution: str, service: SolverService, progress=None) -> PaperFigure:
+def fig03(
+    resolution: str, service: SolverService, progress=None, refine=0
+) -> PaperFigure:
     from solver.benchmark import benchmark_path
 
     fig = PaperFigure(3, CAPTIONS[3], resolution, ncols=2)
@@ -523,7 +533,9 @@ def fig03(resolution: str, service: SolverService, progress=None) -> PaperFigure
     return fig
 
 
-def fig04(resolution: str, service: SolverService, progress=None) -> PaperFigure:
+def fig04(
+    resolution: str, service: SolverService, progress=None, refine=0
+) -> PaperFigure:
     from solver.benchmark import benchmark_field
 
     fig = PaperFigure(4, CAPTIONS[4], resolution, ncols=2)
@@ -557,13 +569,16 @@ def fig04(resolution: str, service: SolverService, progress=None) -> PaperFigure
     return fig
 
 
-def _pair(fig, cases, resolution, service, progress):
-    """Solve the soft-to-stiff and stiff-to-soft cases of (p, x_tc s2s, x_tc t2s)."""
+def _pair(fig, cases, resolution, service, progress, refine=0):
+    """Solve the soft-to-stiff and stiff-to-soft cases of (p, x_tc s2s, x_tc t2s),
+    each refined up to `refine` times while 'unresolved' (`SolverService.solve`)."""
     p, x_s2s, x_t2s = cases
     out = {}
     for direction, x_tc in zip(DIRECTIONS, (x_s2s, x_t2s), strict=True):
         r = service.solve(
-            transition_case(p, direction, x_tc, resolution), progress=progress
+            transition_case(p, direction, x_tc, resolution),
+            progress=progress,
+            refine=refine,
         )
         _run(fig, f"p {p:g} {direction}", r)
         out[direction] = r
@@ -614,9 +629,9 @@ def _velocity(key, direction, r):
     )
 
 
-def _case_figure(number, resolution, service, progress, cases, rows):
+def _case_figure(number, resolution, service, progress, cases, rows, refine=0):
     fig = PaperFigure(number, CAPTIONS[number], resolution, ncols=2)
-    runs = _pair(fig, cases, resolution, service, progress)
+    runs = _pair(fig, cases, resolution, service, progress, refine)
     keys = iter("abcdefgh")
     for make in rows:
         for direction in DIRECTIONS:
@@ -625,9 +640,9 @@ def _case_figure(number, resolution, service, progress, cases, rows):
     return fig
 
 
-def fig06(resolution, service, progress=None):
+def fig06(resolution, service, progress=None, refine=0):
     return _case_figure(
-        6, resolution, service, progress, CASES_P5, (_displacement, _force)
+        6, resolution, service, progress, CASES_P5, (_displacement, _force), refine
     )
 
 
@@ -644,14 +659,22 @@ def _const_vs_osc(key, direction, r):
     )
 
 
-def fig07(resolution, service, progress=None):
-    fig = _case_figure(7, resolution, service, progress, CASES_P5, (_const_vs_osc,))
+def fig07(resolution, service, progress=None, refine=0):
+    fig = _case_figure(
+        7, resolution, service, progress, CASES_P5, (_const_vs_osc,), refine
+    )
     return fig
 
 
-def fig08(resolution, service, progress=None):
+def fig08(resolution, service, progress=None, refine=0):
     return _case_figure(
-        8, resolution, service, progress, CASES_P10, (_displacement, _force, _velocity)
+        8,
+        resolution,
+        service,
+        progress,
+        CASES_P10,
+        (_displacement, _force, _velocity),
+        refine,
     )
 
 
@@ -660,9 +683,9 @@ def _steady_power(r, lo, hi) -> float:
     return float(np.mean(r.P_const[sel])) if sel.any() else float("nan")
 
 
-def fig09(resolution, service, progress=None):
+def fig09(resolution, service, progress=None, refine=0):
     fig = PaperFigure(9, CAPTIONS[9], resolution, ncols=2)
-    runs = _pair(fig, CASES_P5, resolution, service, progress)
+    runs = _pair(fig, CASES_P5, resolution, service, progress, refine)
     facts = {}
     for i, direction in enumerate(DIRECTIONS):
         r = runs[direction]
@@ -744,8 +767,10 @@ def run_sweep(
     service: SolverService,
     on_result=None,
     executor="serial",
+    refine=0,
 ):
-    """The sweep `key` of SWEEPS at `resolution` (cached cells are read, not run)."""
+    """The sweep `key` of SWEEPS at `resolution` (cached cells are read, not run);
+    'unresolved' cells are refined up to `refine` times (`cache.sweep.sweep`)."""
     from cache.sweep import sweep
 
     spec = SWEEPS[key]
@@ -756,6 +781,7 @@ def run_sweep(
         executor=executor,
         service=service,
         on_result=on_result,
+        refine=refine,
     )
 
 
@@ -796,10 +822,16 @@ def sweep_figure(number, ds, resolution) -> PaperFigure:
     fig.facts = {"metric": metric, "x": spec.x, "line": spec.line, "curves": facts}
     counts = status_counts(ds["status"].values.ravel().tolist())
     bad = counts["cells"] - counts["ok"]
-    for st in ds["status"].values.ravel():
-        fig.runs.append(
-            {"label": "sweep cell", "status": str(st), "message": "", "checked": True}
-        )
+    refined = (
+        ds["refinements"].values.ravel()
+        if "refinements" in ds
+        else np.zeros(ds["status"].size, dtype=int)
+    )
+    for st, k in zip(ds["status"].values.ravel(), refined, strict=True):
+        run = {"label": "sweep cell", "status": str(st), "message": "", "checked": True}
+        if k > 0:
+            run["refinements"] = int(k)
+        fig.runs.append(run)
     if bad:
         first = next(str(s) for s in ds["status"].values.ravel() if s != "ok")
         fig.warnings.append(
@@ -828,12 +860,16 @@ def paper_figure(
     on_result=None,
     sweeps: dict | None = None,
     executor="serial",
+    refine: int = 0,
 ) -> PaperFigure:
     """Compute figure `number` (2-4, 6-15) at `resolution` through `service`.
 
     progress(stage, fraction) is passed to each solve; on_result(index, values,
     row) to each sweep cell; `sweeps` (key -> Dataset) shares a sweep between the
-    two figures drawn from it.
+    two figures drawn from it. refine: how often a transition run or a sweep
+    cell that is 'unresolved' is rerun at the next finer resolution (dx halved,
+    f_max doubled); the limit cases of Figs. 2-4 study the resolution itself and
+    are never refined.
     """
     if number in NOT_REPRODUCED:
         raise ValueError(f"figure {number} is not reproduced: {NOT_REPRODUCED[number]}")
@@ -846,11 +882,13 @@ def paper_figure(
         raise ValueError(f"resolution {resolution!r}: one of {', '.join(RESOLUTIONS)}")
     service = SolverService() if service is None else service
     if number in BUILDERS:
-        return BUILDERS[number](resolution, service, progress)
+        return BUILDERS[number](resolution, service, progress, refine=refine)
     key = SWEEP_FIGURES[number][0]
     sweeps = {} if sweeps is None else sweeps
     if key not in sweeps:
-        sweeps[key] = run_sweep(key, resolution, service, on_result, executor)
+        sweeps[key] = run_sweep(
+            key, resolution, service, on_result, executor, refine=refine
+        )
     return sweep_figure(number, sweeps[key], resolution)
 
 
