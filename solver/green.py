@@ -21,7 +21,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from scipy.linalg import solve_banded
 from threadpoolctl import threadpool_limits
@@ -29,7 +28,7 @@ from threadpoolctl import threadpool_limits
 from .dispersion import wavenumber
 from .closure import infinite_inverse
 from .inversion import FrequencyGrid, chunks
-from .kernels import band_inverse_imag, gather_path, parallel_section
+from .kernels import band_inverse_imag, gather_path, in_blocks
 from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched factorisation: bounds the band buffers to ~100-200 MB.
@@ -268,10 +267,9 @@ def _band_chunks(
             else:
                 p_stop = window.hi + 1 - window.start
                 start = np.broadcast_to(g_r[2:], (2, W + 1, s.size)).copy()
-            with parallel_section:
-                band_inverse_imag(
-                    lu.l1, lu.l2, lu.u0, W, band, p_stop, start, numba.get_num_threads()
-                )
+            in_blocks(
+                band_inverse_imag, s.size, lu.l1, lu.l2, lu.u0, W, band, p_stop, start
+            )
         band[:, side_col] = g_l.imag
         band[:, side_col + 1] = g_r.imag
         ImE = band[:, first : side_col + 2]  # (W + 3, window + 2 sides, F), a view

@@ -142,7 +142,7 @@ class InitialResponse:
         omega cos) on the remainder (which starts from rest) and the exact rate of
         the analytic term.
         """
-        from .kernels import parallel_section, path_inversion
+        from .kernels import in_blocks, path_inversion
 
         t = np.ascontiguousarray(t, dtype=float)
         P = interpolation_matrix(x, self.op.h, self.op.n)
@@ -150,18 +150,19 @@ class InitialResponse:
         w = np.empty(t.size)
         rate = np.empty(t.size)
         grid = self.grid
-        with parallel_section:
-            path_inversion(
-                rows,
-                wts,
-                self.remainder_imag,
-                grid.d_omega,
-                np.ascontiguousarray(grid.weights),
-                grid.sigma,
-                t,
-                w,
-                rate,
-            )
+        in_blocks(
+            path_inversion,
+            t.size,
+            rows,
+            wts,
+            self.remainder_imag,
+            grid.d_omega,
+            np.ascontiguousarray(grid.weights),
+            grid.sigma,
+            t,
+            w,
+            rate,
+        )
         w0, w0d = P @ self.w0, P @ self.w0_dot
         a = self.a
         ea = np.exp(-a * t)

@@ -19,97 +19,122 @@ if "NUMBA_CACHE_DIR" not in os.environ:  # the install dir may be read-only
         f"transzone-numba-{os.getuid() if hasattr(os, 'getuid') else 0}",
     )
 
-import contextlib  # noqa: E402
-import importlib  # noqa: E402
 import threading  # noqa: E402
+from concurrent.futures import ThreadPoolExecutor  # noqa: E402
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
+_POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
 
-def _threadsafe_layer() -> bool:
-    """Whether numba can run parallel kernels from several threads at once.
 
-    Its 'tbb' and 'omp' threading layers can; the 'workqueue' fallback (used when
-    neither libtbb nor libgomp loads, e.g. on a slim image) aborts the whole
-    process when two threads launch parallel kernels concurrently: the dashboard's
-    sessions and threaded Dask workers do exactly that.
+def threads() -> int:
+    """Threads a kernel call may use: numba's setting for the calling thread
+    (`numba.set_num_threads`, which the sweeps' workers set)."""
+    return max(1, int(numba.get_num_threads()))
+
+
+def _pool(n: int) -> ThreadPoolExecutor:
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None or _POOL._max_workers < n:
+            _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="transzone")
+        return _POOL
+
+
+def in_blocks(kernel, total: int, *args) -> None:
+    """kernel(*args, lo, hi) over 0..total split into `threads()` blocks, at once.
+
+    The kernels are plain compiled loops (no numba `parallel`): they release the
+    GIL, so Python threads run them truly in parallel, each on its own block, and
+    never wait for each other. That compiles in a fraction of the time of numba's
+    parallel loops (the first solve of a fresh install compiles every kernel) and
+    needs no thread-safe threading layer: any number of sessions may call at once.
     """
-    layer = numba.config.THREADING_LAYER
-    if layer == "workqueue":
-        return False
-    if layer in ("tbb", "omp", "threadsafe", "safe"):
-        return True
-    for mod in ("numba.np.ufunc.tbbpool", "numba.np.ufunc.omppool"):
-        try:
-            importlib.import_module(mod)
-            return True
-        except (ImportError, OSError):
-            continue
-    return False
+    n = max(1, min(int(total), threads()))
+    size = -(-int(total) // n)
+    bounds = [(i * size, min(int(total), (i + 1) * size)) for i in range(n)]
+    futures = [_pool(n - 1).submit(kernel, *args, lo, hi) for lo, hi in bounds[1:]]
+    try:
+        kernel(*args, *bounds[0])  # the calling thread takes the first block
+    finally:
+        for fut in futures:
+            fut.result()
 
 
-THREADSAFE = _threadsafe_layer()
-# Serialises the parallel kernels (band_inverse_imag, band_factor, band_solve) when
-# the threading layer is not thread-safe; free otherwise.
-parallel_section = (contextlib.nullcontext if THREADSAFE else threading.Lock)()
-
-
-@numba.njit(cache=True, parallel=True, nogil=True)
-def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, n_threads):
+@numba.njit(cache=True, nogil=True)
+def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, f0, f1):
     """Im Z[p + d, p], d = -2..W, of Z = A^{-1} for A = L D L^T (see
-    `SymmetricBandLU.inverse_band`), for every frequency f (last axis).
+    `SymmetricBandLU.inverse_band`), for the frequencies f0..f1-1 (last axis).
 
     l1, l2: (n + 2, F) sub-diagonals of L (zero-padded); u0: (n, F) pivots;
     out: (W + 3, n, F) float64, filled with out[d + 2, p, f] = Im Z_f[p + d, p].
-    The recursion runs over the columns p from right to left keeping three columns.
-    The frequencies are independent: each thread takes a block of them and runs the
-    whole recursion on it, so the threads never wait for each other (a barrier per
-    column made the kernel up to 90 times slower when another process held a core).
+    The recursion runs over the columns p from right to left keeping three columns,
+    as separate real and imaginary arrays, and the innermost loop (over the
+    frequencies) has no branch, so that it vectorises (about twice as fast as
+    complex arrays). The frequencies are independent: `in_blocks` runs blocks of
+    them on several threads.
 
     p_stop: the recursion starts at column p_stop - 1 (n for the whole matrix).
     start: (2, W + 1, F) complex, Z[p + d, p] (d = 0..W) of the columns p_stop and
     p_stop + 1, the recursion's start values (zeros for p_stop = n: nothing lies
     beyond the matrix). Entries of out in columns >= p_stop are not written.
-    n_threads: blocks of frequencies (`numba.get_num_threads()`).
     """
-    n, F = u0.shape
-    n_blocks = max(1, min(F, n_threads))
-    size = (F + n_blocks - 1) // n_blocks
-    for blk in numba.prange(n_blocks):
-        f0 = blk * size
-        f1 = min(F, f0 + size)
-        lo = np.zeros((3, W + 1, f1 - f0), dtype=np.complex128)
-        lo[p_stop % 3] = start[0, :, f0:f1]
-        lo[(p_stop + 1) % 3] = start[1, :, f0:f1]
+    if f1 > f0:
+        nf = f1 - f0
+        zr = np.zeros((3, W + 1, nf))  # Z[p + d, p] of the columns p, p+1, p+2
+        zi = np.zeros((3, W + 1, nf))
+        ar = np.empty(nf)
+        ai = np.empty(nf)
+        br = np.empty(nf)
+        bi = np.empty(nf)
+        for c in range(2):
+            for d in range(W + 1):
+                for k in range(nf):
+                    zr[(p_stop + c) % 3, d, k] = start[c, d, f0 + k].real
+                    zi[(p_stop + c) % 3, d, k] = start[c, d, f0 + k].imag
         for p in range(p_stop - 1, -1, -1):
             cur = p % 3
             nx1 = (p + 1) % 3
             nx2 = (p + 2) % 3
+            for k in range(nf):
+                a = l1[p + 1, f0 + k]
+                b = l2[p + 2, f0 + k]
+                ar[k] = a.real
+                ai[k] = a.imag
+                br[k] = b.real
+                bi[k] = b.imag
             for d in range(1, W + 1):
-                for f in range(f0, f1):
-                    k = f - f0
-                    a = l1[p + 1, f]
-                    b = l2[p + 2, f]
-                    if d == 1:
-                        z = -(a * lo[nx1, 0, k] + b * lo[nx1, 1, k])
-                    else:
-                        z = -(a * lo[nx1, d - 1, k] + b * lo[nx2, d - 2, k])
-                    lo[cur, d, k] = z
-                    out[d + 2, p, f] = z.imag
-            for f in range(f0, f1):
-                k = f - f0
-                z0 = (
-                    1.0 / u0[p, f]
-                    - l1[p + 1, f] * lo[cur, 1, k]
-                    - l2[p + 2, f] * lo[cur, 2, k]
+                # Z[p + d, p] = -(l1 Z[p + d, p + 1] + l2 Z[p + d, p + 2]), where
+                # Z[p + 1, p + 2] = Z[p + 2, p + 1] (d = 1, the symmetry)
+                c2 = nx1 if d == 1 else nx2
+                e2 = 1 if d == 1 else d - 2
+                for k in range(nf):
+                    xr = zr[nx1, d - 1, k]
+                    xi = zi[nx1, d - 1, k]
+                    yr = zr[c2, e2, k]
+                    yi = zi[c2, e2, k]
+                    zr[cur, d, k] = -(ar[k] * xr - ai[k] * xi + br[k] * yr - bi[k] * yi)
+                    zim = -(ar[k] * xi + ai[k] * xr + br[k] * yi + bi[k] * yr)
+                    zi[cur, d, k] = zim
+                    out[d + 2, p, f0 + k] = zim
+            for k in range(nf):
+                u = 1.0 / u0[p, f0 + k]
+                r1, i1 = zr[cur, 1, k], zi[cur, 1, k]
+                r2, i2 = zr[cur, 2, k], zi[cur, 2, k]
+                zr[cur, 0, k] = (
+                    u.real - (ar[k] * r1 - ai[k] * i1) - (br[k] * r2 - bi[k] * i2)
                 )
-                lo[cur, 0, k] = z0
-                out[2, p, f] = z0.imag
-                if p + 1 < p_stop:
-                    out[1, p + 1, f] = lo[cur, 1, k].imag
-                if p + 2 < p_stop:
-                    out[0, p + 2, f] = lo[cur, 2, k].imag
+                z0i = u.imag - (ar[k] * i1 + ai[k] * r1) - (br[k] * i2 + bi[k] * r2)
+                zi[cur, 0, k] = z0i
+                out[2, p, f0 + k] = z0i
+            if p + 1 < p_stop:
+                for k in range(nf):
+                    out[1, p + 1, f0 + k] = zi[cur, 1, k]
+            if p + 2 < p_stop:
+                for k in range(nf):
+                    out[0, p + 2, f0 + k] = zi[cur, 2, k]
     return out
 
 
@@ -205,13 +230,14 @@ def march_steps(C, w_ic, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
     return its
 
 
-@numba.njit(cache=True, parallel=True, nogil=True)
-def band_factor(d2, d1, d0, l1, l2, u0, u1):
-    """L D L^T-type factorisation of `operator.SymmetricBandLU`, one frequency per
-    thread (columns of the (n, F) diagonal arrays); fills l1, l2, u0, u1."""
-    n, F = d0.shape
-    for f in numba.prange(F):
-        for i in range(n):
+@numba.njit(cache=True, nogil=True)
+def band_factor(d2, d1, d0, l1, l2, u0, u1, f0, f1):
+    """L D L^T-type factorisation of `operator.SymmetricBandLU` for the frequencies
+    f0..f1-1 (columns of the (n, F) diagonal arrays); fills l1, l2, u0, u1. The
+    rows run in order, the frequencies innermost (contiguous)."""
+    n = d0.shape[0]
+    for i in range(n):
+        for f in range(f0, f1):
             acc = d0[i, f]
             if i >= 2:
                 l2[i, f] = d2[i - 2, f] / u0[i - 2, f]
@@ -226,38 +252,44 @@ def band_factor(d2, d1, d0, l1, l2, u0, u1):
             u1[i, f] = d1[i, f] - l1[i, f] * d2[i - 1, f] if i >= 1 else d1[i, f]
 
 
-@numba.njit(cache=True, parallel=True, nogil=True)
-def band_solve(l1, l2, u0, u1, u2, b, x):
-    """Forward and back substitution of `SymmetricBandLU.solve` into x."""
-    n, F = u0.shape
-    for f in numba.prange(F):
-        y = np.empty(n, dtype=np.complex128)
-        y[0] = b[0, f]
-        y[1] = b[1, f] - l1[1, f] * y[0]
-        for i in range(2, n):
-            y[i] = b[i, f] - l1[i, f] * y[i - 1] - l2[i, f] * y[i - 2]
-        x[n - 1, f] = y[n - 1] / u0[n - 1, f]
-        x[n - 2, f] = (y[n - 2] - u1[n - 2, f] * x[n - 1, f]) / u0[n - 2, f]
-        for i in range(n - 3, -1, -1):
-            r = y[i] - u1[i, f] * x[i + 1, f] - u2[i, f] * x[i + 2, f]
+@numba.njit(cache=True, nogil=True)
+def band_solve(l1, l2, u0, u1, u2, b, x, f0, f1):
+    """Forward and back substitution of `SymmetricBandLU.solve` into x, for the
+    frequencies f0..f1-1 (x holds the forward pass's y first)."""
+    n = u0.shape[0]
+    for f in range(f0, f1):
+        x[0, f] = b[0, f]
+        x[1, f] = b[1, f] - l1[1, f] * x[0, f]
+    for i in range(2, n):
+        for f in range(f0, f1):
+            x[i, f] = b[i, f] - l1[i, f] * x[i - 1, f] - l2[i, f] * x[i - 2, f]
+    for f in range(f0, f1):
+        x[n - 1, f] = x[n - 1, f] / u0[n - 1, f]
+        x[n - 2, f] = (x[n - 2, f] - u1[n - 2, f] * x[n - 1, f]) / u0[n - 2, f]
+    for i in range(n - 3, -1, -1):
+        for f in range(f0, f1):
+            r = x[i, f] - u1[i, f] * x[i + 1, f] - u2[i, f] * x[i + 2, f]
             x[i, f] = r / u0[i, f]
 
 
-@numba.njit(cache=True, parallel=True, nogil=True)
-def path_inversion(rows, wts, spec, d_omega, weights, sigma, t, out_w, out_rate):
+@numba.njit(cache=True, nogil=True)
+def path_inversion(
+    rows, wts, spec, d_omega, weights, sigma, t, out_w, out_rate, j0, j1
+):
     """The sine inversion (Eq. 28) of nodal spectra interpolated to moving points.
 
-    For every point j: r_f = sum_k wts[j, k] spec[rows[j, k], f] (an interpolation
-    row), then out_w[j] = e^{sigma t_j} sum_f weights[f] r_f sin(omega_f t_j) and
-    out_rate[j] = e^{sigma t_j} sum_f weights[f] r_f (sigma sin + omega_f cos)
-    (omega_f t_j), omega_f = (f + 1) d_omega. The phases e^{i omega_f t_j} come
-    from the recurrence z^(f+1), z = e^{i d_omega t_j} (one complex product per
-    term instead of a sine and a cosine; drift ~F 1e-16). spec: (N, F) float64
-    (the imaginary part of a spectrum on the nodes); rows, wts: (J, K).
+    For every point j in j0..j1-1: r_f = sum_k wts[j, k] spec[rows[j, k], f] (an
+    interpolation row), then out_w[j] = e^{sigma t_j} sum_f weights[f] r_f
+    sin(omega_f t_j) and out_rate[j] = e^{sigma t_j} sum_f weights[f] r_f
+    (sigma sin + omega_f cos)(omega_f t_j), omega_f = (f + 1) d_omega. The phases
+    e^{i omega_f t_j} come from the recurrence z^(f+1), z = e^{i d_omega t_j} (one
+    complex product per term instead of a sine and a cosine; drift ~F 1e-16).
+    spec: (N, F) float64 (the imaginary part of a spectrum on the nodes); rows,
+    wts: (J, K).
     """
-    J, K = rows.shape
+    K = rows.shape[1]
     F = spec.shape[1]
-    for j in numba.prange(J):
+    for j in range(j0, j1):
         tj = t[j]
         z = complex(np.cos(d_omega * tj), np.sin(d_omega * tj))
         acc = z

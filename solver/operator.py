@@ -119,7 +119,7 @@ class SymmetricBandLU:
     """
 
     def __init__(self, d2, d1, d0):
-        from .kernels import band_factor, parallel_section
+        from .kernels import band_factor, in_blocks
 
         n, F = d0.shape
         u0 = np.empty((n, F), dtype=complex)
@@ -127,27 +127,27 @@ class SymmetricBandLU:
         l2 = np.zeros((n + 2, F), dtype=complex)  # l2[i] = L[i, i-2]
         u1 = np.zeros((n + 1, F), dtype=complex)  # U[i, i+1]
         d2, d1, d0 = (np.ascontiguousarray(a, dtype=complex) for a in (d2, d1, d0))
-        with parallel_section:
-            band_factor(d2, d1, d0, l1, l2, u0, u1)
+        in_blocks(band_factor, F, d2, d1, d0, l1, l2, u0, u1)
         self.n, self.F = n, F
         self.u0, self.u1, self.u2, self.l1, self.l2 = u0, u1, d2, l1, l2
         self.pivot_ratio = float(np.min(np.abs(u0) / np.abs(d0)))
 
     def solve(self, b):
         """Solve A x = b for b of shape (N+1, F) (one right-hand side per frequency)."""
-        from .kernels import band_solve, parallel_section
+        from .kernels import band_solve, in_blocks
 
         x = np.empty((self.n, self.F), dtype=complex)
-        with parallel_section:
-            band_solve(
-                self.l1,
-                self.l2,
-                self.u0,
-                self.u1,
-                self.u2,
-                np.ascontiguousarray(b, dtype=complex),
-                x,
-            )
+        in_blocks(
+            band_solve,
+            self.F,
+            self.l1,
+            self.l2,
+            self.u0,
+            self.u1,
+            self.u2,
+            np.ascontiguousarray(b, dtype=complex),
+            x,
+        )
         return x
 
     def inverse_band(self, width, out=None):

@@ -169,7 +169,6 @@ CONCURRENT_SOLVES = """
 import threading
 from solver.params import Numerics, Transition
 from solver.simulate import simulate
-import solver.kernels as kernels
 num = Numerics(dx=0.2, f_max=800.0, length=14.0)
 out = {}
 def run(i):
@@ -179,15 +178,16 @@ def run(i):
 threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
 [t.start() for t in threads]
 [t.join() for t in threads]
-print(kernels.THREADSAFE, out[0], out[1])
+print(out[0], out[1])
 """
 
 
 @pytest.mark.parametrize("layer", ["workqueue", "default"])
 def test_concurrent_solves_on_any_threading_layer(layer):
-    """Two threads solving at once (dashboard sessions) on numba's non-thread-safe
-    'workqueue' layer: the parallel kernels are serialised instead of aborting
-    the process; the results equal a single-threaded solve."""
+    """Two threads solving at once (dashboard sessions), also on numba's
+    non-thread-safe 'workqueue' layer (which aborts the process when two threads
+    launch numba-parallel loops at once; the kernels use none, `kernels.in_blocks`
+    runs their blocks on Python threads): the results equal a single solve."""
     import os
     import subprocess
     import sys
@@ -207,10 +207,7 @@ def test_concurrent_solves_on_any_threading_layer(layer):
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
-    safe, q0, q1 = proc.stdout.split()
-    import solver.kernels as kernels
-
-    assert safe == str(layer == "default" and kernels.THREADSAFE)
+    q0, q1 = proc.stdout.split()
     num = Numerics(dx=0.2, f_max=800.0, length=14.0)
     for p, q in ((3.0, q0), (4.0, q1)):
         ref = simulate(None, Transition(x_tc=6.0, p=p), None, num)
@@ -224,7 +221,7 @@ def test_path_inversion_equals_the_sine_kernels():
     frequencies and times up to 0.5 s."""
     from solver.green import sine_kernels
     from solver.initial import _dense_rows, interpolation_matrix
-    from solver.kernels import path_inversion
+    from solver.kernels import in_blocks, path_inversion
 
     rng = np.random.default_rng(5)
     n, h = 200, 0.1
@@ -235,7 +232,8 @@ def test_path_inversion_equals_the_sine_kernels():
     P = interpolation_matrix(x, h, n)
     rows, wts = _dense_rows(P)
     w, rate = np.empty(t.size), np.empty(t.size)
-    path_inversion(rows, wts, spec, grid.d_omega, grid.weights, grid.sigma, t, w, rate)
+    args = (rows, wts, spec, grid.d_omega, grid.weights, grid.sigma, t, w, rate)
+    in_blocks(path_inversion, t.size, *args)
     Kg, Kt = sine_kernels(grid, t)
     r = P @ spec
     w_ref = np.einsum("jf,fj->j", r, Kg)
