@@ -113,7 +113,8 @@ def main():
         f"    window: {stages['green.window_nodes']} of "
         f"{int(round(s['length'] / s['dx'])) + 1 + int(round(2.0 / s['dx']))} nodes "
         f"take the recursion (columns {stages['green.window_lo']}-"
-        f"{stages['green.window_hi']}, reach {stages['green.reach']} m, "
+        f"{stages['green.window_hi']}, reach left/right "
+        f"{'/'.join(f'{r:g}' for r in stages['green.reach'])} m, "
         f"{stages['green.passes']} pass(es))"
     )
     print(

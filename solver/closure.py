@@ -93,8 +93,16 @@ def infinite_inverse(d, lam, h: float):
     lam = np.asarray(lam, dtype=complex)
     r1, r2 = decaying_roots(lam, h)
     u1, u2 = r1 + 1.0 / r1, r2 + 1.0 / r2
-    ad = np.abs(np.asarray(d))[..., None]
-    return h**4 / (u1 - u2) * (r1**ad / (r1 - 1.0 / r1) - r2**ad / (r2 - 1.0 / r2))
+    ad = np.abs(np.asarray(d))
+    # r^|d| from the running product r^0, r^1, ... (|r| < 1: no growth; a complex
+    # power per entry costs ~20 times more)
+    pw = np.empty((2, int(ad.max(initial=0)) + 1, lam.size), dtype=complex)
+    pw[:, 0] = 1.0
+    pw[0, 1:] = r1
+    pw[1, 1:] = r2
+    np.cumprod(pw, axis=1, out=pw)
+    p1, p2 = pw[0][ad], pw[1][ad]
+    return h**4 / (u1 - u2) * (p1 / (r1 - 1.0 / r1) - p2 / (r2 - 1.0 / r2))
 
 
 def exponential_particular(loads, mus, lam, x, h: float):

@@ -31,8 +31,9 @@ from .inversion import FrequencyGrid, chunks
 from .kernels import band_inverse_imag, gather_path, in_blocks
 from .operator import BeamOperator, SymmetricBandLU
 
-# Frequencies per batched factorisation: bounds the band buffers to ~100-200 MB.
-CHUNK_BYTES = 200e6
+# Frequencies per batched factorisation: bounds the band buffer (and the factors)
+# to ~100 MB.
+CHUNK_BYTES = 100e6
 # Lag-cut estimate: lags subsampled every LAG_STRIDE steps, frequencies up to
 # LAG_F_MAX (the tail of |g| along the path is dominated by low frequencies).
 LAG_STRIDE = 8
@@ -42,9 +43,18 @@ LAG_F_MAX = 1000.0
 LAG_T_MAX = 0.25  # s, longest lag considered
 # The window of source columns computed exactly (see green_path): first reach [m]
 # beyond the foundation's changes, and the largest difference (relative to the
-# peak of the lag tables) allowed between a window's edge column and its side.
+# peak of the lag tables) allowed between a window's edge column and its side;
+# a side whose edge differs more gets twice the reach (the other keeps its own).
+# At 3e-5 the contact force of Fig. 6 is within 5e-5 Q0 of the run with every
+# column exact (tests/test_window.py), 20 times below the 1e-3 Q0 the speed issue
+# allows, and the soft side of a stiff-to-soft run needs no second pass.
 WINDOW_REACH = 15.0
-WINDOW_TOL = 1e-5
+# The imaginary part of the band and the sine kernels are stored and multiplied in
+# single precision (their products are summed into double-precision tables): half
+# the memory traffic of the recursion's output and single-precision BLAS for the
+# sine sums. Fig. 6's contact force moves by 5e-7 Q0 (tests/test_window.py).
+BAND_DTYPE = np.float32
+WINDOW_TOL = 3e-5
 
 
 @dataclass(frozen=True)
@@ -185,34 +195,28 @@ def homogeneous_extent(op: BeamOperator) -> tuple[int, int]:
     return out[0] - 1, op.n - out[1]
 
 
-def window_for(op: BeamOperator, W: int, reach: float) -> Window:
+def window_for(op: BeamOperator, W: int, reach) -> Window:
     """The window of columns within `reach` [m] of the foundation's changes.
 
-    A column left of it has its whole band (rows b - 2 .. b + W) at least `reach`
-    before the first node that differs from the left side, one right of it lies
-    `reach` after the last such node.
+    A column left of it has its whole band (rows b - 2 .. b + W) at least the left
+    reach before the first node that differs from the left side, one right of it
+    lies the right reach after the last such node. reach: one distance, or
+    (left, right).
     """
+    r_l, r_r = (reach, reach) if np.isscalar(reach) else reach
     i_l, i_r = homogeneous_extent(op)
     last = op.n - 1
     if i_l >= last and i_r <= 0:  # homogeneous: no column needs the recursion
         return Window(lo=1, hi=0, start=0, stop=-1, n_nodes=op.n)
     # (a side whose foundation no node carries puts its change at that end)
-    n_r = int(np.ceil(reach / op.h))
-    lo = max(0, i_l - W - n_r)
-    hi = min(last, i_r + n_r)
+    lo = max(0, i_l - W - int(np.ceil(r_l / op.h)))
+    hi = min(last, i_r + int(np.ceil(r_r / op.h)))
     # the factors of rows <= hi + 2 do not depend on rows beyond hi + 4 (where the
     # short domain's right end closes), and the recursion starts at column hi + 1
     # from the right side's band (`_band_chunks`)
     return Window(
         lo=lo, hi=hi, start=max(0, lo - 2), stop=min(last, hi + 4), n_nodes=op.n
     )
-
-
-def _sub_operator(op: BeamOperator, start: int, stop: int) -> BeamOperator:
-    if start == 0 and stop == op.n - 1:
-        return op
-    sl = slice(start, stop + 1)
-    return BeamOperator(op.h, op.rho, op.c[sl], op.k[sl], *op.left, *op.right)
 
 
 def _band_chunks(
@@ -234,9 +238,7 @@ def _band_chunks(
 ):
     """Accumulate the lag tables Tg, Tt (rows, window.columns) over the frequency
     chunks (see green_path): the window's columns, then the left and right sides."""
-    sub = (
-        _sub_operator(op, window.start, window.stop) if window.hi >= window.lo else None
-    )
+    sub = op.nodes(window.start, window.stop) if window.hi >= window.lo else None
     nwin = max(window.hi - window.lo + 1, 0)
     # One buffer per chunk size: the short domain's band with two spare columns;
     # the sides' bands go right after the window's last column (columns the
@@ -251,7 +253,7 @@ def _band_chunks(
     for sl in chunks(grid.n, size):
         s = grid.s[sl]
         if s.size not in buffers:
-            buffers[s.size] = np.zeros((W + 3, n_cols, s.size))
+            buffers[s.size] = np.zeros((n_cols, W + 3, s.size), dtype=BAND_DTYPE)
         band = buffers[s.size]
         t0 = time.perf_counter()
         # the sides' infinite-beam bands, rows d + 2, d = -2..W: (W + 3, F) each
@@ -270,17 +272,15 @@ def _band_chunks(
             in_blocks(
                 band_inverse_imag, s.size, lu.l1, lu.l2, lu.u0, W, band, p_stop, start
             )
-        band[:, side_col] = g_l.imag
-        band[:, side_col + 1] = g_r.imag
-        ImE = band[:, first : side_col + 2]  # (W + 3, window + 2 sides, F), a view
+        band[side_col] = g_l.imag
+        band[side_col + 1] = g_r.imag
+        ImE = band[first : side_col + 2]  # (window + 2 sides, W + 3, F), a view
         t1 = time.perf_counter()
         Kg, Kt = sine_kernels(grid, lags, sl)
-        Kplan = np.concatenate([Kg.T, Kt.T])[order]  # (2 R, F)
-        for (e, _, _), a0, a1 in zip(plan, starts, stops, strict=True):
-            k = a1 - a0
-            out = Kplan[2 * a0 : 2 * a1] @ ImE[e].T  # (2 k, columns)
-            Tg[a0:a1] += out[:k]
-            Tt[a0:a1] += out[k:]
+        Kplan = np.concatenate([Kg.T, Kt.T])[order].astype(BAND_DTYPE)  # (2 R, F)
+        # one product per band row; the rows' table slices are disjoint, so
+        # blocks of band rows run on several threads (BLAS releases the GIL)
+        in_blocks(_sine_sums, len(plan), plan, starts, stops, Kplan, ImE, Tg, Tt)
         timing["band"] += t1 - t0
         timing["sine"] += time.perf_counter() - t1
         done += s.size
@@ -288,24 +288,34 @@ def _band_chunks(
             progress("green", done / grid.n)
 
 
-def _edge_error(Tg, Tt, window: Window, rows) -> float:
-    """Largest difference, relative to the tables' peak, between a window's edge
-    column and the side it borders (only where the side has columns, and only the
-    entries whose row b + d lies on the grid). rows: the offset d of each table
-    row."""
+def _sine_sums(plan, starts, stops, Kplan, ImE, Tg, Tt, lo, hi):
+    """Tg, Tt rows of the band rows plan[lo:hi] += their sine sums over a chunk."""
+    for i in range(lo, hi):
+        e, a0, a1 = plan[i][0], starts[i], stops[i]
+        k = a1 - a0
+        out = Kplan[2 * a0 : 2 * a1] @ ImE[:, e].T  # (2 k, columns)
+        Tg[a0:a1] += out[:k]
+        Tt[a0:a1] += out[k:]
+
+
+def _edge_error(Tg, Tt, window: Window, rows) -> tuple[float, float]:
+    """(left, right): largest difference, relative to the tables' peak, between a
+    window's edge column and the side it borders (0 where the window reaches the
+    end, and only the entries whose row b + d lies on the grid). rows: the offset
+    d of each table row."""
     nwin = window.hi - window.lo + 1
-    err = 0.0
+    err = [0.0, 0.0]
     on_grid = window.hi + rows <= window.n_nodes - 1
     for T in (Tg, Tt):
         peak = np.max(np.abs(T))
         if peak == 0.0:
             continue
         if window.lo > 0:
-            err = max(err, np.max(np.abs(T[:, 0] - T[:, nwin])) / peak)
+            err[0] = max(err[0], np.max(np.abs(T[:, 0] - T[:, nwin])) / peak)
         if window.hi < window.n_nodes - 1 and on_grid.any():
             diff = np.abs(T[on_grid, nwin - 1] - T[on_grid, nwin + 1])
-            err = max(err, np.max(diff) / peak)
-    return float(err)
+            err[1] = max(err[1], np.max(diff) / peak)
+    return float(err[0]), float(err[1])
 
 
 def green_path(
@@ -330,11 +340,14 @@ def green_path(
     columns near the foundation's changes (`Window`) take the recursion, on a short
     domain around them, and their own sine sums; each side takes one. If an edge
     column of the window still differs from its side by more than WINDOW_TOL of the
-    peak, the reach doubles and the stage runs again. reach: 'auto' (WINDOW_REACH),
+    peak, that side's reach doubles and the stage runs again. reach: 'auto'
+    (WINDOW_REACH),
     a distance [m], or None: every column exactly (the reference the window is
     tested against); tol: the edge tolerance (None: WINDOW_TOL).
     """
     reach = WINDOW_REACH if reach == "auto" else reach
+    if reach is not None:
+        reach = (float(reach), float(reach))  # (left, right), grown per side
     tol = WINDOW_TOL if tol is None else float(tol)
     W = max(geom.width, 2)
     nb = op.n
@@ -356,7 +369,8 @@ def green_path(
         else:
             window = window_for(op, W, reach)
         n_sub = max(window.stop - window.start + 1, 0)
-        per_freq = 8 * (W + 3) * (n_sub + window.columns) + 16 * 12 * max(n_sub, 1)
+        item = np.dtype(BAND_DTYPE).itemsize
+        per_freq = item * (W + 3) * (n_sub + 2) + 16 * 12 * max(n_sub, 1)
         size = int(max(32, min(grid.n, CHUNK_BYTES // per_freq)))
         n_chunks = -(-grid.n // size)
         size = -(-grid.n // n_chunks)  # equal chunks: one reusable band buffer
@@ -386,10 +400,12 @@ def green_path(
         if reach is None or window.full or window.hi < window.lo:
             break
         edge = _edge_error(Tg, Tt, window, row_offsets)
-        timing.setdefault("edge_errors", []).append(edge)
-        if edge <= tol:
+        timing.setdefault("edge_errors", []).append(max(edge))
+        if max(edge) <= tol:
             break
-        reach *= 2.0
+        reach = tuple(
+            r * 2.0 if e > tol else r for r, e in zip(reach, edge, strict=True)
+        )
     timing.update(
         window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub, reach=reach
     )
@@ -404,11 +420,10 @@ def green_path(
         T[js, ms, :lo] = Tp[:, nwin][:, None]
         T[js, ms, lo:hi] = Tp[:, :nwin]
         T[js, ms, hi:] = Tp[:, nwin + 1][:, None]
-        out.append(
-            gather_path(
-                T, D, geom.delta, geom.n_steps, geom.n_lags, nb, 1.0 / (EI * op.h)
-            )
-        )
+        G = np.zeros((geom.n_steps + 1, geom.n_lags + 1))
+        args = (T, D, geom.delta, geom.n_lags, nb, 1.0 / (EI * op.h), G)
+        in_blocks(gather_path, geom.n_steps + 1, *args)
+        out.append(G)
     timing["gather"] = time.perf_counter() - t0
     LAST_TIMING.clear()
     LAST_TIMING.update(timing)

@@ -26,6 +26,28 @@ from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched solve of the single-right-hand-side problems.
 IC_CHUNK = 512
+# The free vibration that the initial conditions start dies out: every wave of a
+# beam on a viscous foundation decays at least like exp(-c_min t / (2 rho)). Along
+# the path w^IC is computed until it has decayed by IC_DECAY_TOL (and taken as its
+# analytic term after), so the cost of the initial conditions stops growing with L
+# once the run is longer than that.
+IC_DECAY_TOL = 1e-9
+# ... checked a posteriori: the remainder over the last IC_TAIL of that span must be
+# below IC_TAIL_TOL of its peak, else the whole run is computed.
+IC_TAIL = 0.1
+IC_TAIL_TOL = 1e-6
+# The nodes more than IC_PAD [m] ahead of where the wheel is at that time (and
+# beyond the foundation's last change) are left out of the solve.
+IC_PAD = 10.0
+
+
+def free_decay_time(op: BeamOperator, tol: float = IC_DECAY_TOL) -> float:
+    """Time [s] after which every free wave on the grid has decayed by `tol`:
+    ln(1/tol) 2 rho / c_min (inf for an undamped foundation)."""
+    c_min = float(np.min(op.c))
+    if not c_min > 0.0:
+        return float("inf")
+    return float(np.log(1.0 / tol) * 2.0 * op.rho / c_min)
 
 
 def interpolation(x, h, n_nodes):
@@ -97,7 +119,9 @@ class InitialResponse:
     """w^IC on the grid for all frequencies of `grid`, evaluated where needed.
 
     field: eigenfield of the left domain (scaled Q0); a [1/s]: rate of the removed
-    analytic term.
+    analytic term. span [s]: the remainder (w^IC minus the analytic term) is taken
+    as zero after this time (`free_decay_time`); None: it is computed wherever it
+    is asked for, within the grid's period.
     """
 
     def __init__(
@@ -107,8 +131,10 @@ class InitialResponse:
         field: Eigenfield,
         a: float,
         progress=None,
+        span: float | None = None,
     ):
         self.op, self.grid, self.field, self.a = op, grid, field, float(a)
+        self.span = None if span is None else float(span)
         x = np.arange(op.n) * op.h
         self.x = x
         self.w0 = field.w(x, 0.0)
@@ -135,8 +161,9 @@ class InitialResponse:
     def _analytic_time(self, w0, w0_dot, t):
         return np.exp(-self.a * t) * (w0 + (w0_dot + self.a * w0) * t)
 
-    def along_path(self, x, t):
-        """(w^IC, dw^IC/dt at fixed x) at the points (x_j [m], t_j [s]) (1-D arrays).
+    def along_path(self, x, t, remainder: bool = False):
+        """(w^IC, dw^IC/dt at fixed x) at the points (x_j [m], t_j [s]) (1-D arrays),
+        and with remainder=True also the remainder part of w^IC (`tail_ratio`).
 
         The rate uses d/dt [e^{sigma t} sin(omega t)] = e^{sigma t} (sigma sin +
         omega cos) on the remainder (which starts from rest) and the exact rate of
@@ -147,34 +174,58 @@ class InitialResponse:
         t = np.ascontiguousarray(t, dtype=float)
         P = interpolation_matrix(x, self.op.h, self.op.n)
         rows, wts = _dense_rows(P)
-        w = np.empty(t.size)
-        rate = np.empty(t.size)
+        w = np.zeros(t.size)
+        rate = np.zeros(t.size)
         grid = self.grid
+        live = np.nonzero(t <= self.span)[0] if self.span is not None else None
+        if live is not None:  # after span the remainder has died out: zero
+            rows, wts, tl = rows[live], wts[live], t[live]
+            wl, rl = np.empty(live.size), np.empty(live.size)
+        else:
+            tl, wl, rl = t, w, rate
         in_blocks(
             path_inversion,
-            t.size,
+            tl.size,
             rows,
             wts,
             self.remainder_imag,
             grid.d_omega,
             np.ascontiguousarray(grid.weights),
             grid.sigma,
-            t,
-            w,
-            rate,
+            tl,
+            wl,
+            rl,
         )
+        if live is not None:
+            w[live], rate[live] = wl, rl
+        rem = w.copy() if remainder else None
         w0, w0d = P @ self.w0, P @ self.w0_dot
         a = self.a
         ea = np.exp(-a * t)
         w += ea * (w0 + (w0d + a * w0) * t)
         rate[t == 0] = 0.0  # the remainder starts from rest: r(0) = r'(0) = 0 exactly
         wt = rate + ea * (w0d - a * (w0d + a * w0) * t)
-        return w, wt
+        return (w, wt, rem) if remainder else (w, wt)
+
+    def tail_ratio(self, t, rem) -> float:
+        """Largest |remainder| rem at the times t over the last IC_TAIL of the span,
+        relative to its largest value (0 without a span; see `along_path`)."""
+        if self.span is None:
+            return 0.0
+        t, rem = np.asarray(t, dtype=float), np.asarray(rem)
+        peak = np.max(np.abs(rem)) if rem.size else 0.0
+        tail = (t > (1.0 - IC_TAIL) * self.span) & (t <= self.span)
+        if peak == 0.0 or not tail.any():
+            return 0.0
+        return float(np.max(np.abs(rem[tail])) / peak)
 
     def on_grid(self, t: float):
         """w^IC(x_n, t) on all nodes at one time t [s]."""
+        analytic = self._analytic_time(self.w0, self.w0_dot, t)
+        if self.span is not None and t > self.span:
+            return analytic
         kern = self.grid.kernel(np.array([t]))[:, 0]
-        return self.remainder_imag @ kern + self._analytic_time(self.w0, self.w0_dot, t)
+        return self.remainder_imag @ kern + analytic
 
 
 def moving_on_response(op: BeamOperator, grid: FrequencyGrid, v, L, Q0s, t):

@@ -69,7 +69,9 @@ def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, f0, f1):
     `SymmetricBandLU.inverse_band`), for the frequencies f0..f1-1 (last axis).
 
     l1, l2: (n + 2, F) sub-diagonals of L (zero-padded); u0: (n, F) pivots;
-    out: (W + 3, n, F) float64, filled with out[d + 2, p, f] = Im Z_f[p + d, p].
+    out: (n, W + 3, F) float64, filled with out[p, d + 2, f] = Im Z_f[p + d, p]
+    (each column's band one contiguous block: written in order, about twice as
+    fast as the offsets outermost).
     The recursion runs over the columns p from right to left keeping three columns,
     as separate real and imaginary arrays, and the innermost loop (over the
     frequencies) has no branch, so that it vectorises (about twice as fast as
@@ -118,7 +120,7 @@ def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, f0, f1):
                     zr[cur, d, k] = -(ar[k] * xr - ai[k] * xi + br[k] * yr - bi[k] * yi)
                     zim = -(ar[k] * xi + ai[k] * xr + br[k] * yi + bi[k] * yr)
                     zi[cur, d, k] = zim
-                    out[d + 2, p, f0 + k] = zim
+                    out[p, d + 2, f0 + k] = zim
             for k in range(nf):
                 u = 1.0 / u0[p, f0 + k]
                 r1, i1 = zr[cur, 1, k], zi[cur, 1, k]
@@ -128,19 +130,20 @@ def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, f0, f1):
                 )
                 z0i = u.imag - (ar[k] * i1 + ai[k] * r1) - (br[k] * i2 + bi[k] * r2)
                 zi[cur, 0, k] = z0i
-                out[2, p, f0 + k] = z0i
+                out[p, 2, f0 + k] = z0i
             if p + 1 < p_stop:
                 for k in range(nf):
-                    out[1, p + 1, f0 + k] = zi[cur, 1, k]
+                    out[p + 1, 1, f0 + k] = zi[cur, 1, k]
             if p + 2 < p_stop:
                 for k in range(nf):
-                    out[0, p + 2, f0 + k] = zi[cur, 2, k]
+                    out[p + 2, 0, f0 + k] = zi[cur, 2, k]
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
-    """G[n, m] by curvature-corrected bilinear interpolation of T[j, m, b].
+def gather_path(T, D, delta, n_lags, n_nodes, scale, G, n0, n1):
+    """G[n, m] (steps n0..n1-1) by curvature-corrected bilinear interpolation of
+    T[j, m, b]; G: (n_steps + 1, n_lags + 1), written in place.
 
     T[j, m, b] = sum_f kernel[f, m] Im Z_f[b + D[m] - 2 + j, b] (j = 0..5); the
     corners of (x, xi) = (n delta, (n - m) delta) in node units. Linear
@@ -150,9 +153,8 @@ def gather_path(T, D, delta, n_steps, n_lags, n_nodes, scale):
     differences (in x and in xi, by reciprocity a displacement field too) makes the
     interpolation O(h^3) at the source kink and O(h^4) elsewhere.
     """
-    G = np.zeros((n_steps + 1, n_lags + 1))
     last = n_nodes - 1
-    for n in range(n_steps + 1):
+    for n in range(n0, n1):
         x = min(n * delta, last * 1.0)
         a0 = min(int(np.floor(x)), last - 1)
         al = x - a0

@@ -39,6 +39,17 @@ class BeamOperator:
         self.left = (float(c_left), float(k_left))
         self.right = (float(c_right), float(k_right))
 
+    def nodes(self, start: int, stop: int) -> BeamOperator:
+        """The operator of the nodes start..stop (closed by the same sides' exact
+        ends): equal to this one's wherever the nodes cut off carry their side's
+        foundation and nothing drives them (`closure`)."""
+        if start == 0 and stop == self.n - 1:
+            return self
+        sl = slice(start, stop + 1)
+        return BeamOperator(
+            self.h, self.rho, self.c[sl], self.k[sl], *self.left, *self.right
+        )
+
     def wavenumbers(self, s):
         """(k_l, k_r): fourth-root wavenumbers of the two semi-infinite domains."""
         cl, kl = self.left

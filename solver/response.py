@@ -20,8 +20,8 @@ import numpy as np
 from .contact import march_coefficients
 from .dispersion import c_ph_min, cutoff_frequency, eigenfield
 from .foundation import grid_foundation, make_foundation
-from .green import PathGeometry, SingularRate, green_path, lag_cut
-from .initial import InitialResponse
+from .green import PathGeometry, SingularRate, green_path, homogeneous_extent, lag_cut
+from .initial import IC_PAD, IC_TAIL_TOL, InitialResponse, free_decay_time
 from .inversion import FrequencyGrid
 from .operator import BeamOperator
 from .params import Numerics, ParameterError, Track, Transition
@@ -234,13 +234,30 @@ def track_response(
     t_green = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    igrid = FrequencyGrid.for_span(
-        numerics.f_max, t[-1], numerics.period_factor, numerics.sigma
-    )
     ef1 = eigenfield(v, rho, float(track.damping(kl)) / EI, kl / EI, 1.0 / EI)
     a_rate = 2 * np.pi * cutoff_frequency(track.rho, kl)
-    ic = InitialResponse(op, igrid, ef1, a_rate, progress)
-    w_ic1, w_ic1_t = ic.along_path(x, t)
+    # the free vibration dies out: past free_decay_time only the analytic term
+    # is left, so a long run does not need a frequency grid for its whole time
+    # there, and the nodes the wheel has not reached by then (beyond the last
+    # change of the foundation, where the eigenfield ahead of the load is nil)
+    # drop out of the solve
+    decay = free_decay_time(op)
+    attempts = [(None, op)]
+    if decay < t[-1]:
+        reach = int(np.ceil((v * decay + IC_PAD) / h))
+        stop = min(N, max(reach, homogeneous_extent(op)[1] + 4))
+        attempts.insert(0, (decay, op.nodes(0, stop)))
+    for span, op_ic in attempts:
+        igrid = FrequencyGrid.for_span(
+            numerics.f_max,
+            t[-1] if span is None else span,
+            numerics.period_factor,
+            numerics.sigma,
+        )
+        ic = InitialResponse(op_ic, igrid, ef1, a_rate, progress, span=span)
+        w_ic1, w_ic1_t, rem = ic.along_path(x, t, remainder=True)
+        if ic.tail_ratio(t, rem) <= IC_TAIL_TOL:
+            break
     t_ic = time.perf_counter() - t0
 
     meta = {
@@ -253,6 +270,7 @@ def track_response(
         "lag_s": M * dt,
         "n_freq_green": ggrid.n,
         "n_freq_initial": igrid.n,
+        "initial_span_s": float(t[-1]) if ic.span is None else ic.span,
         "green_s": t_green,
         "initial_s": t_ic,
         "run_in": x0,
@@ -279,5 +297,6 @@ def track_response(
         n0=n0,
     )
     resp._cache["op"] = op
-    resp._cache[("ic", round(float(t[-1]), 12))] = ic
+    if ic.span is None:  # the field snapshots can reuse it (`field.py`)
+        resp._cache[("ic", round(float(t[-1]), 12))] = ic
     return resp

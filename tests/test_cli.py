@@ -257,7 +257,8 @@ def test_defaults_are_fig6_case(tmp_path, monkeypatch, capsys, reference):
     automatic length, result.csv in the current directory."""
     calls = []
 
-    def fake(self, case, progress=None):
+    def fake(self, case, progress=None, refine=0):
+        assert refine == 0  # no refinement unless asked
         calls.append((case.track, case.transition, case.vehicle, case.numerics))
         return reference
 
@@ -282,7 +283,7 @@ class _Tty(io.StringIO):
 
 
 def test_progress_line_only_on_a_tty(tmp_path, monkeypatch, capsys, reference):
-    def fake(self, case, progress=None):
+    def fake(self, case, progress=None, refine=0):
         if progress is not None:
             for stage in ("green", "initial", "march"):
                 for f in (0.0, 0.5, 0.5, 1.0):

@@ -299,19 +299,43 @@ def test_cli_exports_paper_figures_with_their_data(draft, service, tmp_path, cap
     args += ["--cache-dir", str(service.directory)]
     code = cli.main(args)
     printed = capsys.readouterr()
+    # a draft's p = 10 cell is 'unresolved': it is refined once by default (to dx
+    # 0.05 m, 4 kHz, where it still rings next to f_max: exit 3 with a warning)
     assert code in (exits.EXIT_OK, exits.EXIT_NOT_OK), printed.err
     for name in ("fig02.png", "fig02.csv", "fig02.json", "fig14.png", "fig14.nc"):
         assert (out / name).is_file(), name
     assert "fig14 png=640x240px" in printed.out
     assert_not_blank(out / "fig14.png")
-    # the NetCDF and the CSV are the sweep behind the figure
+    # the NetCDF and the CSV are the sweep behind the figure: the API's draft
+    # sweep, but for its unresolved cells, which are the refined runs
     ds = load_sweep(out / "fig14.nc")
     want = draft[14].sweep
-    assert np.allclose(ds["q_max_ratio"].values, want["q_max_ratio"].values)
+    flagged = want["status"].values == "unresolved"
+    assert flagged.any()
+    assert np.array_equal(ds["refinements"].values > 0, flagged)
+    assert (ds["status"].values[~flagged] == "ok").all()
+    # the refined cell is the case at the finer resolution
+    idx = tuple(np.argwhere(flagged)[0])
+    from app.figures.paper import SWEEP_FIGURES, SWEEPS, sweep_axes, sweep_base
+    from cache.sweep import cells, normalize_axes
+
+    spec = SWEEPS[SWEEP_FIGURES[14][0]]
+    grid = cells(sweep_base(spec, "draft"), normalize_axes(sweep_axes(spec, "draft")))
+    case = next(c for i, _, c in grid if tuple(i) == idx)
+    finer = service.solve(case.replace(dx=0.05, f_max=4000.0))
+    assert ds["q_max_ratio"].values[idx] == finer.summary["q_max_ratio"]
+    assert (code == exits.EXIT_OK) == (finer.status == "ok")
+    same = ~flagged
+    assert np.allclose(ds["q_max_ratio"].values[same], want["q_max_ratio"].values[same])
     meta = json.loads((out / "fig14.json").read_text())
     assert meta["resolution"] == "draft" and meta["facts"]["metric"] == "q_max_ratio"
-    if code == exits.EXIT_NOT_OK:
-        assert "did not finish 'ok'" in printed.err
+    assert sum(r.get("refinements", 0) for r in meta["runs"]) == flagged.sum()
+    # --refine 0: the draft as asked, and exit 3 naming the unresolved cells
+    code = cli.main([*args, "--refine", "0", "--no-png"])
+    printed = capsys.readouterr()
+    assert code == exits.EXIT_NOT_OK and "did not finish 'ok'" in printed.err
+    ds = load_sweep(out / "fig14.nc")
+    assert np.allclose(ds["q_max_ratio"].values, want["q_max_ratio"].values)
     assert cli.main(args[:1] + ["--figure", "5", "--out", str(out)]) == 2
     assert "Ang and Dai" in capsys.readouterr().err
 

@@ -52,17 +52,25 @@ def test_band_lu_solve_and_inverse_band_match_dense():
             assert np.allclose(band[d + 2, p, f], Z[p + d, p], rtol=1e-9, atol=1e-13)
 
 
-def test_green_path_production_equals_reference():
-    """Band inverse + matrix products + compiled gather vs one solve per source."""
+def test_green_path_production_equals_reference(double_band, monkeypatch):
+    """Band inverse + matrix products + compiled gather vs one solve per source:
+    within 1e-10 of the peak in double precision, and within 1e-6 with the band
+    and the sine kernels in single precision (the production setting)."""
+    from solver import green
+
     op = _op(n=41, h=0.2)
     geom, grid = path_geometry(op)
     G, Gt = green_path(op, grid, geom, EI)
     Gr, Gtr = green_path_reference(op, grid, geom, EI)
     assert np.max(np.abs(G - Gr)) < 1e-10 * np.max(np.abs(Gr))
     assert np.max(np.abs(Gt - Gtr)) < 1e-10 * np.max(np.abs(Gtr))
+    monkeypatch.setattr(green, "BAND_DTYPE", np.float32)
+    G, Gt = green_path(op, grid, geom, EI)
+    assert np.max(np.abs(G - Gr)) < 1e-6 * np.max(np.abs(Gr))
+    assert np.max(np.abs(Gt - Gtr)) < 1e-6 * np.max(np.abs(Gtr))
 
 
-def test_green_path_on_nodes_is_exactly_the_reference():
+def test_green_path_on_nodes_is_exactly_the_reference(double_band):
     """With v dt = h every path point is a node: no interpolation, identical sums."""
     op = _op(n=41, h=0.2)
     v = 0.9 * c_ph_min(EI, TRACK.rho, TRACK.k_soft)

@@ -209,7 +209,7 @@ def test_failed_cells_are_recorded(service, monkeypatch):
     """An invalid value on an axis, a case the solver rejects, and an exception."""
     real_solve = SolverService.solve
 
-    def solve(self, case, progress=None):
+    def solve(self, case, progress=None, refine=0):
         if case.vehicle.M == 123.0:
             raise RuntimeError("boom")
         return real_solve(self, case, progress)
