@@ -28,7 +28,7 @@ from .energy import (
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
 from .response import TrackResponse, boundary_margin, track_response
 
-SOLVER_VERSION = "0.3.0"  # exact discrete ends, the window, the node-passing check
+SOLVER_VERSION = "0.3.1"  # + single-precision band, per-side window, IC until decayed
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
