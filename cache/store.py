@@ -1,6 +1,9 @@
 """A bounded, checksummed, multi-process-safe disk store on top of diskcache.
 
-Each entry is (sha256 digest, pickled payload). A truncated or corrupted entry fails
+Each entry is the pickled payload (bytes, which diskcache keeps as they are: one
+read, no second unpickling of a 55 MB track response) with its CRC-32 as the
+entry's tag (`checksum`: it guards against truncation and bit rot, not tampering,
+and costs a third of sha256 on a track response). A truncated or corrupted entry fails
 the digest check or the unpickling, is deleted and reported as a miss, so it is
 recomputed and never served. `get_or_compute` holds a per-key lock while computing,
 so several processes (or threads) asking for the same missing entry compute it once:
@@ -19,6 +22,7 @@ import logging
 import os
 import pickle
 import warnings
+import zlib
 from collections.abc import Callable
 
 import diskcache
@@ -26,6 +30,11 @@ import diskcache
 log = logging.getLogger(__name__)
 
 LOCKS = "locks"  # sub-directory of the lock files (never removed: see `_lock`)
+
+
+def checksum(payload: bytes) -> str:
+    """The entry's tag: 'crc32:' and the CRC-32 of the payload in hex."""
+    return f"crc32:{zlib.crc32(payload):08x}"
 
 
 def _lock(path: str) -> int:
@@ -99,7 +108,7 @@ class Store:
         if self._cache is None:
             return None
         try:
-            raw = self._cache.get(key, default=None, retry=True)
+            raw, digest = self._cache.get(key, default=None, tag=True, retry=True)
         except Exception as exc:
             log.warning("cache read of %s failed (%s): recomputing", key, exc)
             self._discard(key)
@@ -107,8 +116,10 @@ class Store:
         if raw is None:
             return None
         try:
-            digest, payload = raw
-            if hashlib.sha256(payload).hexdigest() != digest:
+            payload = raw
+            if not isinstance(payload, bytes):
+                raise ValueError(f"not a payload ({type(payload).__name__})")
+            if checksum(payload) != digest:
                 raise ValueError("checksum mismatch")
             return pickle.loads(payload)
         except Exception as exc:
@@ -122,9 +133,7 @@ class Store:
             return False
         payload = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
         try:
-            self._cache.set(
-                key, (hashlib.sha256(payload).hexdigest(), payload), retry=True
-            )
+            self._cache.set(key, payload, tag=checksum(payload), retry=True)
             self._evict(keep=key)
             return True
         except Exception as exc:

@@ -60,11 +60,11 @@ def convolve(C: np.ndarray, Q: np.ndarray) -> np.ndarray:
 def convolve_rows(C: np.ndarray, Q: np.ndarray, n0: int, n1: int) -> np.ndarray:
     """Rows n0 .. n1 - 1 of `convolve(C, Q)` (needs Q[: n1] only: causal)."""
     M2 = C.shape[1]
-    out = np.zeros(n1 - n0)
-    for m in range(min(M2, n1)):
-        lo = max(n0, m)
-        out[lo - n0 :] += C[lo:n1, m] * Q[lo - m : n1 - m]
-    return out
+    # row n of the lag window is Q[n], Q[n - 1], ..., Q[n - M2 + 1] (zeros before
+    # the start; C[n, m] = 0 for m > n anyway): one pass over C's rows in order
+    q = np.concatenate((np.zeros(M2 - 1), np.asarray(Q[:n1], dtype=float)))
+    lagged = np.lib.stride_tricks.sliding_window_view(q, M2)[n0:n1, ::-1]
+    return np.einsum("nm,nm->n", C[n0:n1], lagged)
 
 
 @dataclass

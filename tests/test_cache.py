@@ -12,7 +12,6 @@ fixed in cache/store.py and cache/service.py).
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import os
 import pickle
@@ -28,7 +27,7 @@ import pytest
 
 import cache.service as service_mod
 from cache.service import Case, SolverService, response_key, result_key
-from cache.store import CacheWarning
+from cache.store import CacheWarning, checksum
 from solver.params import Numerics, Transition, Vehicle
 from solver.simulate import HISTORY, simulate
 
@@ -285,11 +284,11 @@ def _flip(digest, payload):
 
 def _not_a_pickle(digest, payload):
     junk = b"\x80\x05 not a pickle"
-    return hashlib.sha256(junk).hexdigest(), junk
+    return checksum(junk), junk
 
 
 def _not_a_tuple(digest, payload):
-    return b"garbage"
+    return digest, (digest, payload)  # not bytes: e.g. an entry of the old format
 
 
 @pytest.mark.parametrize("mutate", [_truncate, _flip, _not_a_pickle, _not_a_tuple])
@@ -300,7 +299,9 @@ def test_corrupted_entry_is_recomputed(cache_dir, calls, caplog, mutate, layers)
     for layer in layers:
         with open_layer(cache_dir, layer) as db:
             assert keys[layer] in db
-            db[keys[layer]] = mutate(*db[keys[layer]])
+            payload, digest = db.get(keys[layer], tag=True)
+            tag, value = mutate(digest, payload)
+            db.set(keys[layer], value, tag=tag)
     with caplog.at_level(logging.WARNING, logger="cache.store"):
         res = SolverService(cache_dir).solve(BASE)
     assert "corrupted" in caplog.text
@@ -315,8 +316,8 @@ def test_corrupted_entry_is_recomputed(cache_dir, calls, caplog, mutate, layers)
     # the entries are valid again
     for layer in layers:
         with open_layer(cache_dir, layer) as db:
-            digest, payload = db[keys[layer]]
-            assert hashlib.sha256(payload).hexdigest() == digest
+            payload, digest = db.get(keys[layer], tag=True)
+            assert checksum(payload) == digest
             pickle.loads(payload)
     again = SolverService(cache_dir).solve(BASE)
     assert again.summary["cache_layer"] == "result"
@@ -330,7 +331,9 @@ def test_corrupted_response_behind_result_hit(cache_dir, calls):
     w_ref = ref.field(times)[2]
     key = response_key_of(BASE, ref)
     with open_layer(cache_dir, "responses") as db:
-        db[key] = _flip(*db[key])
+        payload, digest = db.get(key, tag=True)
+        tag, value = _flip(digest, payload)
+        db.set(key, value, tag=tag)
     res = SolverService(cache_dir).solve(BASE)
     assert res.summary["cache_layer"] == "result"
     assert len(calls) == 1
