@@ -1,10 +1,13 @@
 """A bounded, checksummed, multi-process-safe disk store on top of diskcache.
 
-Each entry is the pickled payload (bytes, which diskcache keeps as they are: one
-read, no second unpickling of a 55 MB track response) with its CRC-32 as the
-entry's tag (`checksum`: it guards against truncation and bit rot, not tampering,
-and costs a third of sha256 on a track response). A truncated or corrupted entry fails
-the digest check or the unpickling, is deleted and reported as a miss, so it is
+Each entry is the object packed by `pack` (pickle protocol 5 with its arrays'
+buffers out of band, stored as one bytes value, which diskcache keeps as it is) with
+its CRC-32 as the entry's tag (`checksum`: it guards against truncation and bit rot,
+not tampering, and costs a third of sha256). A read goes straight from the file into
+one writable buffer that the unpickled arrays then share: a 55 MB track response
+costs one file read and its checksum, not two unpickling copies. A truncated or
+corrupted entry fails the digest check or the unpickling, is deleted and reported
+as a miss, so it is
 recomputed and never served. `get_or_compute` holds a per-key lock while computing,
 so several processes (or threads) asking for the same missing entry compute it once:
 the others wait and then read it. The lock is the kernel's (`fcntl.flock` on a small
@@ -21,6 +24,7 @@ import hashlib
 import logging
 import os
 import pickle
+import struct
 import warnings
 import zlib
 from collections.abc import Callable
@@ -32,9 +36,51 @@ log = logging.getLogger(__name__)
 LOCKS = "locks"  # sub-directory of the lock files (never removed: see `_lock`)
 
 
-def checksum(payload: bytes) -> str:
+def checksum(payload) -> str:
     """The entry's tag: 'crc32:' and the CRC-32 of the payload in hex."""
     return f"crc32:{zlib.crc32(payload):08x}"
+
+
+_MAGIC = b"TZP5"
+_ALIGN = 64  # each buffer starts at a multiple of this (aligned arrays for numba)
+
+
+def _aligned(n: int) -> int:
+    return -(-n // _ALIGN) * _ALIGN
+
+
+def pack(obj) -> bytes:
+    """obj as one bytes value: a header (magic, part sizes), the pickle (protocol
+    5) and its out-of-band buffers (the arrays' data), each part aligned."""
+    buffers: list = []
+    head = pickle.dumps(obj, protocol=5, buffer_callback=buffers.append)
+    parts = [memoryview(head)] + [b.raw() for b in buffers]
+    sizes = [p.nbytes for p in parts]
+    index = struct.pack(f"<4sI{len(sizes)}Q", _MAGIC, len(sizes), *sizes)
+    chunks, offset = [index], len(index)
+    for part in parts:
+        pad = _aligned(offset) - offset
+        chunks += [bytes(pad), part]
+        offset += pad + part.nbytes
+    return b"".join(chunks)
+
+
+def unpack(payload):
+    """The object of `pack`'s payload; its arrays share the payload's memory
+    (writable if the payload is a bytearray)."""
+    magic, n = struct.unpack_from("<4sI", payload, 0)
+    if magic != _MAGIC:
+        raise ValueError("not a packed entry")
+    sizes = struct.unpack_from(f"<{n}Q", payload, 8)
+    view = memoryview(payload)
+    offset, parts = 8 + 8 * n, []
+    for size in sizes:
+        offset = _aligned(offset)
+        if offset + size > len(payload):
+            raise ValueError("truncated entry")
+        parts.append(view[offset : offset + size])
+        offset += size
+    return pickle.loads(parts[0], buffers=parts[1:])
 
 
 def _lock(path: str) -> int:
@@ -108,7 +154,15 @@ class Store:
         if self._cache is None:
             return None
         try:
-            raw, digest = self._cache.get(key, default=None, tag=True, retry=True)
+            raw, digest = self._cache.get(
+                key, default=None, tag=True, read=True, retry=True
+            )
+            if hasattr(raw, "readinto"):
+                with raw:  # a file handle: read it into a buffer of our own
+                    buf = bytearray(os.fstat(raw.fileno()).st_size)
+                    if raw.readinto(buf) != len(buf):
+                        raise OSError("short read")
+                raw = buf
         except Exception as exc:
             log.warning("cache read of %s failed (%s): recomputing", key, exc)
             self._discard(key)
@@ -117,11 +171,11 @@ class Store:
             return None
         try:
             payload = raw
-            if not isinstance(payload, bytes):
+            if not isinstance(payload, (bytes, bytearray)):
                 raise ValueError(f"not a payload ({type(payload).__name__})")
             if checksum(payload) != digest:
                 raise ValueError("checksum mismatch")
-            return pickle.loads(payload)
+            return unpack(payload)
         except Exception as exc:
             log.warning("cache entry %s is corrupted (%s): recomputing", key, exc)
             self._discard(key)
@@ -131,7 +185,7 @@ class Store:
         """Store obj; False (and caching disabled with one warning) on a write error."""
         if self._cache is None:
             return False
-        payload = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+        payload = pack(obj)
         try:
             self._cache.set(key, payload, tag=checksum(payload), retry=True)
             self._evict(keep=key)

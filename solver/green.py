@@ -49,11 +49,14 @@ LAG_T_MAX = 0.25  # s, longest lag considered
 # column exact (tests/test_window.py), 20 times below the 1e-3 Q0 the speed issue
 # allows, and the soft side of a stiff-to-soft run needs no second pass.
 WINDOW_REACH = 15.0
-# The imaginary part of the band and the sine kernels are stored and multiplied in
-# single precision (their products are summed into double-precision tables): half
-# the memory traffic of the recursion's output and single-precision BLAS for the
-# sine sums. Fig. 6's contact force moves by 5e-7 Q0 (tests/test_window.py).
-BAND_DTYPE = np.float32
+# The precision of the band's imaginary part and of the sine kernels (their
+# products are summed into double-precision tables either way). Single precision
+# was measured: 10-20 % faster, Fig. 6's contact force within 5e-7 Q0, but the
+# results then depend on the BLAS build and its threads (3e-6 in Q_max between a
+# Dask worker and the main process, 1e-4 in small figure values between the
+# lowest and newest admitted numpy): a cached result must not depend on where it
+# was computed, so double it is.
+BAND_DTYPE = np.float64
 WINDOW_TOL = 3e-5
 
 

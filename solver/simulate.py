@@ -28,7 +28,7 @@ from .energy import (
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
 from .response import TrackResponse, boundary_margin, track_response
 
-SOLVER_VERSION = "0.3.1"  # + single-precision band, per-side window, IC until decayed
+SOLVER_VERSION = "0.3.1"  # + per-side window at 3e-5, IC until decayed, band layout
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.

@@ -62,13 +62,3 @@ def _private_cache_dir(tmp_path_factory, monkeypatch):
     monkeypatch.setenv(
         "TRANSZONE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache")
     )
-
-
-@pytest.fixture
-def double_band(monkeypatch):
-    """The Green's function's band in double precision (`green.BAND_DTYPE`): for
-    the tests of the algorithm against its references at 1e-10 (single precision,
-    the production setting, has its own tests at its own tolerance)."""
-    from solver import green
-
-    monkeypatch.setattr(green, "BAND_DTYPE", np.float64)

@@ -27,7 +27,7 @@ import pytest
 
 import cache.service as service_mod
 from cache.service import Case, SolverService, response_key, result_key
-from cache.store import CacheWarning, checksum
+from cache.store import CacheWarning, checksum, unpack
 from solver.params import Numerics, Transition, Vehicle
 from solver.simulate import HISTORY, simulate
 
@@ -318,7 +318,7 @@ def test_corrupted_entry_is_recomputed(cache_dir, calls, caplog, mutate, layers)
         with open_layer(cache_dir, layer) as db:
             payload, digest = db.get(keys[layer], tag=True)
             assert checksum(payload) == digest
-            pickle.loads(payload)
+            unpack(payload)
     again = SolverService(cache_dir).solve(BASE)
     assert again.summary["cache_layer"] == "result"
     assert_same_arrays(again, ref)
@@ -755,3 +755,27 @@ def test_cached_result_pickles(svc):
     assert cached.summary["cache_layer"] == "result"
     back = pickle.loads(pickle.dumps(cached))
     assert_same_arrays(back, cached)
+
+
+def test_pack_round_trip_shares_one_writable_buffer():
+    """`store.pack`/`unpack`: arrays (contiguous, strided, complex) and plain
+    objects come back equal; from a bytearray the arrays are writable views of it
+    (no copy); a cut payload is refused."""
+    from cache.store import pack
+
+    obj = {
+        "C": np.arange(12.0).reshape(3, 4),
+        "strided": np.arange(12.0).reshape(3, 4)[:, ::2],
+        "z": np.array([1 + 2j, 3 - 4j]),
+        "meta": {"n": 3, "name": "x"},
+    }
+    buf = bytearray(pack(obj))
+    back = unpack(buf)
+    for key in ("C", "strided", "z"):
+        np.testing.assert_array_equal(back[key], obj[key])
+    assert back["meta"] == obj["meta"]
+    assert back["C"].flags.writeable
+    back["C"][0, 0] = 99.0  # the array is a view of the buffer
+    assert unpack(buf)["C"][0, 0] == 99.0
+    with pytest.raises(ValueError):
+        unpack(bytes(buf[: len(buf) - 8]))

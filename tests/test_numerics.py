@@ -52,10 +52,10 @@ def test_band_lu_solve_and_inverse_band_match_dense():
             assert np.allclose(band[d + 2, p, f], Z[p + d, p], rtol=1e-9, atol=1e-13)
 
 
-def test_green_path_production_equals_reference(double_band, monkeypatch):
+def test_green_path_production_equals_reference(monkeypatch):
     """Band inverse + matrix products + compiled gather vs one solve per source:
-    within 1e-10 of the peak in double precision, and within 1e-6 with the band
-    and the sine kernels in single precision (the production setting)."""
+    within 1e-10 of the peak (double precision, the default), and within 1e-6 with
+    the band and the sine kernels in single precision (`green.BAND_DTYPE`)."""
     from solver import green
 
     op = _op(n=41, h=0.2)
@@ -70,7 +70,7 @@ def test_green_path_production_equals_reference(double_band, monkeypatch):
     assert np.max(np.abs(Gt - Gtr)) < 1e-6 * np.max(np.abs(Gtr))
 
 
-def test_green_path_on_nodes_is_exactly_the_reference(double_band):
+def test_green_path_on_nodes_is_exactly_the_reference():
     """With v dt = h every path point is a node: no interpolation, identical sums."""
     op = _op(n=41, h=0.2)
     v = 0.9 * c_ph_min(EI, TRACK.rho, TRACK.k_soft)

@@ -33,7 +33,7 @@ def _op(n, h, x_step=None, p=5.0):
     return BeamOperator(h, RHO, c, k, c[0], k[0], c[-1], k[-1])
 
 
-def test_homogeneous_track_needs_no_recursion_and_is_exact(double_band):
+def test_homogeneous_track_needs_no_recursion_and_is_exact():
     """p = 1 over 60 m: no column takes the recursion (every one is the infinite
     beam's band), and G, Gt equal the all-exact computation to 1e-10 of the peak:
     with the exact discrete ends the domain's inverse is the infinite beam's."""
@@ -48,7 +48,7 @@ def test_homogeneous_track_needs_no_recursion_and_is_exact(double_band):
     assert rel_err(G, Gr).max() < 1e-10 and rel_err(Gt, Gtr).max() < 1e-10
 
 
-def test_window_around_a_step_matches_the_exact_columns(double_band):
+def test_window_around_a_step_matches_the_exact_columns():
     """A p = 5 step at 20 m of a 70 m domain (dx 0.2 m, 800 Hz): the window covers
     the columns within reach of the step only; G and Gt within 1e-5 of the peak of
     the all-exact computation. With a tolerance the first reach cannot meet, the
@@ -115,19 +115,19 @@ def test_a_change_at_the_domain_end_takes_the_window():
 
 
 def test_single_precision_band_changes_the_force_by_less_than_1e_5_q0(monkeypatch):
-    """The band's imaginary part and the sine kernels in single precision
-    (`green.BAND_DTYPE`, sums in double) against all double precision, Fig. 6
-    soft-to-stiff at the draft resolution: within 1e-5 Q0 (measured 5e-7 Q0 at
-    the paper's resolution)."""
+    """The band's imaginary part and the sine kernels in single precision (the
+    `green.BAND_DTYPE` option, sums in double) against double precision (the
+    default), Fig. 6 soft-to-stiff at the draft resolution: within 1e-5 Q0
+    (measured 5e-7 Q0 at the paper's resolution)."""
     case = (
         TRACK,
         Transition(p=5.0, lt=0.1, x_tc=19.0),
         Vehicle(v_ratio=0.9),
         Numerics(dx=0.1, f_max=2000.0, length=50.0),
     )
-    assert green.BAND_DTYPE == np.float32
-    r = simulate(*case)
-    monkeypatch.setattr(green, "BAND_DTYPE", np.float64)
+    assert green.BAND_DTYPE == np.float64
     ref = simulate(*case)
+    monkeypatch.setattr(green, "BAND_DTYPE", np.float32)
+    r = simulate(*case)
     err = np.max(np.abs(r.Q - ref.Q)) / r.summary["Q0"]
     assert 0.0 < err < 1e-5  # 0 would mean that the setting had no effect
