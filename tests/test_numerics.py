@@ -248,3 +248,40 @@ def test_path_inversion_equals_the_sine_kernels():
     rate_ref = np.einsum("jf,fj->j", r, Kt)
     assert np.max(np.abs(w - w_ref)) < 1e-11 * np.max(np.abs(w_ref))
     assert np.max(np.abs(rate - rate_ref)) < 1e-11 * np.max(np.abs(rate_ref))
+
+
+def test_initial_conditions_stop_where_the_free_vibration_has_died_out(monkeypatch):
+    """On a 100 m run (0.27 s) the initial conditions along the path are computed
+    for free_decay_time (0.148 s: exp(-c_min t / 2 rho) = 1e-9) on the nodes the
+    wheel reaches by then, and zero remainder after: against the whole run on
+    every node (and its own, longer frequency grid), w^IC within 1e-6 of its peak
+    (measured 1.1e-7) and Q within 1e-5 Q0 (measured 3.3e-6 here, 1.2e-7 at the
+    paper's resolution: the two frequency grids differ)."""
+    from solver import initial, response
+    from solver.params import Numerics, Track, Transition, Vehicle
+    from solver.simulate import simulate
+
+    case = (
+        Track(),
+        Transition(p=5.0, lt=0.1, x_tc=19.0),
+        Vehicle(v_ratio=0.9),
+        Numerics(dx=0.1, f_max=2000.0, length=100.0),
+    )
+    r = simulate(*case)
+    resp = r.track_response()
+    span, t_end = resp.meta["initial_span_s"], float(resp.t[-1])
+    decay = np.log(1e9) * 2.0 * TRACK.rho / float(TRACK.damping(TRACK.k_soft))
+    assert span == pytest.approx(decay, rel=1e-12) and span < 0.6 * t_end
+    monkeypatch.setattr(response, "free_decay_time", lambda op: np.inf)
+    ref = simulate(*case)
+    ref_resp = ref.track_response()
+    assert ref_resp.meta["initial_span_s"] == pytest.approx(t_end)
+    w, w_ref = resp.w_ic1, ref_resp.w_ic1
+    assert np.max(np.abs(w - w_ref)) < 1e-6 * np.max(np.abs(w_ref))
+    assert np.max(np.abs(r.Q - ref.Q)) / r.summary["Q0"] < 1e-5
+    assert initial.IC_DECAY_TOL == 1e-9
+    # a span too short for the decay fails the tail check: the whole run is taken
+    monkeypatch.setattr(response, "free_decay_time", lambda op: 0.02)
+    short = simulate(*case)
+    assert short.track_response().meta["initial_span_s"] == pytest.approx(t_end)
+    np.testing.assert_allclose(short.Q, ref.Q, rtol=0, atol=1e-9 * r.summary["Q0"])
