@@ -6,15 +6,14 @@ its CRC-32 as the entry's tag (`checksum`: it guards against truncation and bit 
 not tampering, and costs a third of sha256). A read goes straight from the file into
 one writable buffer that the unpickled arrays then share: a 55 MB track response
 costs one file read and its checksum, not two unpickling copies. A truncated or
-corrupted entry fails the digest check or the unpickling, is deleted and reported
-as a miss, so it is
-recomputed and never served. `get_or_compute` holds a per-key lock while computing,
-so several processes (or threads) asking for the same missing entry compute it once:
-the others wait and then read it. The lock is the kernel's (`fcntl.flock` on a small
-file under ``locks/``), so it dies with its owner: a process killed mid-compute
-(SIGKILL, an out-of-memory kill, a stopped container) never blocks the next one. If
-the directory cannot be created or written (read-only, disk full), the store warns
-once and carries on without caching.
+corrupted entry fails the checksum or the unpacking, is deleted and reported as a
+miss, so it is recomputed and never served. `get_or_compute` holds a per-key lock
+while computing, so several processes (or threads) asking for the same missing
+entry compute it once: the others wait and then read it. The lock is the kernel's
+(`fcntl.flock` on a small file under ``locks/``), so it dies with its owner: a
+process killed mid-compute (SIGKILL, an out-of-memory kill, a stopped container)
+never blocks the next one. If the directory cannot be created or written
+(read-only, disk full), the store warns once and carries on without caching.
 """
 
 from __future__ import annotations
