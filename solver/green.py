@@ -49,6 +49,7 @@ LAG_T_MAX = 0.25  # s, longest lag considered
 # column exact (tests/test_window.py), 20 times below the 1e-3 Q0 the speed issue
 # allows, and the soft side of a stiff-to-soft run needs no second pass.
 WINDOW_REACH = 15.0
+WINDOW_TOL = 3e-5
 # The precision of the band's imaginary part and of the sine kernels (their
 # products are summed into double-precision tables either way). Single precision
 # was measured: 10-20 % faster, Fig. 6's contact force within 5e-7 Q0, but the
@@ -57,7 +58,6 @@ WINDOW_REACH = 15.0
 # lowest and newest admitted numpy): a cached result must not depend on where it
 # was computed, so double it is.
 BAND_DTYPE = np.float64
-WINDOW_TOL = 3e-5
 
 
 @dataclass(frozen=True)
@@ -280,7 +280,7 @@ def _band_chunks(
         ImE = band[first : side_col + 2]  # (window + 2 sides, W + 3, F), a view
         t1 = time.perf_counter()
         Kg, Kt = sine_kernels(grid, lags, sl)
-        Kplan = np.concatenate([Kg.T, Kt.T])[order].astype(BAND_DTYPE)  # (2 R, F)
+        Kplan = np.concatenate([Kg.T, Kt.T])[order].astype(BAND_DTYPE, copy=False)
         # one product per band row; the rows' table slices are disjoint, so
         # blocks of band rows run on several threads (BLAS releases the GIL)
         in_blocks(_sine_sums, len(plan), plan, starts, stops, Kplan, ImE, Tg, Tt)
