@@ -19,28 +19,25 @@ if "NUMBA_CACHE_DIR" not in os.environ:  # the install dir may be read-only
         f"transzone-numba-{os.getuid() if hasattr(os, 'getuid') else 0}",
     )
 
-import threading  # noqa: E402
+import functools  # noqa: E402
 from concurrent.futures import ThreadPoolExecutor  # noqa: E402
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-_POOL: ThreadPoolExecutor | None = None
-_POOL_LOCK = threading.Lock()
-
 
 def threads() -> int:
     """Threads a kernel call may use: numba's setting for the calling thread
-    (`numba.set_num_threads`, which the sweeps' workers set)."""
+    (`numba.set_num_threads`, which the sweeps' workers set; never more than
+    numba.config.NUMBA_NUM_THREADS)."""
     return max(1, int(numba.get_num_threads()))
 
 
-def _pool(n: int) -> ThreadPoolExecutor:
-    global _POOL
-    with _POOL_LOCK:
-        if _POOL is None or _POOL._max_workers < n:
-            _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="transzone")
-        return _POOL
+@functools.cache
+def _pool() -> ThreadPoolExecutor:
+    """The helper threads of `in_blocks` (the calling thread is the last one)."""
+    n = max(1, int(numba.config.NUMBA_NUM_THREADS) - 1)
+    return ThreadPoolExecutor(max_workers=n, thread_name_prefix="transzone")
 
 
 def in_blocks(kernel, total: int, *args) -> None:
@@ -55,7 +52,7 @@ def in_blocks(kernel, total: int, *args) -> None:
     n = max(1, min(int(total), threads()))
     size = -(-int(total) // n)
     bounds = [(i * size, min(int(total), (i + 1) * size)) for i in range(n)]
-    futures = [_pool(n - 1).submit(kernel, *args, lo, hi) for lo, hi in bounds[1:]]
+    futures = [_pool().submit(kernel, *args, lo, hi) for lo, hi in bounds[1:]]
     try:
         kernel(*args, *bounds[0])  # the calling thread takes the first block
     finally:
@@ -83,60 +80,61 @@ def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, f0, f1):
     p_stop + 1, the recursion's start values (zeros for p_stop = n: nothing lies
     beyond the matrix). Entries of out in columns >= p_stop are not written.
     """
-    if f1 > f0:
-        nf = f1 - f0
-        zr = np.zeros((3, W + 1, nf))  # Z[p + d, p] of the columns p, p+1, p+2
-        zi = np.zeros((3, W + 1, nf))
-        ar = np.empty(nf)
-        ai = np.empty(nf)
-        br = np.empty(nf)
-        bi = np.empty(nf)
-        for c in range(2):
-            for d in range(W + 1):
-                for k in range(nf):
-                    zr[(p_stop + c) % 3, d, k] = start[c, d, f0 + k].real
-                    zi[(p_stop + c) % 3, d, k] = start[c, d, f0 + k].imag
-        for p in range(p_stop - 1, -1, -1):
-            cur = p % 3
-            nx1 = (p + 1) % 3
-            nx2 = (p + 2) % 3
+    if f1 <= f0:
+        return out
+    nf = f1 - f0
+    zr = np.zeros((3, W + 1, nf))  # Z[p + d, p] of the columns p, p+1, p+2
+    zi = np.zeros((3, W + 1, nf))
+    ar = np.empty(nf)
+    ai = np.empty(nf)
+    br = np.empty(nf)
+    bi = np.empty(nf)
+    for c in range(2):
+        for d in range(W + 1):
             for k in range(nf):
-                a = l1[p + 1, f0 + k]
-                b = l2[p + 2, f0 + k]
-                ar[k] = a.real
-                ai[k] = a.imag
-                br[k] = b.real
-                bi[k] = b.imag
-            for d in range(1, W + 1):
-                # Z[p + d, p] = -(l1 Z[p + d, p + 1] + l2 Z[p + d, p + 2]), where
-                # Z[p + 1, p + 2] = Z[p + 2, p + 1] (d = 1, the symmetry)
-                c2 = nx1 if d == 1 else nx2
-                e2 = 1 if d == 1 else d - 2
-                for k in range(nf):
-                    xr = zr[nx1, d - 1, k]
-                    xi = zi[nx1, d - 1, k]
-                    yr = zr[c2, e2, k]
-                    yi = zi[c2, e2, k]
-                    zr[cur, d, k] = -(ar[k] * xr - ai[k] * xi + br[k] * yr - bi[k] * yi)
-                    zim = -(ar[k] * xi + ai[k] * xr + br[k] * yi + bi[k] * yr)
-                    zi[cur, d, k] = zim
-                    out[p, d + 2, f0 + k] = zim
+                zr[(p_stop + c) % 3, d, k] = start[c, d, f0 + k].real
+                zi[(p_stop + c) % 3, d, k] = start[c, d, f0 + k].imag
+    for p in range(p_stop - 1, -1, -1):
+        cur = p % 3
+        nx1 = (p + 1) % 3
+        nx2 = (p + 2) % 3
+        for k in range(nf):
+            a = l1[p + 1, f0 + k]
+            b = l2[p + 2, f0 + k]
+            ar[k] = a.real
+            ai[k] = a.imag
+            br[k] = b.real
+            bi[k] = b.imag
+        for d in range(1, W + 1):
+            # Z[p + d, p] = -(l1 Z[p + d, p + 1] + l2 Z[p + d, p + 2]), where
+            # Z[p + 1, p + 2] = Z[p + 2, p + 1] (d = 1, the symmetry)
+            c2 = nx1 if d == 1 else nx2
+            e2 = 1 if d == 1 else d - 2
             for k in range(nf):
-                u = 1.0 / u0[p, f0 + k]
-                r1, i1 = zr[cur, 1, k], zi[cur, 1, k]
-                r2, i2 = zr[cur, 2, k], zi[cur, 2, k]
-                zr[cur, 0, k] = (
-                    u.real - (ar[k] * r1 - ai[k] * i1) - (br[k] * r2 - bi[k] * i2)
-                )
-                z0i = u.imag - (ar[k] * i1 + ai[k] * r1) - (br[k] * i2 + bi[k] * r2)
-                zi[cur, 0, k] = z0i
-                out[p, 2, f0 + k] = z0i
-            if p + 1 < p_stop:
-                for k in range(nf):
-                    out[p + 1, 1, f0 + k] = zi[cur, 1, k]
-            if p + 2 < p_stop:
-                for k in range(nf):
-                    out[p + 2, 0, f0 + k] = zi[cur, 2, k]
+                xr = zr[nx1, d - 1, k]
+                xi = zi[nx1, d - 1, k]
+                yr = zr[c2, e2, k]
+                yi = zi[c2, e2, k]
+                zr[cur, d, k] = -(ar[k] * xr - ai[k] * xi + br[k] * yr - bi[k] * yi)
+                zim = -(ar[k] * xi + ai[k] * xr + br[k] * yi + bi[k] * yr)
+                zi[cur, d, k] = zim
+                out[p, d + 2, f0 + k] = zim
+        for k in range(nf):
+            u = 1.0 / u0[p, f0 + k]
+            r1, i1 = zr[cur, 1, k], zi[cur, 1, k]
+            r2, i2 = zr[cur, 2, k], zi[cur, 2, k]
+            zr[cur, 0, k] = (
+                u.real - (ar[k] * r1 - ai[k] * i1) - (br[k] * r2 - bi[k] * i2)
+            )
+            z0i = u.imag - (ar[k] * i1 + ai[k] * r1) - (br[k] * i2 + bi[k] * r2)
+            zi[cur, 0, k] = z0i
+            out[p, 2, f0 + k] = z0i
+        if p + 1 < p_stop:
+            for k in range(nf):
+                out[p + 1, 1, f0 + k] = zi[cur, 1, k]
+        if p + 2 < p_stop:
+            for k in range(nf):
+                out[p + 2, 0, f0 + k] = zi[cur, 2, k]
     return out
 
 
