@@ -12,9 +12,10 @@ served from the 'results' layer instead of a cold run:
     DEFAULT_M       wheel mass [kg]              750 (Q0 and C_H: Table 1)
     X_TC            transition centre [m]        19 (as `transzone solve`)
 
-720 cases. Numerics: RESOLUTIONS['dashboard'] (dx = 0.1 m, f_max = 2000 Hz, a
-reduced resolution that runs in about a second per case) or 'paper' (dx = 0.05 m,
-f_max = 8000 Hz); the length is automatic. The dashboard must build its cases with
+720 cases. Numerics: RESOLUTIONS['dashboard'], the dashboard's default, which is
+the paper's (dx = 0.05 m, f_max = 8000 Hz, a few seconds per new track on two
+cores), or 'draft' (dx = 0.1 m, f_max = 2000 Hz, about 5 times faster); the
+length is automatic. The dashboard must build its cases with
 `dashboard_case` so that they have the same cache keys. Depends on `solver` only.
 """
 
@@ -37,8 +38,9 @@ DEFAULT_M = 750.0
 X_TC = 19.0
 
 RESOLUTIONS: dict[str, Numerics] = {
-    "dashboard": Numerics(dx=0.1, f_max=2000.0),
+    "dashboard": Numerics(dx=0.05, f_max=8000.0),  # as app.web.state's defaults
     "paper": Numerics(dx=0.05, f_max=8000.0),
+    "draft": Numerics(dx=0.1, f_max=2000.0),
 }
 
 

@@ -32,8 +32,9 @@ from .kernels import band_inverse_imag, gather_path, in_blocks
 from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched factorisation: bounds the band buffer (and the factors)
-# to ~100 MB.
-CHUNK_BYTES = 100e6
+# to ~25 MB (larger chunks were measured no faster).
+CHUNK_BYTES = 25e6
+MIN_CHUNK = 32  # frequencies: the compiled loops run over them innermost
 # Lag-cut estimate: lags subsampled every LAG_STRIDE steps, frequencies up to
 # LAG_F_MAX (the tail of |g| along the path is dominated by low frequencies).
 LAG_STRIDE = 8
@@ -374,7 +375,7 @@ def green_path(
         n_sub = max(window.stop - window.start + 1, 0)
         item = np.dtype(BAND_DTYPE).itemsize
         per_freq = item * (W + 3) * (n_sub + 2) + 16 * 12 * max(n_sub, 1)
-        size = int(max(32, min(grid.n, CHUNK_BYTES // per_freq)))
+        size = int(max(MIN_CHUNK, min(grid.n, CHUNK_BYTES // per_freq)))
         n_chunks = -(-grid.n // size)
         size = -(-grid.n // n_chunks)  # equal chunks: one reusable band buffer
         Tg = np.zeros((int(stops[-1]), window.columns))
@@ -412,25 +413,24 @@ def green_path(
     timing.update(
         window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub, reach=reach
     )
-    js = np.concatenate([j for _, j, _ in plan])
-    ms = np.concatenate([m for _, _, m in plan])
+    # the gather reads the tables as accumulated: the row of each (j, m) and the
+    # column of each grid node (the left side, the window's own, the right side)
+    rows = np.empty((6, geom.n_lags + 1), dtype=np.int64)
+    for (_, js, ms), a0 in zip(plan, starts, strict=True):
+        rows[js, ms] = a0 + np.arange(len(ms))
     nwin = max(window.hi - window.lo + 1, 0)
-    lo, hi = window.lo, window.lo + nwin
+    cols = np.full(nb, nwin, dtype=np.int64)
+    cols[window.lo : window.lo + nwin] = np.arange(nwin)
+    cols[window.lo + nwin :] = nwin + 1
     t0 = time.perf_counter()
-    out = []
-    for Tp in (Tg, Tt):
-        T = np.empty((6, geom.n_lags + 1, nb))
-        T[js, ms, :lo] = Tp[:, nwin][:, None]
-        T[js, ms, lo:hi] = Tp[:, :nwin]
-        T[js, ms, hi:] = Tp[:, nwin + 1][:, None]
-        G = np.zeros((geom.n_steps + 1, geom.n_lags + 1))
-        args = (T, D, geom.delta, geom.n_lags, nb, 1.0 / (EI * op.h), G)
-        in_blocks(gather_path, geom.n_steps + 1, *args)
-        out.append(G)
+    G = np.zeros((geom.n_steps + 1, geom.n_lags + 1))
+    Gt = np.zeros_like(G)
+    args = (Tg, Tt, rows, cols, D, geom.delta, geom.n_lags, nb, 1.0 / (EI * op.h))
+    in_blocks(gather_path, geom.n_steps + 1, *args, G, Gt)
     timing["gather"] = time.perf_counter() - t0
     LAST_TIMING.clear()
     LAST_TIMING.update(timing)
-    return out[0], out[1]
+    return G, Gt
 
 
 def green_path_reference(

@@ -25,7 +25,7 @@ from .inversion import FrequencyGrid, chunks
 from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched solve of the single-right-hand-side problems.
-IC_CHUNK = 512
+IC_CHUNK = 128
 # The free vibration that the initial conditions start dies out: every wave of a
 # beam on a viscous foundation decays at least like exp(-c_min t / (2 rho)). Along
 # the path w^IC is computed until it has decayed by IC_DECAY_TOL (and taken as its

@@ -139,12 +139,16 @@ def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, f0, f1):
 
 
 @numba.njit(cache=True, nogil=True)
-def gather_path(T, D, delta, n_lags, n_nodes, scale, G, n0, n1):
-    """G[n, m] (steps n0..n1-1) by curvature-corrected bilinear interpolation of
-    T[j, m, b]; G: (n_steps + 1, n_lags + 1), written in place.
+def gather_path(Tg, Tt, rows, cols, D, delta, n_lags, n_nodes, scale, G, Gt, n0, n1):
+    """G[n, m] and Gt[n, m] (steps n0..n1-1) by curvature-corrected bilinear
+    interpolation of the lag tables; G, Gt: (n_steps + 1, n_lags + 1), written in
+    place.
 
-    T[j, m, b] = sum_f kernel[f, m] Im Z_f[b + D[m] - 2 + j, b] (j = 0..5); the
-    corners of (x, xi) = (n delta, (n - m) delta) in node units. Linear
+    Tg[rows[j, m], cols[b]] = sum_f kernel[f, m] Im Z_f[b + D[m] - 2 + j, b]
+    (j = 0..5; Tt the same with the rate's kernel): the tables as `green_path`
+    accumulates them, one row per (j, m), one column per distinct source column
+    (cols maps every grid node to its column). The corners of (x, xi) =
+    (n delta, (n - m) delta) in node units. Linear
     interpolation alone is off by alpha (1 - alpha) h^2 w''/2 between nodes, a
     ripple at the node-passing frequency v/h that the stiff Hertz spring turns into
     a spurious contact-force oscillation; subtracting the interpolated nodal second
@@ -163,6 +167,7 @@ def gather_path(T, D, delta, n_lags, n_nodes, scale, G, n0, n1):
             be = xi - b0
             cb = 0.5 * be * (1.0 - be)
             g = 0.0
+            gt = 0.0
             for c in range(4):
                 a = a0 + (c & 1)
                 b = b0 + (c >> 1)
@@ -170,14 +175,23 @@ def gather_path(T, D, delta, n_lags, n_nodes, scale, G, n0, n1):
                 wb = be if (c >> 1) else 1.0 - be
                 j = a - b - D[m] + 2
                 j = min(max(j, 1), 4)
-                val = T[j, m, b]
+                r0, r1, r2 = rows[j - 1, m], rows[j, m], rows[j + 1, m]
+                k = cols[b]
+                val = Tg[r1, k]
+                valt = Tt[r1, k]
                 corr = 0.0
+                corrt = 0.0
                 if 0 < a < last:  # second difference in x: rows a -/+ 1
-                    corr += ca * (T[j + 1, m, b] - 2.0 * val + T[j - 1, m, b])
+                    corr += ca * (Tg[r2, k] - 2.0 * val + Tg[r0, k])
+                    corrt += ca * (Tt[r2, k] - 2.0 * valt + Tt[r0, k])
                 if 0 < b < last:  # in xi: Z[a, b -/+ 1] = E[b -/+ 1, d +/- 1]
-                    corr += cb * (T[j + 1, m, b - 1] - 2.0 * val + T[j - 1, m, b + 1])
+                    km, kp = cols[b - 1], cols[b + 1]
+                    corr += cb * (Tg[r2, km] - 2.0 * val + Tg[r0, kp])
+                    corrt += cb * (Tt[r2, km] - 2.0 * valt + Tt[r0, kp])
                 g += wa * wb * (val - corr)
+                gt += wa * wb * (valt - corrt)
             G[n, m] = scale * g
+            Gt[n, m] = scale * gt
     return G
 
 

@@ -26,8 +26,9 @@ from cache.service import Case, SolverService
 from solver.dispersion import c_ph_min, cutoff_frequency
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
 
-DASH = Numerics(dx=0.1, f_max=2000.0)
-SMALL = {"x_tc": 8.0, "length": 20.0}  # a ~0.1 s solve at dashboard resolution
+PAPER = Numerics(dx=0.05, f_max=8000.0)  # the dashboard's default
+# a short domain at the draft resolution: a ~0.1 s solve
+SMALL = {"x_tc": 8.0, "length": 20.0, "dx": 0.1, "f_max": 2000.0}
 
 
 def small_case(**changes) -> Case:
@@ -37,9 +38,9 @@ def small_case(**changes) -> Case:
 
 @pytest.fixture(scope="module")
 def fig8_result(tmp_path_factory):
-    """Fig. 8's soft-to-stiff physics (p 10) on a short domain at dashboard
+    """Fig. 8's soft-to-stiff physics (p 10) on a short domain at the draft
     resolution (~1 s): two loss-of-contact events."""
-    values = {**state.preset_values("fig8-soft-to-stiff"), "x_tc": 8.0, "length": 18.0}
+    values = {**state.preset_values("fig8-soft-to-stiff"), **SMALL, "length": 18.0}
     case = CaseControls(**values).to_case()
     service = SolverService(directory=tmp_path_factory.mktemp("fig8-cache"))
     return case, service.solve(case)
@@ -64,12 +65,12 @@ def test_slider_bounds_are_the_issue_ranges():
             assert CaseControls.param[name].doc, f"{name} has no doc"
 
 
-def test_defaults_are_table_1_at_dashboard_resolution():
+def test_defaults_are_table_1_at_the_papers_resolution():
     expected = Case(
         Track(),
         Transition(p=5.0, lt=0.1, direction="soft-to-stiff", x_tc=19.0),
         Vehicle(v_ratio=0.9, M=750.0, Q0=80e3, C_H=1.1864e11),
-        Numerics(dx=0.1, f_max=2000.0),
+        Numerics(dx=0.05, f_max=8000.0),
     )
     assert CaseControls().to_case() == expected
     # the advanced defaults are the solver's own Table 1 defaults
@@ -231,7 +232,7 @@ def test_presets_are_valid_dashboard_cases(key):
     c.apply_preset(key)
     assert c.M == 750.0 and c.zeta == 0.25  # everything else back to Table 1
     case = c.to_case()
-    assert (case.numerics.dx, case.numerics.f_max) == (DASH.dx, DASH.f_max)
+    assert (case.numerics.dx, case.numerics.f_max) == (PAPER.dx, PAPER.f_max)
     assert case.track == Track()
 
 
@@ -485,7 +486,7 @@ def test_newest_request_wins(fig8_result):
     assert dash.state == "done" and dash.case.transition.p == 12.0
 
 
-FIG8_SHORT = {**state.preset_values("fig8-soft-to-stiff"), "x_tc": 8.0, "length": 18.0}
+FIG8_SHORT = {**state.preset_values("fig8-soft-to-stiff"), **SMALL, "length": 18.0}
 
 
 def released(res) -> BlockingService:

@@ -47,7 +47,12 @@ CHROMIUM_ARGS = [
     "--disable-sync",
     "--no-first-run",
 ]
-SMALL = "x_tc=8&length=20"  # a short domain: each solve takes a fraction of a second
+# The dashboard's default is the paper's resolution (dx 0.05 m, 8 kHz); most tests
+# ask for a short domain at the draft resolution in their URL, so that each solve
+# takes a fraction of a second.
+PAPER = {"dx": 0.05, "f_max": 8000.0}
+DRAFT = {"dx": 0.1, "f_max": 2000.0}
+SMALL = "x_tc=8&length=20&dx=0.1&f_max=2000"
 FIRST_TIMEOUT = 120.0  # s: the server's first solve may load (or compile) numba
 TIMEOUT = 60.0
 Q0 = 80e3
@@ -71,13 +76,21 @@ HISTORY = """() => {
 }"""
 
 
-def case(p=5.0, direction="soft-to-stiff", x_tc=8.0, M=750.0, length=20.0, lt=0.1):
+def case(
+    p=5.0,
+    direction="soft-to-stiff",
+    x_tc=8.0,
+    M=750.0,
+    length=20.0,
+    lt=0.1,
+    resolution=DRAFT,
+):
     """The dashboard's case built directly from the solver's dataclasses."""
     return Case(
         Track(),
         Transition(p=p, lt=lt, direction=direction, x_tc=x_tc),
         Vehicle(v_ratio=0.9, M=M),
-        Numerics(dx=0.1, f_max=2000.0, length=length),
+        Numerics(length=length, **resolution),
     )
 
 
@@ -235,7 +248,8 @@ def test_page_loads_without_console_errors(server, browser):
     s = Session(browser, server + "/")
     try:
         s.wait_ready()
-        expected = SolverService().solve(case(x_tc=19.0, length=None))
+        # the default page: Fig. 6 at the paper's resolution
+        expected = SolverService().solve(case(x_tc=19.0, length=None, resolution=PAPER))
         data = s.wait_for(expected)
         assert data["x"][0] == 0.0
         page = s.page
@@ -245,8 +259,10 @@ def test_page_loads_without_console_errors(server, browser):
         page.wait_for_function(FIGURES_SHOWN, arg=list(FIGURES), timeout=TIMEOUT * 1e3)
         assert page.locator("canvas").count() >= len(FIGURES)
         assert page.get_by_text("415.2 / 620.9 m/s").is_visible()  # c_ph,min
-        q_max = f"{expected.summary['q_max_ratio']:.3f}"  # Fig. 6: 2.67
-        assert q_max.startswith("2.6")
+        q_max = f"{expected.summary['q_max_ratio']:.3f}"
+        # the converged FE peer's Fig. 6 (README, "Performance"): 2.6584, and
+        # transzone at the paper's resolution is within 0.2 % of it
+        assert float(q_max) == pytest.approx(2.6584, rel=2e-3)
         assert page.get_by_text(q_max).first.is_visible()
         s.assert_clean()
         # no empty figure is drawn: BokehJS would warn about its ranges
@@ -295,7 +311,13 @@ def test_shared_link_loads_exactly_its_case(server, browser):
         s.wait_ready()
         s.wait_for(
             SolverService().solve(
-                case(p=7.5, direction="stiff-to-soft", x_tc=None, M=900.0)
+                case(
+                    p=7.5,
+                    direction="stiff-to-soft",
+                    x_tc=None,
+                    M=900.0,
+                    resolution=PAPER,
+                )
             )
         )
         query = s.query()
@@ -356,7 +378,7 @@ def test_preset_loads(server, browser):
         s.wait_ready()
         s.page.get_by_role("button", name="Fig. 6 stiff-to-soft").click()
         expected = SolverService().solve(
-            case(direction="stiff-to-soft", x_tc=11.0, length=None)
+            case(direction="stiff-to-soft", x_tc=11.0, length=None, resolution=PAPER)
         )
         s.wait_for(expected)
         query = s.query()

@@ -78,9 +78,10 @@ def _add_cache_prewarm(actions) -> argparse.ArgumentParser:
     )
     a.add_argument(
         "--resolution",
-        choices=("dashboard", "paper"),
+        choices=("dashboard", "paper", "draft"),
         default="dashboard",
-        help="numerics: dashboard (dx 0.1 m, f_max 2 kHz) or paper (0.05 m, 8 kHz)",
+        help="numerics: dashboard (its default: the paper's, dx 0.05 m, f_max "
+        "8 kHz), paper (the same) or draft (0.1 m, 2 kHz)",
     )
     a.add_argument(
         "--limit",

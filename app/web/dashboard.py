@@ -51,6 +51,10 @@ from app.web.sweep_view import SweepView
 from app.web.state import (
     ADVANCED_PARAMETERS,
     CASE_PARAMETERS,
+    DASHBOARD_DX,
+    DASHBOARD_F_MAX,
+    DRAFT_DX,
+    DRAFT_F_MAX,
     PRESETS,
     CaseControls,
     error_field,
@@ -70,10 +74,20 @@ LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
 # compact tables: the plots start higher on a laptop or projector screen
 TABLE_CSS = "table { font-size: 0.9em; } th, td { padding: 2px 8px !important; }"
 RESOLUTION_NOTE = (
-    "Dashboard resolution dx = 0.1 m, f_max = 2 kHz by default (the paper's is "
-    "0.05 m, 8 kHz: set them in the advanced card; a cold solve then takes seconds). "
-    "Brief losses of contact, like Fig. 6's 0.2 ms one, need the paper's resolution."
+    "The paper's resolution by default (dx = 0.05 m, f_max = 8 kHz): a new track "
+    "takes a few seconds, a new wheel mass a fraction of one. The draft resolution "
+    "in the advanced card (0.1 m, 2 kHz) is about 5 times faster but misses brief "
+    "losses of contact, like Fig. 6's 0.2 ms one, and flags stiff cases unresolved."
 )
+# the advanced card's two resolution buttons: key -> (dx [m], f_max [Hz])
+RESOLUTIONS = {
+    "paper": {"dx": DASHBOARD_DX, "f_max": DASHBOARD_F_MAX},
+    "draft": {"dx": DRAFT_DX, "f_max": DRAFT_F_MAX},
+}
+RESOLUTION_BUTTONS = {
+    "paper": "Paper resolution (0.05 m, 8 kHz)",
+    "draft": "Draft (0.1 m, 2 kHz)",
+}
 STAGES = {
     "queued": "waiting for a worker",
     "green": "Green's function",
@@ -381,8 +395,16 @@ class Dashboard(pn.viewable.Viewer):
             advanced += [w, alert]
         self._reset = pn.widgets.Button(label="Reset to Table 1", color="default")
         self._reset.on_click(lambda _: self.controls.reset())
+        self._resolutions = {}
+        for key, label in RESOLUTION_BUTTONS.items():
+            b = pn.widgets.Button(
+                label=label, color="default", sizing_mode="stretch_width"
+            )
+            b.on_click(partial(self._on_resolution, key))
+            self._resolutions[key] = b
         self._advanced = pn.Card(
             *advanced,
+            pn.Row(*self._resolutions.values(), sizing_mode="stretch_width"),
             self._reset,
             title="Advanced: track, wheel, numerics",
             collapsed=True,
@@ -584,6 +606,10 @@ class Dashboard(pn.viewable.Viewer):
 
     def _on_preset(self, key, _event=None) -> None:
         self.controls.apply_preset(key)
+
+    def _on_resolution(self, key, _event=None) -> None:
+        """Set dx and f_max to one of RESOLUTIONS (the other fields stay)."""
+        self.controls.param.update(**RESOLUTIONS[key])
 
     def _on_case(self, *events) -> None:
         self.request()

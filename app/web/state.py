@@ -1,8 +1,8 @@
 """The dashboard's case model: `CaseControls`, its URL form and the paper's presets.
 
 `CaseControls` mirrors `cache.service.Case` (SI units, Table 1 defaults, the
-dashboard's reduced resolution) and converts to it with `to_case`. The bounds of the
-slider parameters are the ranges offered in the UI (`app.quantities.SLIDER_RANGES`);
+paper's resolution as the solver's) and converts to it with `to_case`. The bounds of
+the slider parameters are the ranges offered in the UI (`app.quantities.SLIDER_RANGES`);
 the advanced parameters carry no bounds of their own, so that the solver's
 validation (`solver.params`) is the only judge and its message is what the user
 reads. No Panel import here: the model
@@ -26,9 +26,15 @@ from solver.params import Vehicle
 
 AUTO = "auto"  # URL and input spelling of "placed automatically" (None)
 
-# Dashboard resolution: a cold solve takes ~1 s (the paper's is dx 0.05, 8 kHz).
-DASHBOARD_DX = 0.1
-DASHBOARD_F_MAX = 2000.0
+# Dashboard resolution: the paper's (the solver's defaults, dx 0.05 m, f_max 8 kHz),
+# at which Fig. 6's brief loss of contact is resolved; a new track takes a few
+# seconds on two cores, a new wheel on a known track a tenth of one. The draft
+# resolution (dx 0.1 m, f_max 2 kHz) is about 5 times faster but flags most of
+# the stiffer cases 'unresolved'; it is one choice in the advanced card.
+DASHBOARD_DX = Numerics().dx
+DASHBOARD_F_MAX = Numerics().f_max
+DRAFT_DX = 0.1
+DRAFT_F_MAX = 2000.0
 
 # controls parameter -> (Case part, field of that part's dataclass)
 CASE_FIELDS: dict[str, tuple[str, str]] = {
@@ -165,7 +171,7 @@ class CaseControls(param.Parameterized):
         return {name: getattr(self, name) for name in URL_PARAMETERS}
 
     def reset(self) -> None:
-        """Back to Table 1 and the dashboard resolution (the Fig. 6 case)."""
+        """Back to Table 1 and the paper's resolution (the Fig. 6 case)."""
         self.param.update(**defaults())
 
     def apply_preset(self, key: str) -> None:
@@ -316,7 +322,8 @@ def sync_location(controls: CaseControls, location, defer=None) -> dict:
 
 # ------------------------------------------------------------------- presets
 
-# key -> (label, values that differ from the defaults); all at dashboard resolution.
+# key -> (label, values that differ from the defaults); all at the dashboard's
+# resolution (the paper's, unless the user changed dx or f_max).
 PRESETS: dict[str, tuple[str, dict]] = {
     "fig6-soft-to-stiff": (
         "Fig. 6 soft-to-stiff",
