@@ -134,8 +134,12 @@ class TrackResponse:
             Q0 / EI,
         )
 
-    def initial(self, t_span: float) -> InitialResponse:
-        """w^IC per newton of dead load on a frequency grid covering t_span [s]."""
+    def initial(self, t_span: float, progress=None) -> InitialResponse:
+        """w^IC per newton of dead load on a frequency grid covering t_span [s].
+
+        progress('initial', fraction), if given, is called per chunk of
+        frequencies while it is computed (an exception it raises stops it, and
+        nothing is kept)."""
         key = ("ic", round(t_span, 12))
         if key not in self._cache:
             num = self.numerics
@@ -145,7 +149,7 @@ class TrackResponse:
             kl, _ = self._sides()
             a_rate = 2 * np.pi * cutoff_frequency(self.track.rho, kl)
             self._cache[key] = InitialResponse(
-                self.operator(), grid, self.eigenfield(1.0), a_rate
+                self.operator(), grid, self.eigenfield(1.0), a_rate, progress
             )
         return self._cache[key]
 

@@ -144,16 +144,18 @@ class Result:
         """(f [Hz], |Delta P~| [W s]) of P - P_const (Eq. 41)."""
         return spectrum(self.P - self.P_const, self.summary["dt"])
 
-    def field(self, times, load: str = "oscillator"):
+    def field(self, times, load: str = "oscillator", progress=None):
         """w(x, t) [m] on the grid at the given times (rounded to the time grid).
 
         Returns (x [m], t_used [s], w of shape (len(t), N+1)). `load` is
         'oscillator' (the computed Q) or 'constant' (Q0). After the wheel has left
         the domain (t > L/v) the load continues in the right domain with Q0 (w^L).
+        progress("field", fraction), if given, is called as the computation goes
+        (an exception it raises stops it).
         """
         from .field import displacement_field
 
-        return displacement_field(self, np.atleast_1d(times), load)
+        return displacement_field(self, np.atleast_1d(times), load, progress)
 
     def columns(self, load: str = "oscillator") -> dict:
         """The CSV columns t, x, Q, w, u, w_dot, u_dot, P, P_const."""

@@ -450,7 +450,10 @@ def test_streamed_histories_arrive_before_the_result(server, browser):
             assert 0 < n <= len(expected.Q)
             np.testing.assert_allclose(r["Q"], expected.Q[:n], rtol=0, atol=tol)
         assert records[-1]["n"] == len(expected.Q)
-        assert "cache hit" not in s.page.locator(".tz-stage").inner_text()
+        # the status line (its text is inside the pane's shadow root)
+        stage = s.page.locator(".tz-stage div").last
+        sync_api.expect(stage).to_contain_text("done in", timeout=TIMEOUT * 1e3)
+        assert stage.inner_text().endswith("(computed)"), stage.inner_text()
         s.assert_clean()
     finally:
         s.close()

@@ -68,7 +68,8 @@ log = logging.getLogger(__name__)
 
 TITLE = "transzone: a wheel crossing a track-stiffness transition"
 SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
-FRAME_CHUNK = 10  # snapshots per field solve: a newer request stops it in between
+FRAME_CHUNK = 10  # snapshots per field solve (a newer request stops it at once)
+FRAMES_AFTER_S = 10.0  # longest wait for the result to be shown before the frames
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
 LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
 # compact tables: the plots start higher on a laptop or projector screen
@@ -766,7 +767,18 @@ class Dashboard(pn.viewable.Viewer):
             self._schedule_view(partial(self._fail, gen, message, "failed"))
             return
         wall = time.perf_counter() - start
-        self._schedule_view(partial(self._apply, gen, case, result, data, wall))
+        shown = threading.Event()
+
+        def apply():
+            try:
+                self._apply(gen, case, result, data, wall)
+            finally:
+                shown.set()
+
+        self._schedule_view(apply)
+        # the snapshots start once the result is on the page: computed meanwhile,
+        # they would hold the interpreter while the session thread serialises it
+        shown.wait(FRAMES_AFTER_S)
         self._solve_frames(gen, case, result)
 
     def _solve_frames(self, gen: int, case, result) -> None:
@@ -774,13 +786,24 @@ class Dashboard(pn.viewable.Viewer):
         at a time (a newer request stops them in between)."""
         times = frame_times(result)
         parts = []
+
+        def stop_if_superseded(stage, fraction):
+            # called per chunk of frequencies (a fraction of a second at the
+            # paper's resolution): a newer request gets the thread at once
+            if gen != self._generation:
+                raise Superseded
+
         try:
             for i in range(0, len(times), FRAME_CHUNK):
                 if gen != self._generation:
                     return
-                parts.append(result.field(times[i : i + FRAME_CHUNK]))
+                chunk = times[i : i + FRAME_CHUNK]
+                parts.append(result.field(chunk, progress=stop_if_superseded))
                 pct = int(100 * min(i + FRAME_CHUNK, len(times)) / len(times))
                 self._schedule(partial(self._show_frames_progress, gen, pct))
+        except Superseded:
+            log.info("session %s: request %d's snapshots superseded", self._sid(), gen)
+            return
         except Exception:  # the histories stand; the log has the trace
             log.exception("the animation's field failed")
             self._schedule_view(partial(self._frames_failed, gen))
