@@ -18,6 +18,9 @@ then the sine integral in loops; it is the test oracle.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import threading
 import time
 from dataclasses import dataclass
 
@@ -59,6 +62,51 @@ WINDOW_TOL = 3e-5
 # lowest and newest admitted numpy): a cached result must not depend on where it
 # was computed, so double it is.
 BAND_DTYPE = np.float64
+
+
+# The lag tables of the last `green_path` call inside a `reuse_tables()` block,
+# per thread: (key, tables). See `reuse_tables`.
+_REUSE = threading.local()
+
+
+@contextlib.contextmanager
+def reuse_tables():
+    """Within this block (on this thread), `green_path` keeps its lag tables and
+    reuses them for a call that differs only in the domain's length.
+
+    With the exact discrete ends, a domain that is cut further into its
+    homogeneous right side has the same band of A^-1 in every column the window
+    holds, and the same side columns: the tables (the sine sums) do not depend on
+    the length, only the gather along the longer path does. `simulate` runs its
+    automatic length extensions inside this block, so that an extended domain
+    costs the gather, the initial conditions and the march, not a second
+    Green's function. The tables (tens of MB) are dropped when the block ends.
+    """
+    outer = getattr(_REUSE, "memo", None) is not None
+    if not outer:
+        _REUSE.memo = {}
+    try:
+        yield
+    finally:
+        if not outer:
+            _REUSE.memo = None
+
+
+def _tables_key(op, grid, geom, W, reach, tol, EI) -> str | None:
+    """What the lag tables depend on, the domain's length aside (None: no key)."""
+    if reach is None:
+        return None
+    _, i_r = homogeneous_extent(op)
+    head = slice(0, max(min(i_r + 1, op.n), 0))
+    h = hashlib.sha256()
+    for part in (
+        (op.h, op.rho, *op.left, *op.right, W, geom.delta, geom.dt, geom.n_lags),
+        (grid.d_omega, grid.n, grid.sigma, *reach, tol, EI, BAND_DTYPE().dtype.str),
+    ):
+        h.update(np.asarray(part, dtype=object).astype(str).tobytes())
+    h.update(np.ascontiguousarray(op.k[head]).tobytes())
+    h.update(np.ascontiguousarray(op.c[head]).tobytes())
+    return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -367,7 +415,14 @@ def green_path(
     order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
     # the band offset d = e - 2 of every table row (row e of the band)
     row_offsets = np.concatenate([np.full(len(ms), e - 2) for e, _, ms in plan])
-    while True:
+    memo = getattr(_REUSE, "memo", None)
+    key = None if memo is None else _tables_key(op, grid, geom, W, reach, tol, EI)
+    stored = memo.get(key) if key is not None else None
+    if stored is not None and stored[2].stop < nb - 1:
+        Tg, Tt, window, reach, info = stored
+        window = Window(window.lo, window.hi, window.start, window.stop, nb)
+        timing.update(info, reused=True)  # nothing computed but the gather
+    while stored is None:
         if reach is None:
             window = Window(lo=0, hi=nb - 1, start=0, stop=nb - 1, n_nodes=nb)
         else:
@@ -410,9 +465,20 @@ def green_path(
         reach = tuple(
             r * 2.0 if e > tol else r for r, e in zip(reach, edge, strict=True)
         )
-    timing.update(
-        window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub, reach=reach
-    )
+    if stored is None:
+        n_sub = max(window.stop - window.start + 1, 0)
+        timing.update(
+            window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub, reach=reach
+        )
+        # kept for a longer domain only if nothing in them saw this one's end:
+        # the window closes before it and every row of its right edge is on it
+        ends_inside = window.stop < nb - 1 and (
+            window.hi + int(row_offsets.max()) <= nb - 1
+        )
+        if key is not None and ends_inside and not window.full:
+            memo.clear()
+            info = {k: timing[k] for k in ("window_lo", "window_hi", "window_nodes")}
+            memo[key] = (Tg, Tt, window, reach, dict(info, reach=reach))
     # the gather reads the tables as accumulated: the row of each (j, m) and the
     # column of each grid node (the left side, the window's own, the right side)
     rows = np.empty((6, geom.n_lags + 1), dtype=np.int64)

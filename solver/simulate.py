@@ -26,6 +26,7 @@ from .energy import (
     spectrum,
 )
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
+from .green import reuse_tables
 from .response import TrackResponse, boundary_margin, track_response
 
 SOLVER_VERSION = "0.3.1"  # + per-side window at 3e-5, IC until decayed, band layout
@@ -370,46 +371,50 @@ def simulate(
     elif auto_l:
         wheels.insert(0, replace(REFERENCE_WHEEL, v_ratio=vehicle.v_ratio))
     resp, resp_length = None, None
-    for wheel in wheels:
-        final = wheel is vehicle
-        if final and auto_l and decided is None:
-            decided = Domain(length=length, extensions=extensions)
-        tries = 0
-        while True:
-            if resp_length != length:  # the same domain: the same response
-                resp = provider(
-                    track,
-                    transition,
-                    vehicle.v_ratio,
-                    numerics,
-                    x_tc,
-                    length,
-                    v,
-                    progress,
-                )
-                resp_length = length
-            if final:
-                res = vehicle_run(resp, wheel, progress, stream)
-            else:
-                res = vehicle_run(resp, wheel)
-            tries += 1
-            if not (auto_l and res.status == "unsettled" and tries <= MAX_EXTENSIONS):
-                break
-            growth = _tail_growth(res, x_end, numerics)
-            tail = length - x_end
-            if growth is None:
-                if final:
-                    _no_decay(res, numerics)
-                break
-            if tail >= TAIL_MAX:
-                if final:
-                    res.message += (
-                        f"; the automatic length stops {TAIL_MAX:g} m behind the end"
+    # an extended domain reuses the Green's function's lag tables (green.py)
+    with reuse_tables():
+        for wheel in wheels:
+            final = wheel is vehicle
+            if final and auto_l and decided is None:
+                decided = Domain(length=length, extensions=extensions)
+            tries = 0
+            while True:
+                if resp_length != length:  # the same domain: the same response
+                    resp = provider(
+                        track,
+                        transition,
+                        vehicle.v_ratio,
+                        numerics,
+                        x_tc,
+                        length,
+                        v,
+                        progress,
                     )
-                    res.summary["message"] = res.message
-                break
-            length = x_end + min(tail * growth, TAIL_MAX)
-            extensions += 1
+                    resp_length = length
+                if final:
+                    res = vehicle_run(resp, wheel, progress, stream)
+                else:
+                    res = vehicle_run(resp, wheel)
+                tries += 1
+                again = res.status == "unsettled" and tries <= MAX_EXTENSIONS
+                if not (auto_l and again):
+                    break
+                growth = _tail_growth(res, x_end, numerics)
+                tail = length - x_end
+                if growth is None:
+                    if final:
+                        _no_decay(res, numerics)
+                    break
+                if tail >= TAIL_MAX:
+                    if final:
+                        res.message += (
+                            f"; the automatic length stops {TAIL_MAX:g} m behind "
+                            "the end"
+                        )
+                        res.summary["message"] = res.message
+                    break
+                length = x_end + min(tail * growth, TAIL_MAX)
+                extensions += 1
     res.summary["elapsed_s"] = time.perf_counter() - t_start
     res.summary["length_extensions"] = extensions
     res.summary["x_tc_auto"] = auto_x

@@ -518,7 +518,8 @@ def test_animation_frames_are_the_solvers_snapshots(fig8_result):
     assert abs(info["x"][p.value] - 8.0) <= v * (times[1] - times[0]) / 2 + 1e-9
     k = 31
     dash.show_frame(k)
-    np.testing.assert_array_equal(dash.sources["src_frame"].data["w_mm"], w[k] * 1e3)
+    # the stored snapshot, shown as it is (which equals Result.field above)
+    np.testing.assert_array_equal(dash.sources["src_frame"].data["w_mm"], frames["w31"])
     wheel = dash.sources["src_frame_wheel"].data
     assert wheel["x"] == [pytest.approx(v * t_used[k])]
     assert wheel["u_mm"] == [pytest.approx(1e3 * np.interp(t_used[k], res.t, res.u))]

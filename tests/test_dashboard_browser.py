@@ -453,7 +453,8 @@ def test_streamed_histories_arrive_before_the_result(server, browser):
         # the status line (its text is inside the pane's shadow root)
         stage = s.page.locator(".tz-stage div").last
         sync_api.expect(stage).to_contain_text("done in", timeout=TIMEOUT * 1e3)
-        assert stage.inner_text().endswith("(computed)"), stage.inner_text()
+        # a new wheel on the known track: the march ran, the track was read
+        assert stage.inner_text().endswith("(track from the cache)"), stage.inner_text()
         s.assert_clean()
     finally:
         s.close()

@@ -131,3 +131,33 @@ def test_single_precision_band_changes_the_force_by_less_than_1e_5_q0(monkeypatc
     r = simulate(*case)
     err = np.max(np.abs(r.Q - ref.Q)) / r.summary["Q0"]
     assert 0.0 < err < 1e-5  # 0 would mean that the setting had no effect
+
+
+def test_an_extended_domain_reuses_the_lag_tables_exactly():
+    """The automatic length of p = 10 (draft resolution, x_tc 8 m) is extended
+    twice; the extended domains reuse the first one's lag tables (only the
+    gather along the longer path is new), and the result is bit for bit the
+    independent run at the decided length, whose tables are its own."""
+    case = (TRACK, Transition(p=10.0, lt=0.1, x_tc=8.0), Vehicle())
+    auto = simulate(*case, Numerics(dx=0.1, f_max=2000.0))
+    assert auto.summary["length_extensions"] >= 1
+    assert green.LAST_TIMING.get("reused") is True
+    length = auto.summary["length"]
+    direct = simulate(*case, Numerics(dx=0.1, f_max=2000.0, length=length))
+    assert "reused" not in green.LAST_TIMING  # outside simulate's own block
+    assert direct.summary["length"] == length
+    np.testing.assert_array_equal(auto.Q, direct.Q)
+    np.testing.assert_array_equal(auto.w, direct.w)
+
+
+def test_tables_are_not_reused_for_another_track_or_outside_simulate():
+    """Inside one reuse block, another transition has other tables (its key
+    differs): its G equals its own computation outside any block."""
+    a, b = _op(301, 0.1, x_step=12.0), _op(301, 0.1, x_step=12.0, p=3.0)
+    geom, grid = path_geometry(a)
+    with green.reuse_tables():
+        green_path(a, grid, geom, EI)
+        Gb, _ = green_path(b, grid, geom, EI)
+        assert "reused" not in green.LAST_TIMING
+    Gb_ref, _ = green_path(b, grid, geom, EI)
+    np.testing.assert_array_equal(Gb, Gb_ref)

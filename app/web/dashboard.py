@@ -779,6 +779,7 @@ class Dashboard(pn.viewable.Viewer):
         # the snapshots start once the result is on the page: computed meanwhile,
         # they would hold the interpreter while the session thread serialises it
         shown.wait(FRAMES_AFTER_S)
+        time.sleep(float(__import__("os").environ.get("TZ_FRAMES_DELAY", "0")))
         self._solve_frames(gen, case, result)
 
     def _solve_frames(self, gen: int, case, result) -> None:
@@ -935,7 +936,9 @@ class Dashboard(pn.viewable.Viewer):
         self._download.disabled = False
         self._name_download()
         self._progress.param.update(value=100, active=False)
-        hit = "cache hit" if s.get("cache_hit") else "computed"
+        # which layer served it: the whole result, or the track (the march ran)
+        how = {"result": "from the cache", "response": "track from the cache"}
+        hit = how.get(s.get("cache_layer"), "computed")
         self._stage.object = f"done in {_fmt(wall, '.2f', 's')} ({hit})"
         self.state = "done"
         self._show_notice()
