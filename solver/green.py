@@ -72,7 +72,8 @@ _REUSE = threading.local()
 @contextlib.contextmanager
 def reuse_tables():
     """Within this block (on this thread), `green_path` keeps its lag tables and
-    reuses them for a call that differs only in the domain's length.
+    reuses them for a call that differs only in the domain's length (and
+    `response.track_response` its initial-condition spectra, `reused`).
 
     With the exact discrete ends, a domain that is cut further into its
     homogeneous right side has the same band of A^-1 in every column the window
@@ -92,21 +93,44 @@ def reuse_tables():
             _REUSE.memo = None
 
 
+def reused(name: str) -> dict | None:
+    """The memo `name` of the enclosing `reuse_tables()` block (None outside)."""
+    memo = getattr(_REUSE, "memo", None)
+    return None if memo is None else memo.setdefault(name, {})
+
+
+def fingerprint(*parts, arrays=()) -> str:
+    """A digest of numbers (their exact repr) and arrays (their bytes)."""
+    h = hashlib.sha256()
+    h.update(repr(parts).encode())
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
 def _tables_key(op, grid, geom, W, reach, tol, EI) -> str | None:
     """What the lag tables depend on, the domain's length aside (None: no key)."""
     if reach is None:
         return None
     _, i_r = homogeneous_extent(op)
     head = slice(0, max(min(i_r + 1, op.n), 0))
-    h = hashlib.sha256()
-    for part in (
-        (op.h, op.rho, *op.left, *op.right, W, geom.delta, geom.dt, geom.n_lags),
-        (grid.d_omega, grid.n, grid.sigma, *reach, tol, EI, BAND_DTYPE().dtype.str),
-    ):
-        h.update(np.asarray(part, dtype=object).astype(str).tobytes())
-    h.update(np.ascontiguousarray(op.k[head]).tobytes())
-    h.update(np.ascontiguousarray(op.c[head]).tobytes())
-    return h.hexdigest()
+    return fingerprint(
+        float(op.h),
+        float(op.rho),
+        *map(float, (*op.left, *op.right)),
+        int(W),
+        float(geom.delta),
+        float(geom.dt),
+        int(geom.n_lags),
+        float(grid.d_omega),
+        int(grid.n),
+        float(grid.sigma),
+        *map(float, reach),
+        float(tol),
+        float(EI),
+        np.dtype(BAND_DTYPE).str,
+        arrays=(op.k[head], op.c[head]),
+    )
 
 
 @dataclass(frozen=True)
@@ -415,7 +439,7 @@ def green_path(
     order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
     # the band offset d = e - 2 of every table row (row e of the band)
     row_offsets = np.concatenate([np.full(len(ms), e - 2) for e, _, ms in plan])
-    memo = getattr(_REUSE, "memo", None)
+    memo = reused("tables")
     key = None if memo is None else _tables_key(op, grid, geom, W, reach, tol, EI)
     stored = memo.get(key) if key is not None else None
     if stored is not None and stored[2].stop < nb - 1:

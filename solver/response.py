@@ -20,7 +20,15 @@ import numpy as np
 from .contact import march_coefficients
 from .dispersion import c_ph_min, cutoff_frequency, eigenfield
 from .foundation import grid_foundation, make_foundation
-from .green import PathGeometry, SingularRate, green_path, homogeneous_extent, lag_cut
+from .green import (
+    PathGeometry,
+    SingularRate,
+    fingerprint,
+    green_path,
+    homogeneous_extent,
+    lag_cut,
+    reused,
+)
 from .initial import IC_PAD, IC_TAIL_TOL, InitialResponse, free_decay_time
 from .inversion import FrequencyGrid
 from .operator import BeamOperator
@@ -258,7 +266,29 @@ def track_response(
             numerics.period_factor,
             numerics.sigma,
         )
-        ic = InitialResponse(op_ic, igrid, ef1, a_rate, progress, span=span)
+        # a sub-domain that ends before this one does (the decayed span) has the
+        # same spectra in a longer domain: kept for an extension (`reused`)
+        memo = reused("initial") if op_ic.n < op.n else None
+        key = None
+        if memo is not None:
+            key = fingerprint(
+                float(h),
+                float(rho),
+                *map(float, (*op_ic.left, *op_ic.right)),
+                float(igrid.d_omega),
+                int(igrid.n),
+                float(igrid.sigma),
+                float(a_rate),
+                float(span),
+                float(ef1.v),
+                arrays=(op_ic.k, op_ic.c, ef1.k, ef1.amp),
+            )
+        ic = memo.get(key) if memo is not None else None
+        if ic is None:
+            ic = InitialResponse(op_ic, igrid, ef1, a_rate, progress, span=span)
+            if memo is not None:
+                memo.clear()
+                memo[key] = ic
         w_ic1, w_ic1_t, rem = ic.along_path(x, t, remainder=True)
         if ic.tail_ratio(t, rem) <= IC_TAIL_TOL:
             break
