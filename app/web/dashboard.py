@@ -70,6 +70,7 @@ TITLE = "transzone: a wheel crossing a track-stiffness transition"
 SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
 FRAME_CHUNK = 10  # snapshots per field solve (a newer request stops it at once)
 FRAMES_AFTER_S = 10.0  # longest wait for the result to be shown before the frames
+PROGRESS_INTERVAL_S = 0.1  # at most one progress update per stage per this long
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
 LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
 # compact tables: the plots start higher on a laptop or projector screen
@@ -727,6 +728,7 @@ class Dashboard(pn.viewable.Viewer):
             log.info("session %s: request %d superseded in the queue", self._sid(), gen)
             return
         last = [None]
+        shown_at = [-math.inf]  # when the last progress update was scheduled
         spans = dict(STAGE_SPAN)
 
         def progress(stage, fraction):
@@ -737,8 +739,15 @@ class Dashboard(pn.viewable.Viewer):
             lo, hi = spans.get(stage, (0, 100))
             part = min(max(float(fraction), 0.0), 1.0)
             pct, own = int(lo + (hi - lo) * part), int(100 * part)
-            if (stage, own) != last[0]:
-                last[0] = (stage, own)
+            # a new stage at once, its progress at most every PROGRESS_INTERVAL_S:
+            # each update re-lays out the page in the browser, and a march of
+            # milliseconds would otherwise send 25 of them before its result
+            new_stage = last[0] is None or last[0][0] != stage
+            now = time.monotonic()
+            if (stage, own) != last[0] and (
+                new_stage or now - shown_at[0] >= PROGRESS_INTERVAL_S
+            ):
+                last[0], shown_at[0] = (stage, own), now
                 self._schedule(partial(self._show_progress, gen, stage, pct, own))
 
         q0 = float(case.vehicle.Q0)
@@ -779,7 +788,6 @@ class Dashboard(pn.viewable.Viewer):
         # the snapshots start once the result is on the page: computed meanwhile,
         # they would hold the interpreter while the session thread serialises it
         shown.wait(FRAMES_AFTER_S)
-        time.sleep(float(__import__("os").environ.get("TZ_FRAMES_DELAY", "0")))
         self._solve_frames(gen, case, result)
 
     def _solve_frames(self, gen: int, case, result) -> None:
