@@ -885,3 +885,22 @@ def test_a_march_alone_fills_the_progress_bar(fig8_result):
     service.go.set()
     dash.wait()
     assert dash.state == "done" and dash._progress.value == 100
+
+
+def test_resolution_buttons_set_dx_and_f_max_and_solve(fig8_result):
+    """The advanced card's Draft button asks for dx 0.1 m, 2 kHz, Paper resolution
+    for the paper's 0.05 m, 8 kHz (the defaults); each press solves that case."""
+    case, res = fig8_result
+    service = released(res)
+    dash = Dashboard(controls=CaseControls(**FIG8_SHORT), service=service)
+    dash.wait()
+    dash._resolutions["paper"].clicks += 1
+    dash.wait()
+    assert (dash.controls.dx, dash.controls.f_max) == (0.05, 8000.0)
+    n = service.finished[-1].numerics
+    assert (n.dx, n.f_max) == (PAPER.dx, PAPER.f_max)
+    dash._resolutions["draft"].clicks += 1
+    dash.wait()
+    n = service.finished[-1].numerics
+    assert (n.dx, n.f_max) == (0.1, 2000.0)
+    assert service.finished[-1].transition == service.finished[-2].transition

@@ -202,6 +202,31 @@ def test_energy_balance_in_steady_state(homogeneous_quick):
     assert p_in == pytest.approx(dissipated, rel=0.01)
 
 
+class _Stop(Exception):
+    pass
+
+
+def test_field_progress_reports_and_stops_it(homogeneous_quick):
+    """Result.field's progress goes up to 1 in order; an exception it raises stops
+    the computation, and what was computed before stays as it would have been: a
+    field after the stopped one equals one with progress reported throughout."""
+    r = homogeneous_quick
+    times = [r.t[len(r.t) // 3], r.t[len(r.t) // 2]]
+
+    def stop(stage, fraction):
+        raise _Stop
+
+    with pytest.raises(_Stop):
+        r.field(times, progress=stop)
+    seen = []
+    _, _, w1 = r.field(times, progress=lambda stage, f: seen.append((stage, f)))
+    assert {s for s, _ in seen} == {"field"}
+    fractions = [f for _, f in seen]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    _, _, w2 = r.field(times)
+    np.testing.assert_array_equal(w1, w2)
+
+
 def test_static_limit_winkler():
     """A slow load on a homogeneous track: w = -Q0 beta/(2 k), beta = (k/4EI)^(1/4)."""
     r = simulate(
