@@ -64,8 +64,9 @@ WINDOW_TOL = 3e-5
 BAND_DTYPE = np.float64
 
 
-# The lag tables of the last `green_path` call inside a `reuse_tables()` block,
-# per thread: (key, tables). See `reuse_tables`.
+# The memos of the enclosing `reuse_tables()` block, per thread: name -> {key:
+# value} ('tables': the last `green_path` call's lag tables; 'initial': the last
+# initial-condition spectra of `response.track_response`).
 _REUSE = threading.local()
 
 
