@@ -494,9 +494,16 @@ def test_prewarm_grid_constants():
     assert grid.axes["lt"] == [0.1, 1, 2, 5, 10]
     assert grid.axes["direction"] == ["soft-to-stiff", "stiff-to-soft"]
     assert grid.base.vehicle.M == 750.0
-    assert (grid.base.numerics.dx, grid.base.numerics.f_max) == (0.1, 2000.0)
+    # the dashboard's default resolution (the paper's): the prewarm fills the keys
+    # that the dashboard's own default case asks for
+    from app.web.state import CaseControls
+
+    assert grid.base.numerics == CaseControls().to_case().numerics
+    assert (grid.base.numerics.dx, grid.base.numerics.f_max) == (0.05, 8000.0)
     paper = dashboard_grid("paper").base.numerics
     assert (paper.dx, paper.f_max) == (0.05, 8000.0)
+    draft = dashboard_grid("draft").base.numerics
+    assert (draft.dx, draft.f_max) == (0.1, 2000.0)
     custom = dashboard_grid({"dx": 0.2, "f_max": 1000.0}).base.numerics
     assert (custom.dx, custom.f_max) == (0.2, 1000.0)
     # a slider position is a cell of the grid (same cache key)

@@ -20,9 +20,11 @@ import math
 import threading
 import time
 from concurrent.futures import Future
+import functools
 from functools import partial
 
 import numpy as np
+from bokeh.document import Document
 import panel as pn
 import param
 
@@ -143,6 +145,21 @@ def _brief(case) -> str:
         f"p={tr.p:g} v_ratio={ve.v_ratio:g} lt={tr.lt:g} M={ve.M:g} "
         f"{tr.direction} x_tc={tr.x_tc} L={case.numerics.length}"
     )
+
+
+def _held(method):
+    """A session-thread method whose document changes reach the page together:
+    Panel's `hold` collects them and sends one message when the method returns,
+    so the browser lays the page out and redraws once instead of per change."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        if not isinstance(self._doc, Document):  # unserved
+            return method(self, *args, **kwargs)
+        with pn.io.hold(self._doc):
+            return method(self, *args, **kwargs)
+
+    return wrapper
 
 
 class Superseded(Exception):
@@ -823,6 +840,7 @@ class Dashboard(pn.viewable.Viewer):
         data = frames_data(result, case, field=(x, t_used, w))
         self._schedule_view(partial(self._apply_frames, gen, data))
 
+    @_held
     def _flush_stream(self) -> None:
         """Session thread: push the streamed histories buffered since the last
         push (at most one push per ChunkBuffer.interval; one callback pending)."""
@@ -870,6 +888,7 @@ class Dashboard(pn.viewable.Viewer):
                 "fig_deflection"
             ].title.text = "Beam deflection w(x, t): the snapshots failed (see the log)"
 
+    @_held
     def _apply_frames(self, gen, data) -> None:
         """Session thread: the animation of the newest result, at the frame where
         the wheel is nearest the transition centre."""
@@ -907,6 +926,7 @@ class Dashboard(pn.viewable.Viewer):
         self.state = state
         self._show_notice()
 
+    @_held
     def _apply(self, gen, case, result, data, wall=None) -> None:
         """Session thread: show the newest result (an older one is dropped)."""
         if gen != self._generation:
