@@ -507,8 +507,8 @@ def test_animation_frames_are_the_solvers_snapshots(fig8_result):
     x, t_used, w = res.field(times)
     frames = dash.sources["src_frames"].data
     np.testing.assert_array_equal(frames["x"], x)
-    for i in range(len(times)):  # mm; the dashboard solves them 10 at a time
-        np.testing.assert_allclose(frames[f"w{i}"], w[i] * 1e3, rtol=0, atol=1e-12)
+    for i in range(len(times)):  # mm; the dashboard solves them in one call
+        np.testing.assert_array_equal(frames[f"w{i}"], w[i] * 1e3)
     info = dash.sources["src_frame_times"].data
     v = res.summary["v"]
     np.testing.assert_allclose(info["x"], v * t_used, rtol=1e-12)
@@ -518,8 +518,7 @@ def test_animation_frames_are_the_solvers_snapshots(fig8_result):
     assert abs(info["x"][p.value] - 8.0) <= v * (times[1] - times[0]) / 2 + 1e-9
     k = 31
     dash.show_frame(k)
-    # the stored snapshot, shown as it is (which equals Result.field above)
-    np.testing.assert_array_equal(dash.sources["src_frame"].data["w_mm"], frames["w31"])
+    np.testing.assert_array_equal(dash.sources["src_frame"].data["w_mm"], w[k] * 1e3)
     wheel = dash.sources["src_frame_wheel"].data
     assert wheel["x"] == [pytest.approx(v * t_used[k])]
     assert wheel["u_mm"] == [pytest.approx(1e3 * np.interp(t_used[k], res.t, res.u))]

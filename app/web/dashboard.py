@@ -70,7 +70,6 @@ log = logging.getLogger(__name__)
 
 TITLE = "transzone: a wheel crossing a track-stiffness transition"
 SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
-FRAME_CHUNK = 10  # snapshots per field solve (a newer request stops it at once)
 FRAMES_AFTER_S = 3.0  # longest wait for the result to be shown before the frames
 PROGRESS_INTERVAL_S = 0.1  # at most one progress update per stage per this long
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
@@ -808,25 +807,24 @@ class Dashboard(pn.viewable.Viewer):
         self._solve_frames(gen, case, result)
 
     def _solve_frames(self, gen: int, case, result) -> None:
-        """Worker thread: the snapshots of w(x, t) for the animation, FRAME_CHUNK
-        at a time (a newer request stops them in between)."""
+        """Worker thread: the snapshots of w(x, t) for the animation, in one
+        field computation (the snapshots share its pass over the path; a newer
+        request stops it within a chunk of frequencies)."""
         times = frame_times(result)
-        parts = []
+        shown = [-1]
 
-        def stop_if_superseded(stage, fraction):
+        def progress(stage, fraction):
             # called per chunk of frequencies (a fraction of a second at the
             # paper's resolution): a newer request gets the thread at once
             if gen != self._generation:
                 raise Superseded
+            pct = int(100 * fraction)
+            if pct != shown[0]:
+                shown[0] = pct
+                self._schedule(partial(self._show_frames_progress, gen, pct))
 
         try:
-            for i in range(0, len(times), FRAME_CHUNK):
-                if gen != self._generation:
-                    return
-                chunk = times[i : i + FRAME_CHUNK]
-                parts.append(result.field(chunk, progress=stop_if_superseded))
-                pct = int(100 * min(i + FRAME_CHUNK, len(times)) / len(times))
-                self._schedule(partial(self._show_frames_progress, gen, pct))
+            field = result.field(times, progress=progress)
         except Superseded:
             log.info("session %s: request %d's snapshots superseded", self._sid(), gen)
             return
@@ -834,10 +832,7 @@ class Dashboard(pn.viewable.Viewer):
             log.exception("the animation's field failed")
             self._schedule_view(partial(self._frames_failed, gen))
             return
-        x = parts[0][0]
-        t_used = np.concatenate([p[1] for p in parts])
-        w = np.concatenate([p[2] for p in parts])
-        data = frames_data(result, case, field=(x, t_used, w))
+        data = frames_data(result, case, field=field)
         self._schedule_view(partial(self._apply_frames, gen, data))
 
     @_held
