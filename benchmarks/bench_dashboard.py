@@ -25,16 +25,16 @@ import argparse
 import os
 import shutil
 import signal
-import socket
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 from playwright import sync_api
+
+from app.web.server import free_port, wait_live
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = os.environ.get("TRANSZONE_CHROMIUM") or "/usr/bin/chromium"
@@ -56,12 +56,6 @@ READY = """() => {
 }"""
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def start_server(home: Path):
     port = free_port()
     env = dict(os.environ, TRANSZONE_CACHE_DIR=str(home / "cache"))
@@ -76,14 +70,11 @@ def start_server(home: Path):
         start_new_session=True,
     )
     url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            with urllib.request.urlopen(f"{url}/liveness", timeout=2):
-                return proc, url, log
-        except OSError:
-            time.sleep(0.2)
-    raise SystemExit(f"no server after 60 s: {(home / 'server.log').read_text()}")
+    try:
+        wait_live(url, proc)
+    except RuntimeError as exc:
+        raise SystemExit(f"{exc}: {(home / 'server.log').read_text()}") from None
+    return proc, url, log
 
 
 def settle(page, timeout=120.0, changed=False) -> None:

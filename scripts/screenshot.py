@@ -10,15 +10,14 @@ and the animation's snapshots have arrived, and writes a 1400 x 910 px PNG to OU
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import tempfile
-import time
-import urllib.request
 from pathlib import Path
 
 from playwright.sync_api import sync_playwright
+
+from app.web.server import free_port, wait_live
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
@@ -32,25 +31,6 @@ ANIMATION_READY = """() => {
 }"""
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_live(url: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise SystemExit("the server exited")
-        try:
-            with urllib.request.urlopen(f"{url}/liveness", timeout=2):
-                return
-        except OSError:
-            time.sleep(0.2)
-    raise SystemExit(f"no /liveness after {timeout:g} s")
-
-
 def main(out: Path) -> None:
     port = free_port()
     cache = tempfile.mkdtemp(prefix="transzone-screenshot-")
@@ -60,7 +40,10 @@ def main(out: Path) -> None:
     proc = subprocess.Popen(command, cwd=ROOT, env=env)
     url = f"http://127.0.0.1:{port}"
     try:
-        wait_live(url, proc)
+        try:
+            wait_live(url, proc)
+        except RuntimeError as exc:
+            raise SystemExit(str(exc)) from None
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
             page = browser.new_page(viewport=VIEWPORT)

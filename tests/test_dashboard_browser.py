@@ -9,7 +9,6 @@ import contextlib
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -25,6 +24,7 @@ from conftest import CHROMIUM, HAVE_CHROMIUM
 
 from app.figures.run import FIGURES, frame_times
 from cache.service import Case, SolverService
+from app.web.server import free_port, wait_live
 from solver.params import Numerics, Track, Transition, Vehicle
 
 if not HAVE_CHROMIUM:
@@ -94,12 +94,6 @@ def case(
     )
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @contextlib.contextmanager
 def running_server(*options, command=("-m", "app.web.server")):
     """`python -m app.web.server` (or `python <command>`) in its own process group on a
@@ -127,19 +121,10 @@ def running_server(*options, command=("-m", "app.web.server")):
     url = f"http://127.0.0.1:{port}"
     LOGS.append(log_path)
     try:
-        deadline = time.monotonic() + 60.0
-        while True:
-            if proc.poll() is not None:
-                pytest.fail(f"the server exited: {log_path.read_text()}")
-            try:
-                with urllib.request.urlopen(f"{url}/liveness", timeout=2) as r:
-                    if r.status == 200:
-                        break
-            except (urllib.error.URLError, ConnectionError, TimeoutError):
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail(f"no /liveness after 60 s: {log_path.read_text()}")
-            time.sleep(0.2)
+        try:
+            wait_live(url, proc, 60.0)
+        except RuntimeError as exc:
+            pytest.fail(f"{exc}: {log_path.read_text()}")
         yield url, log_path
     finally:
         try:

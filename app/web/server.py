@@ -9,10 +9,38 @@ from __future__ import annotations
 
 import argparse
 import logging
+import socket
 import sys
+import time
+import urllib.request
 
 DEFAULT_ADDRESS = "127.0.0.1"
 DEFAULT_PORT = 5006
+
+
+def free_port(address: str = DEFAULT_ADDRESS) -> int:
+    """A port that is free on `address` now (for a server started next)."""
+    with socket.socket() as s:
+        s.bind((address, 0))
+        return s.getsockname()[1]
+
+
+def wait_live(url: str, proc, timeout: float = 60.0) -> None:
+    """Poll url/liveness until it answers; RuntimeError if the server process
+    `proc` (a subprocess.Popen) exits first or nothing answers within timeout [s]."""
+    deadline = time.monotonic() + timeout
+    while True:
+        if proc.poll() is not None:
+            raise RuntimeError("the server exited")
+        try:
+            with urllib.request.urlopen(f"{url}/liveness", timeout=2) as r:
+                if r.status == 200:
+                    return
+        except OSError:  # URLError, ConnectionError, TimeoutError
+            pass
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"no /liveness after {timeout:g} s")
+        time.sleep(0.2)
 
 
 def websocket_origins(address: str, port: int, allowed=None) -> list[str]:
