@@ -12,6 +12,20 @@ convention: w (beam) and u (wheel) positive upward; Q >= 0 pushes the beam down:
     EI w'''' + rho w_tt + c(x) w_t + k(x) w = -Q(t) delta(x - v t),
     M u_tt = Q - Q0.
 
+Extension, a sprung vehicle with one contact: above the wheel, optionally, a bogie
+share m_b = m_bogie [kg] on the primary suspension (k_p = k_primary [N/m] parallel to
+c_p = c_primary [N s/m]) and on it a body share m_c = m_body [kg] on the secondary one
+(k_s = k_secondary, c_s = c_secondary), read with getattr(vehicle, name, 0.0).
+m_bogie = 0: the one-mass oscillator above (the original code path, bit for bit);
+m_body = 0: wheel and bogie only; m_body > 0 with m_bogie = 0 is an error. u_b, u_c
+[m] are deviations from the static state (the springs' static compressions removed,
+so how Q0 is split among the masses does not matter):
+
+    M u_tt = Q - Q0 + k_p (u_b - u) + c_p (u_b,t - u_t),
+    m_b u_b,tt = -k_p (u_b - u) - c_p (u_b,t - u_t)
+                 + k_s (u_c - u_b) + c_s (u_c,t - u_b,t),
+    m_c u_c,tt = -k_s (u_c - u_b) - c_s (u_c,t - u_b,t).
+
 Method (nothing here is taken from solver/; only the input objects of solver.params
 are used):
 
@@ -24,20 +38,31 @@ are used):
   quadratically to PAD_DAMPING_RATIO times the critical value 2 sqrt(rho k) at the
   ends, so that outgoing waves die before they come back.
 - Newmark average acceleration (gamma = 1/2, beta = 1/4), constant dt, for beam and
-  wheel together. The effective matrix K + 2/dt C + 4/dt^2 M is constant, symmetric
+  vehicle together (transzone instead steps the vehicle exactly for a piecewise
+  linear Q). The effective matrix K + 2/dt C + 4/dt^2 M is constant, symmetric
   and banded: it is Cholesky-factored once (scipy.linalg.cholesky_banded).
 - The contact force acts through the Hermite shape functions at x = v t, and the beam
   under the wheel is interpolated with the same functions. Per step, the beam is
   linear in Q: w(Q) = w_free - G Q with G = b . A^-1 b (one extra right-hand side),
-  the wheel is u(Q) = u_pred + dt^2/(4 M) Q, and the Hertz law is solved for Q by a
-  scalar Newton iteration (monotone from Q = 0, see `contact_force`).
+  the wheel is u(Q) = u_pred + beta_v Q, and the Hertz law is solved for Q by a
+  scalar Newton iteration (monotone from Q = 0, see `contact_force`). One mass:
+  beta_v = dt^2/(4 M) (`OneMass`); sprung: the vehicle's own constant Newmark matrix
+  A_v = K_v + 2/dt C_v + 4/dt^2 M_v (2 x 2 or 3 x 3) is inverted once and condensed
+  onto the wheel, beta_v = (A_v^-1)[0, 0], u_pred the wheel for Q = 0
+  (`SprungChain`).
 - Initial condition: the analytical steady state (eigenfield) of the homogeneous left
   side under the constant moving load Q0, Hermite-interpolated on the mesh (nodal w
   and w'), velocity -v dW/dx, acceleration from the discrete equation of motion; the
-  wheel in static equilibrium (u = w - (Q0/C_H)^(2/3), du/dt = 0). This is the
+  wheel in static equilibrium (u = w - (Q0/C_H)^(2/3), du/dt = 0), the sprung
+  masses at the same u and at rest (the steady state of the vehicle). This is the
   continuous steady state, not the discrete one, so the wheel starts RUN_IN before
   x_report[0] (time t = x/v, t = 0 at x = 0 as in transzone), which lets the small
   start transient decay (from 0.4 % to 0.05 % of Q0 at h = 0.1 m, dt = 0.25 ms).
+- Vehicle energy (`fe_run`'s E_kin, E_spring, P_damp, P_in, W_in, W_damp): Newmark
+  average acceleration conserves the energy of a linear system exactly when the
+  works are summed with its own quadrature, so E_kin + E_spring changes by W_in -
+  W_damp to round-off; the trapezoidal integrals of P_in and P_damp differ from
+  those sums by O(dt^2).
 
 main() runs Fig. 6's soft-to-stiff case, halves h and dt until Q_max/Q0 settles, and
 times transzone on the same case (the only place where solver/ is called). The full
@@ -280,6 +305,159 @@ def build_system(track, transition, mesh, x_lo, x_hi, ramp):
     return assemble(m_e), assemble(c_e), assemble(k_e)
 
 
+# --- the vehicle ------------------------------------------------------------------
+
+# (mass, spring, dashpot) field names of the stages above the wheel, from the wheel
+# up; read with getattr(vehicle, name, 0.0), so any object with these attributes
+# (or without them: the one-mass oscillator) is a vehicle
+SPRUNG_STAGES = (
+    ("m_bogie", "k_primary", "c_primary"),
+    ("m_body", "k_secondary", "c_secondary"),
+)
+
+
+def vehicle_chain(vehicle):
+    """(masses [kg], springs [N/m], dashpots [N s/m]) of the vehicle, wheel first.
+
+    masses has 1 (the one-mass oscillator: m_bogie = 0), 2 (wheel and bogie: m_body
+    = 0) or 3 entries; springs[i] and dashpots[i] join masses[i] and masses[i + 1].
+    The springs and dashpots of an absent stage are ignored. Raises ValueError for
+    a negative field or for m_body > 0 with m_bogie = 0.
+    """
+    values = {
+        name: float(getattr(vehicle, name, 0.0))
+        for stage in SPRUNG_STAGES
+        for name in stage
+    }
+    for name, value in values.items():
+        if not value >= 0.0:  # also NaN
+            raise ValueError(f"`{name}` = {value!r} must be >= 0.")
+    if values["m_body"] > 0.0 and values["m_bogie"] == 0.0:
+        raise ValueError(
+            f"`m_body` = {values['m_body']!r} kg > 0 needs `m_bogie` > 0 kg (the "
+            "body rests on the bogie)."
+        )
+    masses, springs, dashpots = [float(vehicle.M)], [], []
+    for mass, k, c in SPRUNG_STAGES:
+        if values[mass] == 0.0:
+            break
+        masses.append(values[mass])
+        springs.append(values[k])
+        dashpots.append(values[c])
+    return masses, springs, dashpots
+
+
+def chain_matrices(springs, dashpots):
+    """Stiffness and damping matrices (n, n) of a chain of n = len(springs) + 1
+    masses joined by springs [N/m] and dashpots [N s/m] in parallel."""
+    n = len(springs) + 1
+    K, C = np.zeros((n, n)), np.zeros((n, n))
+    for i, (k, c) in enumerate(zip(springs, dashpots, strict=True)):
+        e = np.zeros(n)
+        e[i], e[i + 1] = 1.0, -1.0
+        K += k * np.outer(e, e)
+        C += c * np.outer(e, e)
+    return K, C
+
+
+class OneMass:
+    """The paper's one-mass oscillator M u'' = Q - Q0, Newmark average acceleration.
+
+    (u, u_dot, u_ddot) [m, m/s, m/s^2] at the current step. Per step, `predict`
+    gives (u_pred, beta_v): the wheel at the end of the step is u_pred + beta_v Q
+    [m, m/N]; `advance(Q)` completes the step. These are the expressions of the
+    original peer, operation for operation (its results are kept bit for bit).
+    """
+
+    n_dof = 1
+
+    def __init__(self, u, u_dot, u_ddot, M, Q0, dt):
+        self.u, self.u_dot, self.u_ddot = u, u_dot, u_ddot
+        self.M, self.Q0, self.dt = M, Q0, dt
+        self.beta = 0.25 * dt**2 / M
+
+    def predict(self):
+        dt = self.dt
+        self.u_pred = (
+            self.u + dt * self.u_dot + 0.25 * dt**2 * (self.u_ddot - self.Q0 / self.M)
+        )
+        return self.u_pred, self.beta
+
+    def advance(self, Q):
+        dt = self.dt
+        u_ddot_new = (Q - self.Q0) / self.M
+        self.u = self.u_pred + 0.25 * dt**2 * Q / self.M
+        self.u_dot += 0.5 * dt * (self.u_ddot + u_ddot_new)
+        self.u_ddot = u_ddot_new
+
+    def row(self):
+        """(u, u_dot, u_ddot) of every DOF, wheel first, as one flat tuple."""
+        return self.u, self.u_dot, self.u_ddot
+
+
+class SprungChain:
+    """Wheel, bogie (and body) joined by springs and dashpots, Newmark average
+    acceleration:
+
+        diag(m) y'' + C y' + K y = e_0 (Q - Q0),
+
+    y [m] deviations from the static state, wheel first. The effective matrix
+    A_v = K + 2/dt C + 4/dt^2 diag(m) is constant: its inverse is taken once, and
+    the end-of-step state is linear in Q, y = y_free + Q A_v^-1 e_0, so that the
+    wheel is u_pred + beta_v Q with u_pred = y_free[0], beta_v = (A_v^-1)[0, 0] > 0
+    (A_v is symmetric positive definite). Same interface as `OneMass`.
+    """
+
+    def __init__(self, y, y_dot, y_ddot, masses, springs, dashpots, Q0, dt):
+        self.y = np.array(y, dtype=float)
+        self.y_dot = np.array(y_dot, dtype=float)
+        self.y_ddot = np.array(y_ddot, dtype=float)
+        self.n_dof = self.y.size
+        self.m = np.asarray(masses, dtype=float)
+        self.K, self.C = chain_matrices(springs, dashpots)
+        self.Q0, self.dt = Q0, dt
+        A_v = self.K + (2.0 / dt) * self.C + np.diag((4.0 / dt**2) * self.m)
+        self.A_inv = np.linalg.inv(A_v)
+        self.g = self.A_inv[:, 0].copy()  # response to a unit Q
+        self.beta = float(self.g[0])
+
+    def predict(self):
+        dt, y, y_dot = self.dt, self.y, self.y_dot
+        r = self.m * ((4.0 / dt**2) * y + (4.0 / dt) * y_dot + self.y_ddot)
+        r += self.C @ ((2.0 / dt) * y + y_dot)
+        r[0] -= self.Q0
+        self.y_free = self.A_inv @ r
+        return float(self.y_free[0]), self.beta
+
+    def advance(self, Q):
+        dt = self.dt
+        y_new = self.y_free + Q * self.g
+        y_ddot_new = (
+            (4.0 / dt**2) * (y_new - self.y) - (4.0 / dt) * self.y_dot - self.y_ddot
+        )
+        self.y_dot = self.y_dot + 0.5 * dt * (self.y_ddot + y_ddot_new)
+        self.y, self.y_ddot = y_new, y_ddot_new
+
+    def row(self):
+        return (*self.y, *self.y_dot, *self.y_ddot)
+
+
+def vehicle_energy(y, y_dot, masses, springs, dashpots):
+    """Energy pieces of the vehicle along a history.
+
+    y, y_dot: (n_t, n) deviations [m] and velocities [m/s], wheel first. Returns
+    (kinetic [J], spring [J], dashpot power [W]) arrays of shape (n_t,).
+    """
+    m = np.asarray(masses, dtype=float)
+    kinetic = 0.5 * (y_dot**2) @ m
+    spring = np.zeros(y.shape[0])
+    damp = np.zeros(y.shape[0])
+    for i, (k, c) in enumerate(zip(springs, dashpots, strict=True)):
+        spring += 0.5 * k * (y[:, i + 1] - y[:, i]) ** 2
+        damp += c * (y_dot[:, i + 1] - y_dot[:, i]) ** 2
+    return kinetic, spring, damp
+
+
 # --- the time march ---------------------------------------------------------------
 
 
@@ -331,21 +509,22 @@ def initial_state(track, vehicle, mesh, v, x0, system, k_left):
 
 
 def march(mesh, system, state, wheel, vehicle, x0, v, dt, n_steps):
-    """Newmark average acceleration for beam and wheel, n_steps from x0 [m].
+    """Newmark average acceleration for beam and vehicle, n_steps from x0 [m].
 
-    state: nodal (d, d_dot, d_ddot) at x0; wheel: (u, u_dot, u_ddot) [m, m/s,
-    m/s^2]. Returns ((n_steps + 1, 3) rows Q [N], w [m], u [m]; largest Newton
-    count).
+    state: nodal (d, d_dot, d_ddot) at x0; wheel: the vehicle's stepper at x0
+    (`OneMass` or `SprungChain`, which carries the vehicle's state). Returns
+    ((n_steps + 1, 2 + 3 n) rows Q [N], w [m], then the vehicle's `row()`: its n
+    displacements [m] (the wheel u first), velocities [m/s] and accelerations
+    [m/s^2]; largest Newton count).
     """
     M_mat, C_mat, K_mat = system
     A = K_mat + (2.0 / dt) * C_mat + (4.0 / dt**2) * M_mat
     factor = (sla.cholesky_banded(lower_banded(A), lower=True), True)
-    Q0, M, C_H = vehicle.Q0, vehicle.M, vehicle.C_H
+    Q0, C_H = vehicle.Q0, vehicle.C_H
     d, d_dot, d_ddot = state
-    u, u_dot, u_ddot = wheel
     dofs, b = mesh.load_vector(x0)
-    hist = np.empty((n_steps + 1, 3))
-    hist[0] = Q0, float(b @ d[dofs]), u
+    hist = np.empty((n_steps + 1, 2 + 3 * wheel.n_dof))
+    hist[0] = Q0, float(b @ d[dofs]), *wheel.row()
     Q, newton_max = Q0, 0
     rhs = np.zeros((mesh.n_dof, 2), order="F")  # LAPACK's layout: no copies
     for n in range(1, n_steps + 1):
@@ -355,21 +534,19 @@ def march(mesh, system, state, wheel, vehicle, x0, v, dt, n_steps):
         rhs[:, 1] = 0.0
         rhs[dofs, 1] = b
         sol = sla.cho_solve_banded(factor, rhs, check_finite=False)
-        # beam under the wheel: w_free - G Q (the load -Q b pushes down)
+        # beam under the wheel: w_free - G Q (the load -Q b pushes down); the
+        # wheel: u_pred + beta_v Q
         w_free, G = float(b @ sol[dofs, 0]), float(b @ sol[dofs, 1])
-        u_pred = u + dt * u_dot + 0.25 * dt**2 * (u_ddot - Q0 / M)
-        Q, it = contact_force(w_free - u_pred, G + 0.25 * dt**2 / M, C_H, Q)
+        u_pred, beta_v = wheel.predict()
+        Q, it = contact_force(w_free - u_pred, G + beta_v, C_H, Q)
         newton_max = max(newton_max, it)
 
         d_new = sol[:, 0] - Q * sol[:, 1]
         d_ddot_new = (4.0 / dt**2) * (d_new - d) - (4.0 / dt) * d_dot - d_ddot
         d_dot = d_dot + 0.5 * dt * (d_ddot + d_ddot_new)
         d, d_ddot = d_new, d_ddot_new
-        u_ddot_new = (Q - Q0) / M
-        u = u_pred + 0.25 * dt**2 * Q / M
-        u_dot += 0.5 * dt * (u_ddot + u_ddot_new)
-        u_ddot = u_ddot_new
-        hist[n] = Q, float(b @ d[dofs]), u
+        wheel.advance(Q)
+        hist[n] = Q, float(b @ d[dofs]), *wheel.row()
     return hist, newton_max
 
 
@@ -383,19 +560,33 @@ def fe_run(
     pad: float = 30.0,
     x_report=(0.0, None),
 ) -> dict:
-    """Run the moving oscillator over the transition with the FE peer.
+    """Run the moving vehicle over the transition with the FE peer.
 
-    h [m] element length, dt [s] time step, x_end [m] last wheel position (None:
-    x_tc + lt/2 + DEFAULT_TAIL), pad [m] mesh beyond the travelled stretch at each end
-    (undamped for PAD_MARGIN, then the absorbing ramp), x_report (x0, x1) [m] wheel
-    positions to return (x1 None: x_end). The wheel starts in the steady state at
-    x_start = x0 - RUN_IN; time is t = x/v (t = 0 at x = 0, as in transzone).
+    vehicle: a `Vehicle`, or any object with its attributes v_ratio, M, Q0, C_H and,
+    for a sprung vehicle, m_bogie, k_primary, c_primary, m_body, k_secondary,
+    c_secondary (absent ones read as 0; see `vehicle_chain`). h [m] element length,
+    dt [s] time step, x_end [m] last wheel position (None: x_tc + lt/2 +
+    DEFAULT_TAIL), pad [m] mesh beyond the travelled stretch at each end (undamped
+    for PAD_MARGIN, then the absorbing ramp), x_report (x0, x1) [m] wheel positions
+    to return (x1 None: x_end). The wheel starts in the steady state at x_start = x0
+    - RUN_IN (the sprung masses at the wheel's displacement, all at rest); time is
+    t = x/v (t = 0 at x = 0, as in transzone).
 
     Returns a dict of arrays over the reported steps: t [s], x = v t [m], Q [N]
     (>= 0 pushes the beam down), w [m] beam under the wheel and u [m] wheel (both
-    positive upward); and elapsed_s [s] (mesh, matrices and march) with the numerical
-    parameters used (h, dt, v, x_start, x_end, pad, x_mesh, n_dof, n_steps,
-    newton_max, initial_condition).
+    positive upward), u_dot [m/s] wheel velocity; for a sprung vehicle u_b [m] the
+    bogie and, with a body, u_c [m] the body (deviations from the static state);
+    vehicle_y [m], vehicle_y_dot [m/s] (n_t, n_vehicle_dof) all the vehicle's
+    displacements and velocities, wheel first; a_body [m/s^2] Newmark's
+    acceleration of the top mass (body, else bogie, else wheel); the vehicle's
+    energy: E_kin [J] kinetic, E_spring [J] in its springs, P_damp [W] dissipated in
+    its dashpots, P_in = (Q - Q0) u_dot [W] delivered by the contact, and W_in,
+    W_damp [J] the work of (Q - Q0) and of the dashpots from x_start, summed step
+    by step with Newmark's own quadrature (du (f_n + f_n+1)/2, dt c v_mid^2), for
+    which E_kin + E_spring - (W_in - W_damp) is constant to round-off. Also
+    elapsed_s [s] (mesh, matrices and march) and the parameters used (h, dt, v,
+    x_start, x_end, pad, x_mesh, n_dof, n_steps, newton_max, n_vehicle_dof,
+    vehicle_masses, initial_condition).
     """
     if transition.profile is not None or transition.x_tc is None:
         raise ValueError("fe_run needs an Eq. (35) transition with an explicit `x_tc`.")
@@ -403,6 +594,7 @@ def fe_run(
         raise ValueError("`h` and `dt` must be positive.")
     if pad <= PAD_MARGIN:
         raise ValueError(f"`pad` must exceed PAD_MARGIN = {PAD_MARGIN} m.")
+    masses, springs, dashpots = vehicle_chain(vehicle)
     t_start = time.perf_counter()
     k_left, _ = side_stiffness(track, transition)
     v = vehicle.v_ratio * c_ph_min(track.EI, track.rho, track.k_soft)
@@ -423,33 +615,71 @@ def fe_run(
     state = initial_state(track, vehicle, mesh, v, x_start, system, k_left)
     dofs, b = mesh.load_vector(x_start)
     w_start = float(b @ state[0][dofs])
-    wheel = (w_start - (vehicle.Q0 / vehicle.C_H) ** (2.0 / 3.0), 0.0, 0.0)
+    u_start = w_start - (vehicle.Q0 / vehicle.C_H) ** (2.0 / 3.0)
+    n_v = len(masses)
+    if n_v == 1:
+        wheel = OneMass(u_start, 0.0, 0.0, vehicle.M, vehicle.Q0, dt)
+    else:
+        zero = np.zeros(n_v)
+        wheel = SprungChain(
+            np.full(n_v, u_start), zero, zero, masses, springs, dashpots, vehicle.Q0, dt
+        )
     n_steps = int(np.floor((x_end - x_start) / (v * dt) + 1e-9))
     hist, newton_max = march(
         mesh, system, state, wheel, vehicle, x_start, v, dt, n_steps
     )
     x = x_start + v * dt * np.arange(n_steps + 1)
     keep = (x >= x0 - 1e-9) & (x <= x1 + 1e-9)
-    return {
+
+    Q = hist[:, 0]
+    y = hist[:, 2 : 2 + n_v]
+    y_dot = hist[:, 2 + n_v : 2 + 2 * n_v]
+    y_ddot = hist[:, 2 + 2 * n_v :]
+    kinetic, spring, p_damp = vehicle_energy(y, y_dot, masses, springs, dashpots)
+    f = Q - vehicle.Q0
+    w_in = np.diff(y[:, 0]) * 0.5 * (f[:-1] + f[1:])
+    y_dot_mid = 0.5 * (y_dot[:-1] + y_dot[1:])
+    w_damp = dt * vehicle_energy(y[:-1], y_dot_mid, masses, springs, dashpots)[2]
+    out = {
         "t": x[keep] / v,
         "x": x[keep],
         "Q": hist[keep, 0],
         "w": hist[keep, 1],
         "u": hist[keep, 2],
-        "elapsed_s": time.perf_counter() - t_start,
-        "h": h,
-        "dt": dt,
-        "v": v,
-        "x_start": x_start,
-        "x_end": x_end,
-        "pad": pad,
-        "x_mesh": (float(mesh.x[0]), float(mesh.x[-1])),
-        "n_dof": mesh.n_dof,
-        "n_steps": n_steps,
-        "newton_max": newton_max,
-        "initial_condition": f"left-side eigenfield at x = {x_start:g} m, run-in "
-        f"{RUN_IN:g} m",
+        "u_dot": y_dot[keep, 0],
     }
+    for i, name in enumerate(("u_b", "u_c")[: n_v - 1], start=1):
+        out[name] = y[keep, i]
+    out.update(
+        {
+            "vehicle_y": y[keep],
+            "vehicle_y_dot": y_dot[keep],
+            "a_body": y_ddot[keep, -1],
+            "E_kin": kinetic[keep],
+            "E_spring": spring[keep],
+            "P_damp": p_damp[keep],
+            "P_in": (f * y_dot[:, 0])[keep],
+            "W_in": np.concatenate(([0.0], np.cumsum(w_in)))[keep],
+            "W_damp": np.concatenate(([0.0], np.cumsum(w_damp)))[keep],
+            "elapsed_s": time.perf_counter() - t_start,
+            "h": h,
+            "dt": dt,
+            "v": v,
+            "x_start": x_start,
+            "x_end": x_end,
+            "pad": pad,
+            "x_mesh": (float(mesh.x[0]), float(mesh.x[-1])),
+            "n_dof": mesh.n_dof,
+            "n_steps": n_steps,
+            "newton_max": newton_max,
+            "n_vehicle_dof": n_v,
+            "vehicle_masses": tuple(masses),
+            "initial_condition": f"left-side eigenfield at x = {x_start:g} m, run-in "
+            f"{RUN_IN:g} m"
+            + ("" if n_v == 1 else "; the sprung masses at rest at the wheel's u"),
+        }
+    )
+    return out
 
 
 # --- comparison helpers and the benchmark -----------------------------------------

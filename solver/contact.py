@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import march_steps
+from .kernels import march_sprung_steps, march_steps
 
 NEWTON_RTOL = 1e-13
 NEWTON_MAXITER = 60
@@ -74,6 +74,9 @@ class MarchResult:
     u: np.ndarray  # wheel displacement [m]
     u_dot: np.ndarray  # wheel velocity [m/s]
     newton_iterations: int
+    # a sprung vehicle's states (nt, 2 n): its DOFs' displacements [m], then
+    # their velocities [m/s] (solver.suspension); None for the one-mass oscillator
+    states: np.ndarray | None = None
 
 
 def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0, chunk=None, on_chunk=None):
@@ -94,32 +97,54 @@ def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0, chunk=None, on_chunk=None):
         newton_iterations=0,
     )
     st.Q[0], st.w[0], st.u[0], st.u_dot[0] = Q0, w_ic[0], u0, u0_dot
+    args = (C, w_ic, float(dt), float(M), float(Q0), float(C_H))
+    state = (st.Q, st.w, st.u, st.u_dot)
+    return _chunked(march_steps, args, state, st, chunk, on_chunk)
+
+
+def _chunked(kernel, args, state, st, chunk, on_chunk):
+    """Run kernel(*args, *state, n0, n1, rtol, maxiter) over the steps in blocks
+    of `chunk` (all at once without on_chunk), calling on_chunk(n0, n1, st)
+    after each; adds the kernel's Newton iterations to st."""
+    nt = st.Q.size
     step = nt if on_chunk is None or not chunk else max(int(chunk), 1)
     n0 = 0
     while n0 < nt:
         n1 = min(n0 + step, nt)
-        st.newton_iterations += int(
-            march_steps(
-                C,
-                w_ic,
-                float(dt),
-                float(M),
-                float(Q0),
-                float(C_H),
-                st.Q,
-                st.w,
-                st.u,
-                st.u_dot,
-                max(n0, 1),
-                n1,
-                NEWTON_RTOL,
-                NEWTON_MAXITER,
-            )
-        )
+        its = kernel(*args, *state, max(n0, 1), n1, NEWTON_RTOL, NEWTON_MAXITER)
+        st.newton_iterations += int(its)
         if on_chunk is not None:
             on_chunk(n0, n1, st)
         n0 = n1
     return st
+
+
+def march_sprung(C, w_ic, dt, susp, Q0, C_H, u0, chunk=None, on_chunk=None):
+    """`march` for a sprung vehicle (`suspension.Suspension` susp, whose wheel is
+    DOF 0): the vehicle's linear equations advance by their exact step
+    (`Suspension.step`) and the Hertz law is solved per step as in `march`, with
+    the wheel's compliance within the step in place of dt^2/(6 M). All DOFs start
+    at the wheel's u0 at rest (the steady state on the homogeneous start)."""
+    Phi, g0, g1 = susp.step(dt)
+    if not g1[0] > 0.0:  # the monotone Newton solve needs it
+        raise ValueError(f"the wheel's step compliance {g1[0]!r} is not positive")
+    C = np.ascontiguousarray(C, dtype=float)
+    w_ic = np.ascontiguousarray(w_ic, dtype=float)
+    nt, n = C.shape[0], susp.n
+    X = np.zeros((nt, 2 * n))
+    X[0, :n] = u0
+    st = MarchResult(
+        Q=np.zeros(nt),
+        w=np.zeros(nt),
+        u=X[:, 0],
+        u_dot=X[:, n],
+        newton_iterations=0,
+        states=X,
+    )
+    st.Q[0], st.w[0] = Q0, w_ic[0]
+    steps = tuple(np.ascontiguousarray(a) for a in (Phi, g0, g1))
+    args = (C, w_ic, *steps, float(Q0), float(C_H))
+    return _chunked(march_sprung_steps, args, (st.Q, st.w, X), st, chunk, on_chunk)
 
 
 def march_python(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:

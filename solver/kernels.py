@@ -195,6 +195,28 @@ def gather_path(Tg, Tt, rows, cols, D, delta, n_lags, n_nodes, scale, G, Gt, n0,
     return G
 
 
+@numba.njit(cache=True, nogil=True)
+def hertz_force(R0, beta, C_H, rtol, maxiter):
+    """(Q [N], Newton iterations) of one step's Hertz law z + beta C_H z^1.5 = R0,
+    Q = C_H z^1.5 (module docstring of `contact`): 0 for R0 <= 0 (no contact),
+    else Newton's method from the upper bound min(R0, (R0/(beta C_H))^(2/3)),
+    monotone because the left side is increasing and convex in z."""
+    if R0 <= 0.0:
+        return 0.0, 0
+    bc = beta * C_H
+    z = min(R0, (R0 / bc) ** (2.0 / 3.0))
+    its = 0
+    for _ in range(maxiter):
+        sq = z**0.5
+        f = z + bc * z * sq - R0
+        dz = f / (1.0 + 1.5 * bc * sq)
+        z -= dz
+        its += 1
+        if abs(dz) <= rtol * z:
+            break
+    return C_H * z**1.5, its
+
+
 # Compiled eagerly (an explicit signature): the kernel is loaded from numba's disk
 # cache when this module is imported (~0.5-0.9 s once per process, numba's own
 # start-up), not inside the first solve. A new wheel on a cached track runs
@@ -222,25 +244,46 @@ def march_steps(C, w_ic, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
             hist += C[n, m] * Q[n - m]
         w_pred = w_ic[n] - hist
         u_pred = u[n - 1] + dt * ud[n - 1] + dt * dt / M * (Q[n - 1] / 3.0 - Q0 / 2.0)
-        R0 = w_pred - u_pred
-        beta = C[n, 0] + kmass
-        q = 0.0
-        if R0 > 0.0:
-            bc = beta * C_H
-            z = min(R0, (R0 / bc) ** (2.0 / 3.0))
-            for _ in range(maxiter):
-                sq = z**0.5
-                f = z + bc * z * sq - R0
-                dz = f / (1.0 + 1.5 * bc * sq)
-                z -= dz
-                its += 1
-                if abs(dz) <= rtol * z:
-                    break
-            q = C_H * z**1.5
+        q, k = hertz_force(w_pred - u_pred, C[n, 0] + kmass, C_H, rtol, maxiter)
+        its += k
         Q[n] = q
         w[n] = w_pred - C[n, 0] * q
         u[n] = u_pred + kmass * q
         ud[n] = ud[n - 1] + dt / M * ((Q[n - 1] + q) / 2.0 - Q0)
+    return its
+
+
+@numba.njit(cache=True, nogil=True)
+def march_sprung_steps(C, w_ic, Phi, g0, g1, Q0, C_H, Q, w, X, n0, n1, rtol, maxiter):
+    """Steps n0 .. n1 - 1 (n0 >= 1) of `contact.march_sprung`, in place on Q, w
+    and the vehicle's states X (nt, 2 n_dof), filled up to n0 - 1; returns the
+    number of Newton iterations. The wheel is X[:, 0]; per step the vehicle
+    moves as X[n] = Phi X[n-1] + g0 (Q[n-1] - Q0) + g1 (Q[n] - Q0)
+    (`suspension.Suspension.step`), and the Hertz solve is `march_steps`' with
+    the wheel's compliance within the step g1[0] in place of dt^2/(6 M)."""
+    M2 = C.shape[1]
+    ns = X.shape[1]
+    kwheel = g1[0]
+    xs = np.empty(ns)
+    its = 0
+    for n in range(n0, n1):
+        mm = min(n, M2 - 1)
+        hist = 0.0
+        for m in range(1, mm + 1):
+            hist += C[n, m] * Q[n - m]
+        w_pred = w_ic[n] - hist
+        f_prev = Q[n - 1] - Q0
+        for i in range(ns):
+            acc = g0[i] * f_prev - g1[i] * Q0
+            for j in range(ns):
+                acc += Phi[i, j] * X[n - 1, j]
+            xs[i] = acc
+        q, k = hertz_force(w_pred - xs[0], C[n, 0] + kwheel, C_H, rtol, maxiter)
+        its += k
+        Q[n] = q
+        w[n] = w_pred - C[n, 0] * q
+        for i in range(ns):
+            X[n, i] = xs[i] + g1[i] * q
     return its
 
 

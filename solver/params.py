@@ -161,28 +161,94 @@ class Transition:
         return _canonical(self)
 
 
+# The sprung stages above the wheel (`Vehicle`): their fields, units and ranges.
+SPRUNG_FIELDS = {
+    "m_bogie": ("kg", 1e5),
+    "k_primary": ("N/m", 1e13),
+    "c_primary": ("N s/m", 1e9),
+    "m_body": ("kg", 1e6),
+    "k_secondary": ("N/m", 1e13),
+    "c_secondary": ("N s/m", 1e9),
+}
+# (mass, spring, dashpot) of each stage, from the wheel up
+STAGES = (
+    ("m_bogie", "k_primary", "c_primary"),
+    ("m_body", "k_secondary", "c_secondary"),
+)
+
+
 @dataclass(frozen=True)
 class Vehicle:
-    """Loaded one-mass oscillator (Table 1) and its speed.
+    """The vehicle over one wheel, and its speed.
 
-    v_ratio [-] speed as a fraction of c_ph,min of the *soft* domain; M [kg] wheel mass;
-    Q0 [N] dead load (pushes down); C_H [N/m^1.5] Hertz constant, Q = C_H d^1.5 for a
-    penetration d = w - u >= 0 (Eq. 3).
+    v_ratio [-] speed as a fraction of c_ph,min of the *soft* domain; M [kg] wheel
+    (unsprung) mass; Q0 [N] static wheel load (pushes down); C_H [N/m^1.5] Hertz
+    constant, Q = C_H d^1.5 for a penetration d = w - u >= 0 (Eq. 3).
+
+    Above the wheel, optionally, a chain of sprung masses (the paper's loaded
+    one-mass oscillator, Table 1, when m_bogie = 0): m_bogie [kg] the bogie
+    frame's share over this wheel on the primary suspension (spring k_primary
+    [N/m] and dashpot c_primary [N s/m] in parallel, between wheel and bogie), and
+    m_body [kg] the car body's share on the secondary suspension (k_secondary
+    [N/m], c_secondary [N s/m], between bogie and body); m_body = 0: no body
+    stage. Q0 carries the weight of all of them (the static state); how it is
+    split does not change the dynamics, which are linear about that state
+    (docs/vehicles.md). A stage's spring and dashpot without its mass carry
+    nothing dynamic and are ignored.
     """
 
     v_ratio: float = 0.9
     M: float = 750.0
     Q0: float = 80e3
     C_H: float = 1.1864e11
+    m_bogie: float = 0.0
+    k_primary: float = 0.0
+    c_primary: float = 0.0
+    m_body: float = 0.0
+    k_secondary: float = 0.0
+    c_secondary: float = 0.0
 
     def __post_init__(self):
         _check("v_ratio", self.v_ratio, 0.0, 3.0, "", lo_open=True)
         _check("M", self.M, 0.0, 1e5, "kg", lo_open=True)
         _check("Q0", self.Q0, 0.0, 1e7, "N", lo_open=True)
         _check("C_H", self.C_H, 0.0, 1e14, "N/m^1.5", lo_open=True)
+        for name, (unit, hi) in SPRUNG_FIELDS.items():
+            _check(name, getattr(self, name), 0.0, hi, unit)
+        for (mass, k, _), below in zip(STAGES, ("the wheel", "the bogie"), strict=True):
+            if getattr(self, mass) > 0 and getattr(self, k) <= 0:
+                raise ParameterError(
+                    f"`{k}` must be > 0 N/m when `{mass}` = {getattr(self, mass)!r} "
+                    f"kg > 0 (the spring that carries it on {below}).",
+                    k,
+                )
+        if self.m_body > 0 and self.m_bogie == 0:
+            raise ParameterError(
+                f"`m_body` = {self.m_body!r} kg needs `m_bogie` > 0 kg (the body "
+                "rests on the secondary suspension of a bogie).",
+                "m_bogie",
+            )
+
+    @property
+    def sprung(self) -> bool:
+        """True when masses are sprung above the wheel (not the one-mass oscillator)."""
+        return self.m_bogie > 0
+
+    @property
+    def total_mass(self) -> float:
+        """M + m_bogie + m_body [kg]."""
+        return self.M + self.m_bogie + self.m_body
 
     def canonical(self) -> dict:
-        return _canonical(self)
+        # A stage without mass transmits no dynamic force (its spring and dashpot
+        # carry a constant share of Q0): the same physics, the same key. The
+        # one-mass oscillator keeps the key it had before the sprung fields.
+        out = _canonical(self)
+        for mass, k, c in STAGES:
+            if getattr(self, mass) == 0:
+                for name in (mass, k, c):
+                    del out[name]
+        return out
 
 
 @dataclass(frozen=True)

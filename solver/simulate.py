@@ -16,8 +16,9 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy import signal
 
-from .contact import convolve, convolve_rows, march
+from .contact import convolve, convolve_rows, march, march_sprung
 from .dispersion import c_ph_min, eigenfield
 from .energy import (
     contact_loss_intervals,
@@ -28,6 +29,7 @@ from .energy import (
 from .params import Numerics, ParameterError, Track, Transition, Vehicle
 from .green import reuse_tables
 from .response import TrackResponse, boundary_margin, track_response
+from .suspension import natural_frequencies, suspension
 
 SOLVER_VERSION = "0.3.1"  # + per-side window at 3e-5, IC until decayed, band layout
 
@@ -71,6 +73,15 @@ NODE_BAND = 0.05
 NODE_SHARE = 0.5
 NODE_PERIODS = 12
 NODE_MAX_DEV = 0.02
+# A sprung vehicle's own modes (with the wheel held: the body's bounce at 1-3 Hz,
+# the bogie's at ~10 Hz) ring for seconds after the transition, hundreds of
+# metres: a free vibration of the vehicle, computed exactly, not a transient of
+# the track. The settling checks then look at the contact force above
+# SPRUNG_SPLIT times the highest of these frequencies (a zero-phase Butterworth
+# high-pass of order SPRUNG_ORDER, padded over SPRUNG_PAD periods of its corner).
+SPRUNG_SPLIT = 3.0
+SPRUNG_ORDER = 4
+SPRUNG_PAD = 3.0
 # Statuses that are a verdict on the physics, not a doubt about the numbers: the
 # results are as accurate as 'ok' claims ('unstable': the wheel's vibration grows
 # or does not die out; it is computed faithfully).
@@ -128,6 +139,10 @@ class Result:
     domain: Domain | None = field(default=None, repr=False, compare=False)
     # the contact force during the run-in (before x = 0), for field snapshots
     _q_run_in: np.ndarray | None = field(default=None, repr=False, compare=False)
+    # a sprung vehicle's DOFs above the wheel: name -> (displacement [m],
+    # acceleration [m/s^2]) histories, from the wheel up ('bogie', 'body');
+    # empty for the one-mass oscillator
+    sprung: dict = field(default_factory=dict, repr=False, compare=False)
 
     def track_response(self) -> TrackResponse:
         """The vehicle-independent stage of this run (loaded on demand if cached)."""
@@ -159,14 +174,16 @@ class Result:
         return displacement_field(self, np.atleast_1d(times), load, progress)
 
     def columns(self, load: str = "oscillator") -> dict:
-        """The CSV columns t, x, Q, w, u, w_dot, u_dot, P, P_const."""
+        """The CSV columns t, x, Q, w, u, w_dot, u_dot, P, P_const; for a sprung
+        vehicle then u_<dof>, a_<dof> [m, m/s^2] of each DOF above the wheel
+        ('bogie', 'body')."""
         if load == "constant":
             q = np.full_like(self.t, self.summary["Q0"])
             nan = np.full_like(self.t, np.nan)
             w, u, wd, ud, p = self.w_const, nan, self.w_dot_const, nan, self.P_const
         else:
             q, w, u, wd, ud, p = self.Q, self.w, self.u, self.w_dot, self.u_dot, self.P
-        return {
+        cols = {
             "t": self.t,
             "x": self.x,
             "Q": q,
@@ -177,6 +194,11 @@ class Result:
             "P": p,
             "P_const": self.P_const,
         }
+        for name, (y, a) in self.sprung.items():
+            if load == "constant":
+                y, a = np.full_like(self.t, np.nan), np.full_like(self.t, np.nan)
+            cols[f"u_{name}"], cols[f"a_{name}"] = y, a
+        return cols
 
 
 def soft_stiffness(track: Track, transition: Transition) -> float:
@@ -238,8 +260,22 @@ def node_passing_share(dev, dt, node_rate) -> tuple[float, float]:
     return float(power[near].sum() / total), float(f_alias)
 
 
-def _check(result_arrays, Q0, f_max, dt, settle_tol, node_rate=None):
-    """(status, message) from the histories (node_rate = v/dx [1/s])."""
+def settling_deviation(Q, Q0, dt, slow_hz=None) -> np.ndarray:
+    """Q/Q0 - 1, the quantity the settling checks look at; for a sprung vehicle
+    (slow_hz [Hz]: the highest natural frequency of its sprung masses) only its
+    part above SPRUNG_SPLIT slow_hz (see SPRUNG_SPLIT)."""
+    dev = np.asarray(Q, dtype=float) / Q0 - 1.0
+    if not slow_hz:
+        return dev
+    corner = min(SPRUNG_SPLIT * slow_hz, 0.25 / dt)
+    sos = signal.butter(SPRUNG_ORDER, corner, "highpass", fs=1.0 / dt, output="sos")
+    pad = min(int(SPRUNG_PAD / (corner * dt)), dev.size - 1)
+    return signal.sosfiltfilt(sos, dev, padlen=pad)
+
+
+def _check(result_arrays, Q0, f_max, dt, settle_tol, node_rate=None, slow_hz=None):
+    """(status, message) from the histories (node_rate = v/dx [1/s]; slow_hz
+    [Hz]: see `settling_deviation`)."""
     Q = result_arrays["Q"]
     for name, arr in result_arrays.items():
         if not np.all(np.isfinite(arr)):
@@ -248,12 +284,20 @@ def _check(result_arrays, Q0, f_max, dt, settle_tol, node_rate=None):
         return "diverged", f"|Q| exceeds {DIVERGE_Q:g} Q0: the march diverged"
     n = len(Q)
     k = max(int(SETTLE_STRETCH * n), 4)
-    dev_end = np.max(np.abs(Q[-k:] / Q0 - 1.0))
-    dev_prev = np.max(np.abs(Q[-2 * k : -k] / Q0 - 1.0))
+    signed = settling_deviation(Q, Q0, dt, slow_hz)
+    dev = np.abs(signed)
+    dev_end = np.max(dev[-k:])
+    dev_prev = np.max(dev[-2 * k : -k])
+    which = (
+        f" above {SPRUNG_SPLIT:g} x the vehicle's highest sprung frequency "
+        f"({slow_hz:.3g} Hz)"
+        if slow_hz
+        else ""
+    )
     level = resolution_level(Q, Q0, f_max, dt)
     if dev_end > settle_tol:
         if node_rate is not None and dev_end <= NODE_MAX_DEV:
-            share, f_alias = node_passing_share(Q[-k:] / Q0 - 1.0, dt, node_rate)
+            share, f_alias = node_passing_share(signed[-k:], dt, node_rate)
             # only where the stretch resolves the line (NODE_PERIODS of it)
             if share > NODE_SHARE and k * dt * f_alias >= NODE_PERIODS:
                 return "unresolved", (
@@ -266,12 +310,13 @@ def _check(result_arrays, Q0, f_max, dt, settle_tol, node_rate=None):
         if dev_end > 1.5 * dev_prev and dev_end > 0.05:
             return "unstable", (
                 f"the contact force grows towards the end of the domain "
-                f"(|Q/Q0 - 1| = {dev_end:.3g} over the last {SETTLE_STRETCH:.0%}): "
+                f"(|Q/Q0 - 1|{which} = {dev_end:.3g} over the last "
+                f"{SETTLE_STRETCH:.0%}): "
                 "unstable or super-critical motion"
             )
         return "unsettled", (
-            f"the contact force has not settled before x = L: |Q/Q0 - 1| = "
-            f"{dev_end:.3g} > settle_tol = {settle_tol:g} over the last "
+            f"the contact force has not settled before x = L: |Q/Q0 - 1|{which} "
+            f"= {dev_end:.3g} > settle_tol = {settle_tol:g} over the last "
             f"{SETTLE_STRETCH:.0%} of the run; increase `length`"
         )
     if level > RESOLVE_TOL:
@@ -426,9 +471,8 @@ def simulate(
 def _no_decay(res: Result, numerics: Numerics) -> None:
     """The deviation behind the transition does not decay: a sustained vibration
     well above the tolerance is reported as unstable, a plateau near it as a floor."""
-    dev = float(
-        np.max(np.abs(res.Q[-max(len(res.Q) // 10, 4) :] / res.summary["Q0"] - 1))
-    )
+    d = _settling(res)
+    dev = float(np.max(np.abs(d[-max(len(d) // 10, 4) :])))
     if dev > UNSTABLE_FACTOR * numerics.settle_tol:
         res.status = "unstable"
         res.message = (
@@ -442,6 +486,17 @@ def _no_decay(res: Result, numerics: Numerics) -> None:
     res.summary.update(status=res.status, message=res.message)
 
 
+def slow_frequency(summary: dict) -> float | None:
+    """The highest natural frequency [Hz] of a run's sprung masses (None: one mass)."""
+    freqs = summary.get("vehicle", {}).get("natural_frequencies") or []
+    return max(freqs) if freqs else None
+
+
+def _settling(res: Result) -> np.ndarray:
+    s = res.summary
+    return settling_deviation(res.Q, s["Q0"], s["dt"], slow_frequency(s))
+
+
 def _tail_growth(res: Result, x_end: float, numerics: Numerics) -> float | None:
     """Factor for the stretch behind the transition, from the observed decay.
 
@@ -451,7 +506,7 @@ def _tail_growth(res: Result, x_end: float, numerics: Numerics) -> float | None:
     the settle tolerance (at least x1.3, at most TAIL_MAX_GROWTH). None when the
     envelope does not decay: a longer domain would not help.
     """
-    dev = np.abs(res.Q / res.summary["Q0"] - 1.0)
+    dev = np.abs(_settling(res))
     x = res.x
     tail = x[-1] - x_end
     lo = x_end + 0.5 * tail
@@ -547,7 +602,13 @@ def vehicle_run(
             stream(r0, cols)
 
     chunk = max((resp.n_steps + 1) // STREAM_CHUNKS + 1, STREAM_MIN_STEPS)
-    mr = march(C, w_ic, dt, M_w, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk)
+    susp = suspension(vehicle) if vehicle.sprung else None
+    if susp is None:
+        mr = march(C, w_ic, dt, M_w, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk)
+    else:
+        mr = march_sprung(
+            C, w_ic, dt, susp, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk
+        )
     w_dot = (w_ic_t - convolve(Ct, mr.Q))[N0:]
     t_march = time.perf_counter() - t0
     if progress is not None:
@@ -565,10 +626,27 @@ def vehicle_run(
         w_const=w_c,
     )
     num = resp.numerics
+    sprung, vehicle_summary = {}, {"dofs": ["wheel"], "natural_frequencies": []}
+    if susp is not None:
+        sprung, vehicle_summary = _sprung_histories(susp, mr, Q, Q0, N0, dt, P_c)
     status, message = _check(
-        arrays, Q0, num.f_max, dt, num.settle_tol, node_rate=resp.v / num.dx
+        arrays,
+        Q0,
+        num.f_max,
+        dt,
+        num.settle_tol,
+        node_rate=resp.v / num.dx,
+        slow_hz=slow_frequency({"vehicle": vehicle_summary}),
     )
     loss = contact_loss_intervals(t, Q)
+    e_diff = energy_difference(P, P_c, dt)
+    tail = vehicle_summary.get("energy_tail", 0.0)
+    if status == "ok" and tail > max(ACCURACY_E * abs(e_diff), ACCURACY_E_ABS):
+        message += (
+            f"; the sprung masses still vibrate at the end: the energy difference "
+            f"may change by ~{tail:.3g} J ({tail / max(abs(e_diff), 1e-300):.0%}) "
+            "until they settle (a longer `length` includes more of it)"
+        )
     meta = resp.meta
     summary = {
         "solver_version": SOLVER_VERSION,
@@ -597,7 +675,8 @@ def vehicle_run(
         "q_min_ratio": float(np.min(Q) / Q0),
         "contact_loss": loss,
         "contact_loss_duration": float(sum(b - a for a, b in loss)),
-        "energy_difference": energy_difference(P, P_c, dt),
+        "energy_difference": e_diff,
+        "vehicle": vehicle_summary,
         "status": status,
         "message": message,
         "resolution_level": resolution_level(Q, Q0, num.f_max, dt),
@@ -625,7 +704,50 @@ def vehicle_run(
         _response=resp,
         _vehicle=vehicle,
         _q_run_in=mr.Q[:N0].copy(),
+        sprung=sprung,
     )
+
+
+def _sprung_histories(susp, mr, Q, Q0, N0, dt, P_const):
+    """({name: (y, a)} of the DOFs above the wheel over the reported steps, and
+    the summary's 'vehicle' entry: DOF names, natural frequencies with the wheel
+    held [Hz], the largest |acceleration| of each DOF [m/s^2], the energy the
+    dashpots dissipated over the run [J], and `energy_tail` [J]: an estimate of
+    how much the energy difference may still change while the sprung masses'
+    remaining vibration dies out (their vibration energy relative to the wheel
+    E bounds the primary's force on the wheel by sqrt(2 E k_p) + c_p
+    sqrt(2 E / m_bogie); a relative force swing delta changes the power input by
+    ~2 P_const delta, which integrates to ~2 P_const delta / omega over the
+    slowest mode's cycle, omega = 2 pi f_min)."""
+    n = susp.n
+    X = mr.states[N0:]
+    y, yd = X[:, :n], X[:, n:]
+    rel_y, rel_v = y[-1:] - y[-1:, :1], yd[-1:] - yd[-1:, :1]
+    e_vib = float(susp.energy(rel_y, rel_v)[0])
+    k_p, c_p = -susp.stiff[0, 1], -susp.damp[0, 1]
+    m_b = susp.mass[1, 1]
+    delta = (np.sqrt(2 * e_vib * k_p) + c_p * np.sqrt(2 * e_vib / m_b)) / Q0
+    freqs = natural_frequencies(susp)
+    tail = 2.0 * abs(float(P_const[-1])) * delta / (2.0 * np.pi * freqs[0])
+    force = np.zeros_like(y)
+    force[:, 0] = Q - Q0
+    acc = (force - y @ susp.stiff.T - yd @ susp.damp.T) / np.diag(susp.mass)
+    hist = {
+        name: (y[:, i].copy(), acc[:, i].copy())
+        for i, name in enumerate(susp.names)
+        if i > 0
+    }
+    summary = {
+        "dofs": list(susp.names),
+        "natural_frequencies": [float(f) for f in freqs],
+        "acceleration_max": {
+            name: float(np.max(np.abs(a))) for name, (_, a) in hist.items()
+        },
+        "dissipated": float(np.trapezoid(susp.dissipation(yd), dx=dt)),
+        "vibration_energy_end": e_vib,
+        "energy_tail": float(tail),
+    }
+    return hist, summary
 
 
 def with_mass(result: Result, M: float) -> Result:

@@ -2,10 +2,13 @@
 
 Low resolution throughout (h = 0.1 m, dt = 0.25 ms unless stated), so that the file
 runs in seconds. Sign convention: w and u positive upward, Q >= 0 pushes down.
+The sprung vehicle (wheel, bogie, body) is checked against its steady state, its
+rigid and light-mass limits (one-mass runs) and its energy balance.
 """
 
 import importlib.util
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -175,3 +178,248 @@ def test_peer_converges_at_second_order():
     # sharp event converges a bit faster before the asymptotic range
     assert np.all(np.abs(orders - 2.0) < 0.75)
     assert change[-1] < 1e-2
+
+
+# --- the sprung vehicle (wheel, bogie share, body share; one contact) -------------
+
+SPRUNG = dict(
+    m_bogie=1500.0,
+    k_primary=4.8e6,
+    c_primary=2.5e4,
+    m_body=6250.0,
+    k_secondary=1.35e6,
+    c_secondary=3.2e4,
+)
+M_TOTAL = VEHICLE.M + SPRUNG["m_bogie"] + SPRUNG["m_body"]
+
+
+def rigid(k):
+    """The masses of SPRUNG joined by springs of stiffness k [N/m], no dashpots."""
+    return Vehicle(
+        m_bogie=SPRUNG["m_bogie"], k_primary=k, m_body=SPRUNG["m_body"], k_secondary=k
+    )
+
+
+def vehicle_energy(res, v):
+    """Kinetic + spring energy [J] and dashpot power [W] from the returned states."""
+    y, y_dot = res["vehicle_y"], res["vehicle_y_dot"]
+    m = np.array([v.M, v.m_bogie, v.m_body])[: y.shape[1]]
+    k = np.array([v.k_primary, v.k_secondary])[: y.shape[1] - 1]
+    c = np.array([v.c_primary, v.c_secondary])[: y.shape[1] - 1]
+    E = 0.5 * (y_dot**2) @ m + 0.5 * np.diff(y, axis=1) ** 2 @ k
+    return E, np.diff(y_dot, axis=1) ** 2 @ c
+
+
+@pytest.fixture(scope="module")
+def homogeneous_sprung():
+    return fe.fe_run(
+        TRACK,
+        Transition(p=1.0, lt=0.1, x_tc=10.0),
+        Vehicle(**SPRUNG),
+        H,
+        DT,
+        x_end=15.0,
+    )
+
+
+@pytest.fixture(scope="module")
+def separation_sprung():
+    return fe.fe_run(TRACK, SEPARATION, Vehicle(**SPRUNG), H, DT, x_end=X_END)
+
+
+def test_sprung_vehicle_fields_and_invalid_body():
+    v = SimpleNamespace(v_ratio=0.9, M=750.0, Q0=80e3, C_H=1.1864e11)
+    assert fe.vehicle_chain(v) == ([750.0], [], [])  # no sprung fields: one mass
+    v.m_bogie, v.k_primary, v.c_primary = 1500.0, 4.8e6, 2.5e4
+    v.k_secondary = 1.35e6  # ignored without m_body
+    assert fe.vehicle_chain(v) == ([750.0, 1500.0], [4.8e6], [2.5e4])
+    v.m_bogie, v.m_body = 0.0, 6250.0
+    with pytest.raises(ValueError, match="m_body.*m_bogie"):
+        fe.fe_run(TRACK, FIG6, v, H, DT, x_end=X_END)
+
+
+def test_sprung_vehicle_stays_in_steady_state_on_homogeneous_track(
+    homogeneous_sprung,
+):
+    """p = 1: Q = Q0 and the vehicle at rest at the wheel's static u."""
+    res = homogeneous_sprung
+    assert res["n_vehicle_dof"] == 3
+    q = res["Q"] / VEHICLE.Q0
+    # measured 4.9e-4 (5.2e-4 for the one-mass oscillator: the same node-crossing
+    # ripple at v/h = 3.7 kHz, far above the suspension's 1-15 Hz)
+    assert np.max(np.abs(q - 1.0)) < 1e-3
+    # the body feels a force imbalance of at most that 1e-3 Q0, so its acceleration
+    # stays below 1e-3 Q0/M_total = 9.4e-3 m/s^2 (measured 2.6e-4 m/s^2)
+    assert np.max(np.abs(res["a_body"])) < 1e-3 * VEHICLE.Q0 / M_TOTAL
+    # wheel, bogie and body within 0.44, 0.66 and 1.0 um of the wheel's initial u
+    # (-0.94 mm, the static deflection less the Hertz approach): bound 1 % of it
+    u0 = res["u"][0]
+    for name in ("u", "u_b", "u_c"):
+        assert np.max(np.abs(res[name] - u0)) < 1e-2 * abs(u0)
+
+
+def test_rigid_suspension_is_the_one_mass_oscillator_of_the_total_mass(fig6_fe):
+    """k_p = k_s -> infinity, no dashpots: one mass M + m_bogie + m_body on Fig. 6.
+
+    Newmark's average acceleration is unconditionally stable: the suspension modes
+    (omega dt = 9 at 1e12 N/m) are not resolved, but, starting at rest and forced
+    slowly compared with them, they only follow quasi-statically, so the difference
+    is the springs' compliance 1/k against the Hertz contact's (about 4e-10 m/N
+    near the peak): it falls like 1/k. Measured max |dQ|/Q0 0.22 at 1e10 N/m, 1.9e-2
+    at 1e11, 1.75e-3 at 1e12, 1.7e-4 at 1e13 (RMS 2.7e-4 Q0 at 1e12).
+    """
+    one = fe.fe_run(TRACK, FIG6, Vehicle(M=M_TOTAL), H, DT, x_end=X_END)
+    runs = {
+        k: fe.fe_run(TRACK, FIG6, rigid(k), H, DT, x_end=X_END) for k in (1e11, 1e12)
+    }
+    err = {k: np.max(np.abs(r["Q"] - one["Q"])) / VEHICLE.Q0 for k, r in runs.items()}
+    assert err[1e12] < 3e-3
+    assert 7.0 < err[1e11] / err[1e12] < 14.0  # first order in 1/k (measured 10.7)
+    # the heavy rigid vehicle really differs from the 750 kg wheel (Q_max 3.12 Q0
+    # against 2.70 Q0, and it loses contact: min Q = 0)
+    assert np.max(np.abs(one["Q"] - fig6_fe["Q"])) > 0.3 * VEHICLE.Q0
+    assert one["Q"].min() == 0.0
+    # the body moves with the wheel: its acceleration is the rigid (Q - Q0)/M_total
+    # (max 20 m/s^2) to 0.49 % of the peak (the unresolved modes' Newmark
+    # accelerations), its displacement to 0.28 um of the wheel's 1.3 mm range
+    stiff = runs[1e12]
+    a_rigid = (one["Q"] - VEHICLE.Q0) / M_TOTAL
+    assert np.max(np.abs(stiff["a_body"] - a_rigid)) < 1e-2 * np.max(np.abs(a_rigid))
+    assert np.max(np.abs(stiff["u_c"] - stiff["u"])) < 1e-6
+
+
+def test_sprung_vehicle_energy_balance(separation_sprung):
+    """E_kin + E_spring changes by the contact's work minus the dashpots'.
+
+    p = 10, so the wheel also loses contact. With Newmark's own quadrature of the
+    works (du (f_n + f_n+1)/2, dt c v_mid^2) the balance is an identity of the
+    method for a linear system: round-off (measured 2.8e-14 of max E = 65 J; the
+    work of the contact is 20 J). The trapezoidal rule on the powers differs from
+    it by dt/4 sum df du' - dt/4 sum c (dv)^2, O(dt^2): measured 1.0e-5 of the
+    energy exchanged (int |P_in| dt = 236 J) at dt, 2.2e-6 at dt/2 and 5.6e-7 at
+    dt/4 (1.4e-6 at dt on Fig. 6, where the contact holds).
+    """
+    res, v = separation_sprung, Vehicle(**SPRUNG)
+    assert np.any(res["Q"] == 0.0)  # the contact is lost on the way
+    E, p_damp = vehicle_energy(res, v)
+    scale = np.max(E)
+    np.testing.assert_allclose(
+        res["E_kin"] + res["E_spring"], E, rtol=0, atol=1e-12 * scale
+    )
+    np.testing.assert_allclose(res["P_damp"], p_damp, rtol=1e-12, atol=0)
+    f, u = res["Q"] - v.Q0, res["u"]
+    p_in = f * res["u_dot"]
+    np.testing.assert_allclose(res["P_in"], p_in, rtol=1e-12, atol=0)
+
+    # Newmark's quadrature, from the returned histories
+    w_in = np.concatenate(([0.0], np.cumsum(np.diff(u) * 0.5 * (f[:-1] + f[1:]))))
+    y_dot = res["vehicle_y_dot"]
+    v_mid = np.diff(0.5 * (y_dot[:-1] + y_dot[1:]), axis=1)
+    c = np.array([v.c_primary, v.c_secondary])
+    w_damp = np.concatenate(([0.0], np.cumsum(DT * v_mid**2 @ c)))
+    np.testing.assert_allclose(
+        res["W_in"] - res["W_in"][0], w_in, rtol=0, atol=1e-12 * scale
+    )
+    np.testing.assert_allclose(
+        res["W_damp"] - res["W_damp"][0], w_damp, rtol=0, atol=1e-12 * scale
+    )
+    balance = E - E[0] - (w_in - w_damp)
+    assert np.max(np.abs(balance)) < 1e-10 * scale
+    assert abs(w_in[-1]) > 0.1 * scale  # the balance is not trivially 0 = 0
+
+    # trapezoidal rule on the instantaneous powers: O(dt^2), so also at dt/2
+    def trapezoid_residual(r):
+        E_r, p_damp_r = vehicle_energy(r, v)
+        p_in_r = (r["Q"] - v.Q0) * r["u_dot"]
+        residual = E_r[-1] - E_r[0] - np.trapezoid(p_in_r - p_damp_r, r["t"])
+        return residual / np.trapezoid(np.abs(p_in_r), r["t"])
+
+    half = fe.fe_run(TRACK, SEPARATION, v, H, DT / 2, x_end=X_END)
+    coarse, fine = trapezoid_residual(res), trapezoid_residual(half)
+    assert abs(coarse) < 3e-5
+    assert abs(fine) < abs(coarse) / 3.0
+
+
+def test_sprung_contact_law_holds_with_contact_loss(separation_sprung):
+    """Eq. 3 with the sprung vehicle, through loss and re-contact (p = 10)."""
+    Q, w, u = separation_sprung["Q"], separation_sprung["w"], separation_sprung["u"]
+    on = Q > 0
+    # measured: 23 steps without contact between 20.04 and 22.09 m
+    assert 0 < np.count_nonzero(~on) < on.size
+    np.testing.assert_allclose(
+        (Q[on] / VEHICLE.C_H) ** (2.0 / 3.0), w[on] - u[on], rtol=1e-9, atol=1e-15
+    )
+    assert np.all(w[~on] - u[~on] <= 1e-15)
+    assert np.all(on[separation_sprung["x"] > 23.0])
+
+
+def test_light_bogie_is_the_one_mass_oscillator(fig6_fe):
+    """m_bogie -> 0 (no body) on a moderate primary spring: the wheel alone.
+
+    The difference is the bogie's share of the moving mass, so it falls like
+    m_bogie/M: measured max |dQ|/Q0 2.64e-5 at 1e-2 kg and 2.64e-6 at 1e-3 kg
+    (2.6e-4 at 0.1 kg; the same with c_primary = 2.5e4 N s/m or k_primary 1e8 N/m).
+    """
+    err = {}
+    for m in (1e-2, 1e-3):
+        light = Vehicle(m_bogie=m, k_primary=SPRUNG["k_primary"])
+        res = fe.fe_run(TRACK, FIG6, light, H, DT, x_end=X_END)
+        assert res["n_vehicle_dof"] == 2 and "u_c" not in res
+        err[m] = np.max(np.abs(res["Q"] - fig6_fe["Q"])) / VEHICLE.Q0
+    assert err[1e-3] < 1e-5
+    assert 7.0 < err[1e-2] / err[1e-3] < 14.0  # first order in the mass (measured 10.0)
+
+
+# --- transzone's sprung vehicle against the peer's ----------------------------------
+
+DIRECTIONS = {
+    "soft-to-stiff": Transition(p=5.0, lt=0.1, direction="soft-to-stiff", x_tc=19.0),
+    "stiff-to-soft": Transition(p=5.0, lt=0.1, direction="stiff-to-soft", x_tc=11.0),
+}
+
+
+def sprung_effect_on_both(transition, numerics, h, dt):
+    """(transzone, FE) of the sprung vehicle's effect Q_sprung - Q_one-mass [N] on
+    transzone's grid over [0, X_END] m, and transzone's sprung run."""
+    tz = simulate(TRACK, transition, Vehicle(**SPRUNG), numerics)
+    one = simulate(TRACK, transition, Vehicle(), numerics)
+    f_s = fe.fe_run(TRACK, transition, Vehicle(**SPRUNG), h, dt, x_end=X_END)
+    f_1 = fe.fe_run(TRACK, transition, Vehicle(), h, dt, x_end=X_END)
+    sel = tz.x <= X_END
+    d_fe = np.interp(tz.x[sel], f_s["x"], f_s["Q"] - f_1["Q"])
+    return (tz.Q - one.Q)[sel], d_fe, tz, f_s
+
+
+@pytest.mark.parametrize("direction", list(DIRECTIONS))
+def test_sprung_vehicle_effect_agrees_with_the_peer(direction):
+    """At the low resolution both methods' own discretisation errors (~1 % of
+    Q_max, the same for both vehicles) cancel in the difference the suspension
+    makes, Q_sprung - Q_one-mass (0.19 Q0 and 0.054 Q0 at its largest): it
+    agrees to 6 % of that size (measured 3.7 % soft-to-stiff, 1.2 %
+    stiff-to-soft), and the body's acceleration to 2 % of its peak (measured
+    0.58 % and 0.83 %)."""
+    d_tz, d_fe, tz, f_s = sprung_effect_on_both(DIRECTIONS[direction], LOW, H, DT)
+    scale = np.abs(d_tz).max()
+    assert scale > 0.03 * VEHICLE.Q0  # the suspension matters here
+    assert np.abs(d_tz - d_fe).max() <= 0.06 * scale
+    sel = tz.x <= X_END
+    a_tz = tz.sprung["body"][1][sel]
+    a_fe = np.interp(tz.x[sel], f_s["x"], f_s["a_body"])
+    assert np.abs(a_tz - a_fe).max() <= 0.02 * np.abs(a_tz).max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", list(DIRECTIONS))
+def test_sprung_vehicle_at_paper_resolution_matches_the_converged_peer(direction):
+    """transzone at the paper's resolution against the FE peer at h = 12.5 mm,
+    dt = 31.25 us (Q_max/Q0 converged there to ~1e-3, README): the speed issue's
+    1 % of Q_max/Q0 and 2 % of Q0 pointwise, asserted at half of each (measured
+    0.094 % and 0.36 % Q0 soft-to-stiff, 0.018 % and 0.12 % Q0 stiff-to-soft)."""
+    tr = DIRECTIONS[direction]
+    tz = simulate(TRACK, tr, Vehicle(**SPRUNG), Numerics(length=40.0))
+    f_s = fe.fe_run(TRACK, tr, Vehicle(**SPRUNG), 0.0125, 3.125e-5, x_end=X_END)
+    Q0 = VEHICLE.Q0
+    assert tz.Q.max() / Q0 == pytest.approx(f_s["Q"].max() / Q0, rel=5e-3)
+    sel = tz.x <= X_END
+    peer = np.interp(tz.x[sel], f_s["x"], f_s["Q"])
+    assert np.abs(peer - tz.Q[sel]).max() <= 1e-2 * Q0
