@@ -37,17 +37,25 @@ def jsonable(obj):
     return str(obj)
 
 
+def csv_columns(columns: Mapping) -> tuple:
+    """The CSV's columns: CSV_COLUMNS, then a sprung vehicle's u_<dof>, a_<dof>
+    (as `solver.simulate.Result.columns` gives them, from the wheel up)."""
+    extra = tuple(k for k in columns if k not in CSV_COLUMNS)
+    return CSV_COLUMNS + extra
+
+
 def write_csv(path, columns: dict) -> None:
-    """Write the columns CSV_COLUMNS of `columns` (NaN as 'nan')."""
+    """Write `csv_columns(columns)` of `columns` (NaN as 'nan')."""
     import numpy as np
 
-    data = np.column_stack([np.asarray(columns[k], dtype=float) for k in CSV_COLUMNS])
+    names = csv_columns(columns)
+    data = np.column_stack([np.asarray(columns[k], dtype=float) for k in names])
     np.savetxt(
         path,
         data,
         fmt=CSV_FORMAT,
         delimiter=",",
-        header=",".join(CSV_COLUMNS),
+        header=",".join(names),
         comments="",
     )
 

@@ -31,7 +31,7 @@ from .green import reuse_tables
 from .response import TrackResponse, boundary_margin, track_response
 from .suspension import natural_frequencies, suspension
 
-SOLVER_VERSION = "0.3.1"  # + per-side window at 3e-5, IC until decayed, band layout
+SOLVER_VERSION = "0.3.2"  # + sprung vehicles: the summary's "vehicle" entry
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.

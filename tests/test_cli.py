@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -429,3 +430,118 @@ def test_serve_invalid_environment_names_the_variable(
     assert cli.main(["serve"]) == exits.EXIT_INVALID
     assert name in capsys.readouterr().err
     assert serve_args == []
+
+
+COACH = ["--p", "3", "--length", "60"]
+
+
+def test_solve_with_a_preset_vehicle(tmp_path, capsys):
+    """--vehicle coach: the CSV keeps its columns and adds the bogie's and the
+    body's; they are the API's run of the preset (Q0 = its weight, 90.74 kN).
+    p = 3 and 60 m: the coach's 1500 kg wheel settles there ('ok')."""
+    from solver.presets import PRESETS
+
+    out, js = tmp_path / "r.csv", tmp_path / "s.json"
+    rc = cli.main(
+        [
+            "solve",
+            *QUICK,
+            *COACH,
+            "--vehicle",
+            "coach",
+            "--out",
+            str(out),
+            "--json",
+            str(js),
+        ]
+    )
+    assert rc == 0, capsys.readouterr().err
+    header, data = read_csv(out)
+    extra = ["u_bogie", "a_bogie", "u_body", "a_body"]
+    assert header.split(",") == COLUMNS + extra
+    track, transition, _, numerics = _case(60.0)
+    veh = PRESETS["coach"].vehicle
+    ref = simulate(track, replace(transition, p=3.0), veh, numerics)
+    assert ref.status == "ok", ref.message
+    cols = ref.columns()
+    for i, name in enumerate(COLUMNS + extra):
+        assert np.allclose(data[:, i], cols[name], rtol=1e-8, atol=1e-14), name
+    doc = json.loads(js.read_text())
+    assert doc["inputs"]["vehicle"]["Q0"] == pytest.approx(9.81 * 9250.0)
+    assert doc["vehicle"]["dofs"] == ["wheel", "bogie", "body"]
+    assert doc["vehicle"]["acceleration_max"]["body"] == pytest.approx(
+        np.abs(cols["a_body"]).max(), rel=1e-12
+    )
+    # --mass overrides the preset's wheel
+    rc = cli.main(
+        [
+            "solve",
+            *QUICK,
+            "--vehicle",
+            "coach",
+            "--mass",
+            "900",
+            "--json",
+            str(js),
+            "--out",
+            str(out),
+        ]
+    )
+    assert rc == 0
+    assert json.loads(js.read_text())["inputs"]["vehicle"]["M"] == 900.0
+
+
+def test_vehicle_file_is_read_and_checked(tmp_path, capsys):
+    """A JSON vehicle equals the same Vehicle built in Python (Q0 defaults to the
+    masses' weight); a bad file exits 2 naming the file and the key."""
+    good = tmp_path / "mine.json"
+    good.write_text(
+        json.dumps(
+            {
+                "name": "mine",
+                "M": 900,
+                "m_bogie": 875,
+                "k_primary": 1.2e6,
+                "c_primary": 1e4,
+            }
+        )
+    )
+    out, js = tmp_path / "r.csv", tmp_path / "s.json"
+    assert (
+        cli.main(
+            [
+                "solve",
+                *QUICK,
+                "--vehicle",
+                str(good),
+                "--out",
+                str(out),
+                "--json",
+                str(js),
+            ]
+        )
+        == 0
+    )
+    doc = json.loads(js.read_text())
+    assert doc["inputs"]["vehicle"]["Q0"] == pytest.approx(9.81 * 1775.0)
+    assert read_csv(out)[0].split(",")[-2:] == ["u_bogie", "a_bogie"]
+    capsys.readouterr()
+    cases = {
+        '{"M": 900, "mass": 3}': "unknown key 'mass'",
+        '{"M": "heavy"}': "'M' must be a number",
+        '{"m_bogie": 875}': "`k_primary` must be > 0 N/m",
+        '{"M": -5}': "`M` = -5.0 kg is outside its valid range",
+        "[1, 2]": "must hold one JSON object",
+        '{"M": 900,': "is not valid JSON",
+    }
+    for text, message in cases.items():
+        bad = tmp_path / "bad.json"
+        bad.write_text(text)
+        rc = cli.main(["solve", *QUICK, "--vehicle", str(bad), "--out", str(out)])
+        err = capsys.readouterr().err
+        assert rc == 2, text
+        assert message in err and str(bad) in err, (text, err)
+    rc = cli.main(["solve", "--vehicle", "tram", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "`--vehicle` = 'tram' is not a preset" in err
+    assert "coach" in err and "high-speed" in err

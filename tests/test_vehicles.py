@@ -193,3 +193,26 @@ def test_one_mass_cache_key_is_unchanged():
     assert set(Vehicle().canonical()) == {"C_H", "M", "Q0", "v_ratio"}
     assert Vehicle(k_primary=5e6).canonical() == Vehicle().canonical()
     assert "m_bogie" in Vehicle(m_bogie=1.0, k_primary=1.0).canonical()
+
+
+def test_a_new_vehicle_on_a_cached_track_only_marches(tmp_path):
+    """The track response does not depend on the vehicle: after the one-mass run,
+    each preset on the same track is served from the response layer (only the
+    march runs) and equals its direct run."""
+    from cache.service import Case, SolverService
+    from solver.presets import PRESETS
+
+    svc = SolverService(directory=tmp_path)
+    base = Case(transition=FIG6, numerics=LOW)
+    first = svc.solve(base)
+    assert first.summary["cache_layer"] is None
+    for name in ("coach", "high-speed"):
+        veh = PRESETS[name].vehicle
+        res = svc.solve(Case(transition=FIG6, vehicle=veh, numerics=LOW))
+        assert res.summary["cache_layer"] == "response", name
+        direct = vehicle_run(first.track_response(), veh)
+        assert np.array_equal(res.Q, direct.Q)
+        assert np.array_equal(res.sprung["body"][1], direct.sprung["body"][1])
+        again = svc.solve(Case(transition=FIG6, vehicle=veh, numerics=LOW))
+        assert again.summary["cache_layer"] == "result"
+        assert np.array_equal(again.sprung["body"][0], direct.sprung["body"][0])

@@ -67,6 +67,7 @@ FIELD_FLAGS = {
     "lt": "--lt",
     "M": "--mass",
     "Q0": "--q0",
+    "vehicle": "--vehicle",
     "x_tc": "--x-tc",
     "length": "--length",
     "f_max": "--f-max",
@@ -121,18 +122,28 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
         help="length of the sine-squared transition [m], 0 for a jump",
     )
     g.add_argument(
+        "--vehicle",
+        default=None,
+        metavar="NAME|FILE.json",
+        help="the vehicle over the wheel: a preset (one-mass, coach, high-speed; "
+        "`transzone solve --help` lists them) or a JSON file of its fields "
+        "(default: the paper's one-mass oscillator, 750 kg under 80 kN)",
+    )
+    g.add_argument(
         "--mass",
         type=number,
-        default=750.0,
+        default=None,
         metavar="KG",
-        help="wheel mass M [kg]",
+        help="wheel mass M [kg] (default: the vehicle's; 750 for the one-mass "
+        "oscillator)",
     )
     g.add_argument(
         "--q0",
         type=number,
-        default=80000.0,
+        default=None,
         metavar="N",
-        help="dead load Q0 [N] (pushes the beam down)",
+        help="static wheel load Q0 [N], pushes the beam down (default: the "
+        "vehicle's; 80000 for the one-mass oscillator)",
     )
     g.add_argument(
         "--x-tc",
@@ -168,16 +179,28 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def case_from_args(args: argparse.Namespace):
-    """cache.service.Case from the case flags (raises ParameterError)."""
+    """cache.service.Case from the case flags (raises ParameterError, or a
+    ValueError naming the vehicle file)."""
+    from dataclasses import replace
+
+    from app.vehicles import load_vehicle
     from cache.service import Case
     from solver.params import Numerics, Track, Transition, Vehicle
 
+    spec = getattr(args, "vehicle", None)
+    vehicle = Vehicle() if spec is None else load_vehicle(spec)[0]
+    given = {"M": args.mass, "Q0": args.q0}
+    vehicle = replace(
+        vehicle,
+        v_ratio=args.v_ratio,
+        **{k: v for k, v in given.items() if v is not None},
+    )
     return Case(
         track=Track(),
         transition=Transition(
             p=args.p, lt=args.lt, direction=args.direction, x_tc=args.x_tc
         ),
-        vehicle=Vehicle(v_ratio=args.v_ratio, M=args.mass, Q0=args.q0),
+        vehicle=vehicle,
         numerics=Numerics(dx=args.dx, f_max=args.f_max, length=args.length),
     )
 

@@ -32,6 +32,16 @@ from .options import (
 from .progress import StageProgress, stderr_is_tty
 
 
+def _vehicle_lines() -> str:
+    from solver.presets import PRESETS
+
+    return "\n".join(
+        f"  {p.name:<11} {p.description} (Q0 = {p.vehicle.Q0 / 1e3:.1f} kN)"
+        for p in PRESETS.values()
+    )
+
+
+VEHICLES = _vehicle_lines()
 SOLVE_EPILOG = f"""\
 The defaults are the soft-to-stiff case of Fig. 6 of the paper: p = 5,
 v = 0.9 c_ph,min of the soft side, lt = 0.1 m, M = 750 kg, Q0 = 80 kN, transition
@@ -43,10 +53,24 @@ CSV columns (header row, comma-separated, SI units; w and u positive upward):
   w_dot, u_dot [m/s], P = -Q dw/dt power input [W], P_const the same for the
   moving constant load Q0 [W]. With --load constant the columns describe the
   moving constant load: Q = Q0, P = P_const, and u, u_dot are nan.
+  A sprung vehicle (--vehicle) adds, for each mass above the wheel, its
+  displacement u_<dof> [m] (less its suspension's static compression: the
+  wheel's u in the static state) and acceleration a_<dof>
+  [m/s^2]: u_bogie, a_bogie, u_body, a_body (a_body: the ride comfort).
+
+Vehicles (--vehicle NAME|FILE.json), each one wheel's share on one rail:
+{VEHICLES}
+  A JSON file gives the fields of solver.params.Vehicle in SI units (M, Q0,
+  C_H, m_bogie, k_primary, c_primary, m_body, k_secondary, c_secondary; Q0
+  defaults to the masses' weight); --mass and --q0 override the vehicle's.
 
 The stdout summary line and the JSON summary always describe the oscillator
 run (q_max_ratio = max(Q)/Q0, ...); the JSON adds "inputs" (the parameter
-objects used) and "load". Non-finite numbers are written to JSON as null.
+objects used) and "load", and "vehicle": its "dofs" (wheel, bogie, body), the
+sprung masses' "natural_frequencies" with the wheel held [Hz], their
+"acceleration_max" [m/s^2], the energy their dashpots "dissipated" [J] and
+"energy_tail" [J], how much energy_difference may still change while they ring
+after the end of the run. Non-finite numbers are written to JSON as null.
 
 {EXIT_CODES_HELP}"""
 
