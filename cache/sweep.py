@@ -84,6 +84,7 @@ from solver.params import (
     ParameterError,
     Track,
     Transition,
+    SPRUNG_FIELDS,
     Vehicle,
 )
 from solver.simulate import SOLVER_VERSION, compute_response, simulate
@@ -106,6 +107,12 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "M": ("kg", "wheel mass"),
     "Q0": ("N", "dead load"),
     "C_H": ("N/m^1.5", "Hertz constant"),
+    "m_bogie": ("kg", "bogie share over the wheel"),
+    "k_primary": ("N/m", "primary suspension stiffness"),
+    "c_primary": ("N s/m", "primary suspension damping"),
+    "m_body": ("kg", "car body share over the wheel"),
+    "k_secondary": ("N/m", "secondary suspension stiffness"),
+    "c_secondary": ("N s/m", "secondary suspension damping"),
     "dx": ("m", "grid step"),
     "f_max": ("Hz", "truncation frequency"),
     "length": ("m", "computational length"),
@@ -126,7 +133,7 @@ AXIS_NAMES = tuple(AXIS_INFO)
 # User-facing aliases (besides '-' for '_' and any letter case): CLI spellings.
 AXIS_ALIASES = {"mass": "M", "wheel_mass": "M"}
 # Fields that do not change the track response (only the march depends on them).
-VEHICLE_FIELDS = ("M", "Q0", "C_H")
+VEHICLE_FIELDS = ("M", "Q0", "C_H", *SPRUNG_FIELDS)
 
 
 def _metric_contact_events(s):
@@ -305,7 +312,8 @@ def check_axes(base_case: Case, axes: Mapping[str, Sequence]) -> OrderedDict:
 
 
 def track_group_key(case: Case) -> str:
-    """Cells with equal keys share the track response (they differ in M, Q0, C_H)."""
+    """Cells with equal keys share the track response (they differ in the
+    vehicle's fields but its speed: M, Q0, C_H and the sprung stages)."""
     canon = case.canonical()
     canon["vehicle"] = {
         k: v for k, v in canon["vehicle"].items() if k not in VEHICLE_FIELDS

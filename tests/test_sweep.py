@@ -658,3 +658,32 @@ def test_first_ctrl_c_cancels_the_sweep(capsys):
             signal.raise_signal(signal.SIGINT)
     assert signal.getsignal(signal.SIGINT) is before
     assert "interrupted" in capsys.readouterr().err
+
+
+def test_sweep_over_sprung_vehicle_fields_shares_one_track(service):
+    """Sweeping the coach's body mass and secondary stiffness: one track
+    response for all cells (they differ in the vehicle only), each cell the
+    direct run, units on the axes, and the base case (with its sprung fields)
+    round-trips through the Dataset's attributes."""
+    from solver.presets import PRESETS
+
+    base = Case(
+        transition=Transition(p=3.0, lt=0.1, x_tc=6.0),
+        vehicle=PRESETS["coach"].vehicle,
+        numerics=Numerics(dx=0.1, f_max=2000.0, length=60.0),
+    )
+    axes = {"m_body": [4000.0, 8000.0], "k_secondary": [1e6, 2e6]}
+    ds = sweep(base, axes, executor="serial", service=service)
+    assert ds["m_body"].attrs["units"] == "kg"
+    assert ds["k_secondary"].attrs["units"] == "N/m"
+    assert case_from_json(ds.attrs["base_case"]) == base
+    keys = {
+        sweep_mod.track_group_key(base.replace(m_body=m, k_secondary=k))
+        for m in axes["m_body"]
+        for k in axes["k_secondary"]
+    }
+    assert len(keys) == 1
+    for i, m in enumerate(axes["m_body"]):
+        for j, k in enumerate(axes["k_secondary"]):
+            s = direct(base.replace(m_body=m, k_secondary=k))
+            assert_cell(ds, {"m_body": i, "k_secondary": j}, s)
