@@ -284,12 +284,14 @@ def export_paper_figure(
     return done
 
 
-def _case_figures() -> tuple[str, ...]:
+def _case_figures(sprung: bool = False) -> tuple[str, ...]:
     """The dashboard's figures of one run that a case export draws (app.figures.run;
-    not the deflection animation, whose frames a static export does not fill)."""
+    not the deflection animation, whose frames a static export does not fill, and
+    the sprung masses' accelerations only for a sprung vehicle)."""
     from app.figures.run import FIGURES
 
-    return tuple(name for name in FIGURES if name != "fig_deflection")
+    skip = {"fig_deflection"} | (set() if sprung else {"fig_vehicle"})
+    return tuple(name for name in FIGURES if name not in skip)
 
 
 # wheel positions of the field snapshots, relative to the transition centre [m]
@@ -377,7 +379,7 @@ def export_case(
         figs = build_figures(
             result, case, sizing_mode="fixed", width=width, height=height
         )
-        figs = {name: figs[name] for name in _case_figures()}
+        figs = {name: figs[name] for name in _case_figures(bool(result.sprung))}
         figs["fig_field"] = case_field_figure(x, t_used, W, v, width, height)
         for name, fig in figs.items():
             path = base / f"case_{name[4:]}.png"

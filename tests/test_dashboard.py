@@ -8,6 +8,7 @@ import threading
 import time
 import urllib.parse
 import weakref
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -903,3 +904,38 @@ def test_resolution_buttons_set_dx_and_f_max_and_solve(fig8_result):
     n = service.finished[-1].numerics
     assert (n.dx, n.f_max) == (0.1, 2000.0)
     assert service.finished[-1].transition == service.finished[-2].transition
+
+
+def test_vehicle_selector_solves_the_preset_and_shows_its_body(tmp_path):
+    """Choosing 'coach' sets the preset's fields (the advanced inputs show
+    them), solves that vehicle, fills the accelerations figure with the
+    result's sprung histories and shows it, and the CSV download carries their
+    columns; editing a field makes the vehicle 'custom'; back to 'one-mass'
+    hides the figure again."""
+    from solver.presets import PRESETS
+
+    service = SolverService(directory=tmp_path)
+    dash = Dashboard(
+        controls=CaseControls(**{**state.defaults(), **SMALL}), service=service
+    )
+    dash.wait()
+    assert not dash.figures["fig_vehicle"].visible
+    dash._vehicle.value = "coach"
+    dash.wait()
+    coach = PRESETS["coach"].vehicle
+    assert dash.case.vehicle == replace(coach, v_ratio=dash.case.vehicle.v_ratio)
+    assert dash._inputs["m_body"].value == coach.m_body
+    assert dash.figures["fig_vehicle"].visible
+    hist = dash.sources["src_history"].data
+    assert np.array_equal(hist["a_body"], dash.result.sprung["body"][1])
+    header = dash._csv().readline().strip().split(",")
+    assert header[-4:] == ["u_bogie", "a_bogie", "u_body", "a_body"]
+    dash._inputs["k_secondary"].value = 2e6
+    dash.wait()
+    assert dash.controls.vehicle == "custom"
+    assert dash.case.vehicle.k_secondary == 2e6
+    dash._vehicle.value = "one-mass"
+    dash.wait()
+    assert dash.case.vehicle == Vehicle(v_ratio=dash.case.vehicle.v_ratio)
+    assert not dash.figures["fig_vehicle"].visible
+    assert np.isnan(dash.sources["src_history"].data["a_body"]).all()

@@ -241,8 +241,10 @@ def test_page_loads_without_console_errors(server, browser):
         for text in ("Paper cases", "Derived quantities", "Key figures"):
             assert page.get_by_text(text).first.is_visible(), text
         # every figure is drawn once it has data (the track's with the result)
-        page.wait_for_function(FIGURES_SHOWN, arg=list(FIGURES), timeout=TIMEOUT * 1e3)
-        assert page.locator("canvas").count() >= len(FIGURES)
+        # (the sprung masses' accelerations only for a sprung vehicle)
+        shown = [n for n in FIGURES if n != "fig_vehicle"]
+        page.wait_for_function(FIGURES_SHOWN, arg=shown, timeout=TIMEOUT * 1e3)
+        assert page.locator("canvas").count() >= len(shown)
         assert page.get_by_text("415.2 / 620.9 m/s").is_visible()  # c_ph,min
         q_max = f"{expected.summary['q_max_ratio']:.3f}"
         # the converged FE peer's Fig. 6 (README, "Performance"): 2.6584, and
@@ -703,3 +705,52 @@ def test_panel_serve_on_the_app_module(browser):
             s.assert_clean()
         finally:
             s.close()
+
+
+BODY = """() => {
+  const doc = Bokeh.documents[0];
+  const src = doc.get_model_by_name('src_history');
+  const fig = doc.get_model_by_name('fig_vehicle');
+  const a = src ? Array.from(src.data.a_body || []) : [];
+  return {visible: fig.visible, a_body: a, n: a.filter(Number.isFinite).length};
+}"""
+
+
+def test_vehicle_selector_shows_the_coach_and_its_body(server, browser):
+    """Choosing 'coach' in the sidebar solves the preset: the plotted contact
+    force is the direct solve's, the sprung masses' figure appears with the car
+    body's acceleration of that solve (1e-9 m/s^2), and back to 'one-mass' it
+    hides again."""
+    from dataclasses import replace
+
+    from solver.presets import PRESETS
+
+    s = Session(browser, f"{server}/?{SMALL}")
+    try:
+        s.wait_ready()
+        assert not s.page.evaluate(BODY)["visible"]
+        s.page.locator(".tz-vehicle select").select_option("coach")
+        base = case()
+        coach = replace(PRESETS["coach"].vehicle, v_ratio=base.vehicle.v_ratio)
+        expected = SolverService().solve(replace(base, vehicle=coach))
+        s.wait_for(expected)
+        s.wait_js(
+            "() => { const f = Bokeh.documents[0].get_model_by_name('fig_vehicle');"
+            " return f.visible; }",
+            "the sprung masses' figure never appeared",
+        )
+        body = s.page.evaluate(BODY)
+        assert body["n"] == len(expected.t)
+        assert np.allclose(
+            body["a_body"], expected.sprung["body"][1], rtol=0, atol=1e-9
+        )
+        assert "m_body=6250" in s.query()  # the fields are in the URL
+        s.page.locator(".tz-vehicle select").select_option("one-mass")
+        s.wait_for(SolverService().solve(base))
+        s.wait_js(
+            "() => !Bokeh.documents[0].get_model_by_name('fig_vehicle').visible",
+            "the sprung masses' figure stayed on for the one-mass oscillator",
+        )
+        s.assert_clean()
+    finally:
+        s.close()

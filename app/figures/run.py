@@ -24,6 +24,9 @@ from bokeh.plotting import figure
 from solver.foundation import make_foundation
 from solver.simulate import HISTORY
 
+# the sprung masses above the wheel (solver.suspension), from the wheel up
+SPRUNG_DOFS = ("bogie", "body")
+
 # source name -> its columns
 SOURCES: dict[str, tuple[str, ...]] = {
     "src_history": (
@@ -35,6 +38,9 @@ SOURCES: dict[str, tuple[str, ...]] = {
         "w_const_mm",
         "P_kW",
         "P_const_kW",
+        # a sprung vehicle's accelerations [m/s^2] (NaN for the one-mass
+        # oscillator and while the march streams)
+        *(f"a_{dof}" for dof in SPRUNG_DOFS),
     ),
     "src_contact_loss": ("t0", "t1", "x0", "x1"),
     "src_spectrum": ("f", "amp"),
@@ -60,10 +66,11 @@ FIGURES = (
     "fig_spectrum",
     "fig_stiffness",
     "fig_deflection",
+    "fig_vehicle",
 )
 HISTORY_FIGURES = FIGURES[:4]
 # figures whose abscissa is the wheel's position x or, toggled, the time t
-ABSCISSA_FIGURES = (*HISTORY_FIGURES, "fig_stiffness")
+ABSCISSA_FIGURES = (*HISTORY_FIGURES, "fig_stiffness", "fig_vehicle")
 # column of a position -> column of the same instant as a time (t = x / v)
 TIME_COLUMNS = {"x": "t", "x0": "t0", "x1": "t1", "x_tc": "t_tc"}
 ABSCISSA_LABELS = {"x": "wheel position x = v t [m]", "t": "time t = x / v [s]"}
@@ -96,15 +103,24 @@ HISTORY_SI = HISTORY  # t, x, Q, ... as the Result (and a stream block) holds th
 
 
 def history_data(result) -> dict:
-    """The contact-point histories: the Result's SI arrays plus display columns."""
+    """The contact-point histories: the Result's SI arrays plus display columns,
+    and a sprung vehicle's accelerations."""
     cols = {name: getattr(result, name) for name in HISTORY_SI}
+    for dof, (_, acc) in result.sprung.items():
+        cols[f"a_{dof}"] = acc
     return history_columns(cols, float(result.summary["Q0"]))
 
 
 def history_columns(cols: dict, q0: float) -> dict:
     """src_history's columns from the SI arrays of HISTORY_SI (a whole run or a
-    streamed chunk of it); q0 [N] is the dead load."""
+    streamed chunk of it) and, if given, a_bogie and a_body [m/s^2] (NaN if
+    not); q0 [N] is the dead load."""
+    acc = {
+        f"a_{d}": np.asarray(cols.get(f"a_{d}", np.full(len(cols["t"]), np.nan)))
+        for d in SPRUNG_DOFS
+    }
     cols = {name: np.asarray(cols[name], dtype=float) for name in HISTORY_SI}
+    cols.update(acc)
     cols.update(
         Q_ratio=cols["Q"] / q0,
         Q_const_ratio=np.ones_like(cols["t"]),
@@ -304,7 +320,7 @@ def fit_abscissa(figs: dict, sources: dict) -> None:
 
 # figures whose y range fit_ranges sets from the data (the deflection's is
 # set from all its frames, frame_range)
-Y_FIT_FIGURES = (*HISTORY_FIGURES, "fig_spectrum", "fig_stiffness")
+Y_FIT_FIGURES = (*HISTORY_FIGURES, "fig_spectrum", "fig_stiffness", "fig_vehicle")
 
 
 def fit_ranges(figs: dict, sources: dict) -> None:
@@ -647,6 +663,37 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
     )
     defl.add_tools(_hover(r, [("x", "@x{0.000} m"), ("w", "@w_mm{0.0000} mm")]))
     _legend(defl)
+
+    veh = _figure(
+        "fig_vehicle",
+        "Sprung masses' acceleration (the car body's: ride comfort)",
+        "acceleration [m/s^2]",
+        x_range,
+        **dict(kw),
+    )
+    _context(veh, sources)
+    hist = sources["src_history"]
+    for dof, color, width in (("bogie", "wheel", 1.0), ("body", "oscillator", 1.8)):
+        r = veh.line(
+            "x",
+            f"a_{dof}",
+            source=hist,
+            line_color=COLORS[color],
+            line_width=width,
+            legend_label=f"{dof} share",
+        )
+    veh.add_tools(
+        _hover(
+            r,
+            [
+                ("x", "@x{0.000} m"),
+                ("t", "@t{0.00000} s"),
+                ("body", "@a_body{0.0000} m/s^2"),
+                ("bogie", "@a_bogie{0.0000} m/s^2"),
+            ],
+        )
+    )
+    _legend(veh)
     return {
         "fig_force": force,
         "fig_displacement": disp,
@@ -655,6 +702,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         "fig_spectrum": spec,
         "fig_stiffness": stiff,
         "fig_deflection": defl,
+        "fig_vehicle": veh,
     }
 
 

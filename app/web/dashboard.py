@@ -112,8 +112,14 @@ ADVANCED_LABELS = {
     "rho": "rail mass rho [kg/m]",
     "k_soft": "soft foundation stiffness k [N/m^2]",
     "zeta": "foundation damping ratio zeta [-]",
-    "Q0": "dead load Q0 [N]",
+    "Q0": "static wheel load Q0 [N]",
     "C_H": "Hertz constant C_H [N/m^1.5]",
+    "m_bogie": "bogie share m_bogie [kg] (0: one mass)",
+    "k_primary": "primary stiffness k_p [N/m]",
+    "c_primary": "primary damping c_p [N s/m]",
+    "m_body": "car body share m_body [kg]",
+    "k_secondary": "secondary stiffness k_s [N/m]",
+    "c_secondary": "secondary damping c_s [N s/m]",
     "f_max": "truncation frequency f_max [Hz]",
     "dx": "grid step dx [m]",
     "x_tc": "transition centre x_tc [m] (empty: auto)",
@@ -245,6 +251,10 @@ def key_figures_markdown(result, wall_s: float | None = None) -> str:
         (
             "energy difference E_osc - E_const",
             _fmt(s.get("energy_difference"), ".1f", "J"),
+        ),
+        *(
+            (f"{dof} acceleration max", _fmt(acc, ".3f", "m/s^2"))
+            for dof, acc in (s.get("vehicle") or {}).get("acceleration_max", {}).items()
         ),
         ("status", str(s.get("status"))),
         (
@@ -387,6 +397,12 @@ class Dashboard(pn.viewable.Viewer):
         self._direction = pn.widgets.RadioButtonGroup.from_param(
             c.param.direction, label="direction", sizing_mode="stretch_width"
         )
+        self._vehicle = pn.widgets.Select.from_param(
+            c.param.vehicle,
+            name="vehicle over the wheel",
+            sizing_mode="stretch_width",
+            css_classes=["tz-vehicle"],
+        )
         self._load = pn.widgets.RadioButtonGroup.from_param(
             c.param.load, label="CSV histories of", sizing_mode="stretch_width"
         )
@@ -424,7 +440,7 @@ class Dashboard(pn.viewable.Viewer):
             *advanced,
             pn.Row(*self._resolutions.values(), sizing_mode="stretch_width"),
             self._reset,
-            title="Advanced: track, wheel, numerics",
+            title="Advanced: track, wheel and suspension, numerics",
             collapsed=True,
             sizing_mode="stretch_width",
         )
@@ -507,6 +523,7 @@ class Dashboard(pn.viewable.Viewer):
             pn.FlexBox(*self._presets),
             pn.pane.Markdown("### Case"),
             self._direction,
+            self._vehicle,
             *(
                 x
                 for name in SLIDERS
@@ -551,10 +568,13 @@ class Dashboard(pn.viewable.Viewer):
                 panes["fig_deflection"], self._player, sizing_mode="stretch_width"
             ),
             panes["fig_spectrum"],
+            panes["fig_vehicle"],
             ncols=2,
             sizing_mode="stretch_width",
             visible=False,
         )
+        # shown for a sprung vehicle (the pane follows its figure's `visible`)
+        self.figures["fig_vehicle"].visible = False
         # what the figures show while a request is on its way or was refused
         self._notice = pn.pane.Markdown("", css_classes=["tz-notice"])
         main = pn.Column(
@@ -932,6 +952,7 @@ class Dashboard(pn.viewable.Viewer):
         s = result.summary
         self._stream.close(gen)  # the full result replaces the streamed histories
         update_sources(self.sources, data)
+        self.figures["fig_vehicle"].visible = bool(result.sprung)
         fit_abscissa(self.figures, self.sources)
         self.figures["fig_deflection"].x_range.update(start=0.0, end=float(s["length"]))
         self._show_figures(self.figures)

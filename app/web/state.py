@@ -22,7 +22,8 @@ import param
 from app.quantities import SLIDER_RANGES
 from cache.service import Case
 from solver.params import DIRECTIONS, Numerics, ParameterError, Track, Transition
-from solver.params import Vehicle
+from solver.params import SPRUNG_FIELDS, Vehicle
+from solver.presets import PRESETS as VEHICLES
 
 AUTO = "auto"  # URL and input spelling of "placed automatically" (None)
 
@@ -50,12 +51,16 @@ CASE_FIELDS: dict[str, tuple[str, str]] = {
     "M": ("vehicle", "M"),
     "Q0": ("vehicle", "Q0"),
     "C_H": ("vehicle", "C_H"),
+    **{name: ("vehicle", name) for name in SPRUNG_FIELDS},
     "dx": ("numerics", "dx"),
     "f_max": ("numerics", "f_max"),
     "length": ("numerics", "length"),
 }
 CASE_PARAMETERS = tuple(CASE_FIELDS)
 MAIN_PARAMETERS = ("p", "v_ratio", "lt", "M", "direction")
+# what a vehicle preset sets (solver.presets): the wheel, its load, the stages
+VEHICLE_PARAMETERS = ("M", "Q0", "C_H", *SPRUNG_FIELDS)
+CUSTOM_VEHICLE = "custom"
 ADVANCED_PARAMETERS = tuple(p for p in CASE_PARAMETERS if p not in MAIN_PARAMETERS)
 URL_PARAMETERS = (*CASE_PARAMETERS, "load")
 
@@ -119,8 +124,23 @@ class CaseControls(param.Parameterized):
         83.33e6, doc="Foundation stiffness of the soft domain k [N/m^2]."
     )
     zeta = param.Number(0.25, doc="Foundation damping ratio zeta [-] (Eq. 36).")
-    Q0 = param.Number(80e3, doc="Dead load Q0 [N] (pushes the beam down).")
+    Q0 = param.Number(80e3, doc="Static wheel load Q0 [N] (pushes the beam down).")
     C_H = param.Number(1.1864e11, doc="Hertz constant C_H [N/m^1.5] (Eq. 3).")
+    m_bogie = param.Number(
+        0.0, doc="Bogie share over the wheel m_bogie [kg]; 0: the one-mass oscillator."
+    )
+    k_primary = param.Number(0.0, doc="Primary suspension stiffness k_p [N/m].")
+    c_primary = param.Number(0.0, doc="Primary suspension damping c_p [N s/m].")
+    m_body = param.Number(0.0, doc="Car body share over the wheel m_body [kg].")
+    k_secondary = param.Number(0.0, doc="Secondary suspension stiffness k_s [N/m].")
+    c_secondary = param.Number(0.0, doc="Secondary suspension damping c_s [N s/m].")
+    # -- the vehicle preset the fields above hold ('custom' when edited); not in
+    # the URL: the fields are
+    vehicle = param.Selector(
+        default="one-mass",
+        objects=[*VEHICLES, CUSTOM_VEHICLE],
+        doc="Vehicle over the wheel: a preset of solver.presets, or custom values.",
+    )
     f_max = param.Number(
         DASHBOARD_F_MAX, doc="Truncation frequency f_max [Hz]; dt = 1/(2 f_max)."
     )
@@ -177,6 +197,16 @@ class CaseControls(param.Parameterized):
     def apply_preset(self, key: str) -> None:
         """Load one of PRESETS (every other value back to its default)."""
         self.param.update(**preset_values(key))
+
+    @param.depends("vehicle", watch=True)
+    def _load_vehicle(self) -> None:
+        # a preset's values replace the vehicle fields ('custom' keeps them)
+        if self.vehicle in VEHICLES and vehicle_name(self.values()) != self.vehicle:
+            self.param.update(**vehicle_values(self.vehicle))
+
+    @param.depends(*VEHICLE_PARAMETERS, watch=True)
+    def _name_vehicle(self) -> None:
+        self.vehicle = vehicle_name(self.values())
 
 
 def _plain(value):
@@ -352,6 +382,24 @@ PRESETS: dict[str, tuple[str, dict]] = {
         },
     ),
 }
+
+
+def vehicle_values(name: str) -> dict:
+    """The VEHICLE_PARAMETERS of the vehicle preset `name` (solver.presets)."""
+    veh = VEHICLES[name].vehicle
+    return {p: float(getattr(veh, p)) for p in VEHICLE_PARAMETERS}
+
+
+def vehicle_name(values: Mapping) -> str:
+    """The vehicle preset whose fields `values` hold, else CUSTOM_VEHICLE."""
+    for name in VEHICLES:
+        if all(
+            float(values[p]) == v
+            for p, v in vehicle_values(name).items()
+            if p in values
+        ):
+            return name
+    return CUSTOM_VEHICLE
 
 
 def preset_values(key: str) -> dict:
