@@ -123,6 +123,8 @@ def _tables_key(op, grid, geom, W, reach, tol, EI) -> str | None:
         float(geom.delta),
         float(geom.dt),
         int(geom.n_lags),
+        float(geom.x_shift),
+        float(geom.xi_shift),
         float(grid.d_omega),
         int(grid.n),
         float(grid.sigma),
@@ -136,7 +138,14 @@ def _tables_key(op, grid, geom, W, reach, tol, EI) -> str | None:
 
 @dataclass(frozen=True)
 class PathGeometry:
-    """Bilinear corners of (x_n, xi) = (n delta, (n - m) delta) h on the node grid."""
+    """Bilinear corners of (x_n, xi) = (n delta + x_shift, (n - m) delta + xi_shift)
+    h on the node grid: the observer at step n, the source m steps earlier.
+
+    The shifts [nodes] put the observer and the source on two paths at a fixed
+    distance (two wheels of one vehicle): (x_shift - xi_shift) h [m] is how far
+    the observer runs ahead of the source's path (negative: behind it). Both 0:
+    the wheel's own path (the paper's G).
+    """
 
     h: float
     v: float
@@ -144,24 +153,34 @@ class PathGeometry:
     n_steps: int  # time steps; t_n = n dt, n = 0..n_steps
     n_lags: int  # lags kept, m = 0..n_lags
     n_nodes: int  # N + 1
+    x_shift: float = 0.0
+    xi_shift: float = 0.0
 
     @property
     def delta(self) -> float:
         """Nodes travelled per time step, v dt / h."""
         return self.v * self.dt / self.h
 
+    def offsets(self) -> np.ndarray:
+        """D[m] = floor(m delta + x_shift - xi_shift), m = 0..n_lags: the lower
+        node offset between the observer and the source at lag m."""
+        m = np.arange(self.n_lags + 1)
+        return np.floor(m * self.delta + (self.x_shift - self.xi_shift)).astype(
+            np.int64
+        )
+
     @property
     def width(self) -> int:
-        """Band offsets needed: max floor(m delta) + 3 (corners and their curvature)."""
-        return int(np.floor(self.n_lags * self.delta)) + 3
+        """Band offsets needed: max |D[m]| + 3 (corners and their curvature)."""
+        return int(np.max(np.abs(self.offsets()))) + 3
 
     def corners(self):
         """Index arrays for the (n, m) table: source node b, offset d, weight, row a."""
         n = np.arange(self.n_steps + 1)[:, None]
         m = np.arange(self.n_lags + 1)[None, :]
         last = self.n_nodes - 1
-        x = np.minimum(n * self.delta, last)
-        xi = np.clip((n - m) * self.delta, 0.0, last)
+        x = np.clip(n * self.delta + self.x_shift, 0.0, last)
+        xi = np.clip((n - m) * self.delta + self.xi_shift, 0.0, last)
         a0 = np.minimum(np.floor(x).astype(int), last - 1)
         b0 = np.minimum(np.floor(xi).astype(int), last - 1)
         al, be = x - a0, xi - b0
@@ -196,13 +215,16 @@ def lag_cut(rho, c, k, v, dt, f_max, sigma, tol) -> int:
 
 
 def _offset_plan(geom: PathGeometry):
-    """For each band row e: the (j, m) with floor(m delta) + j == e, j = 0..5.
+    """For each offset row e: the (j, m) with D[m] + j == e, j = 0..5.
 
-    Row e of the band holds the offset d = e - 2 (E[e, b] = Z[b + d, b]); the four
-    bilinear corners of lag m and their curvature stencils use
-    d = floor(m delta) - 2 + j.
+    Row e stands for the offset d = e - 2 between observer and source; the four
+    bilinear corners of lag m and their curvature stencils use d = D[m] - 2 + j
+    (`PathGeometry.offsets`). The band holds d >= -2 (E[d + 2, b] = Z[b + d, b],
+    per source column b); an offset d < -2 (the observer behind the source, for
+    two wheels) is the band's -d by symmetry, Z[a, a - d] = Z[a - d, a], per
+    observer column a (`band_row`).
     """
-    D = np.floor(np.arange(geom.n_lags + 1) * geom.delta).astype(np.int64)
+    D = geom.offsets()
     js, ms = np.meshgrid(np.arange(6), np.arange(geom.n_lags + 1), indexing="ij")
     e = (D[None, :] + js).ravel()
     order = np.argsort(e, kind="stable")
@@ -215,6 +237,11 @@ def _offset_plan(geom: PathGeometry):
         )
     ]
     return D, plan
+
+
+def band_row(e: int) -> int:
+    """The band's row that holds the offset row e (d = e - 2; see `_offset_plan`)."""
+    return e if e >= 0 else 4 - e
 
 
 def sine_kernels(grid: FrequencyGrid, lags, sl=slice(None)):
@@ -368,7 +395,7 @@ def _band_chunks(
 def _sine_sums(plan, starts, stops, Kplan, ImE, Tg, Tt, lo, hi):
     """Tg, Tt rows of the band rows plan[lo:hi] += their sine sums over a chunk."""
     for i in range(lo, hi):
-        e, a0, a1 = plan[i][0], starts[i], stops[i]
+        e, a0, a1 = band_row(plan[i][0]), starts[i], stops[i]
         k = a1 - a0
         out = Kplan[2 * a0 : 2 * a1] @ ImE[:, e].T  # (2 k, columns)
         Tg[a0:a1] += out[:k]
@@ -438,8 +465,9 @@ def green_path(
     M1 = geom.n_lags + 1
     # kernel rows in plan order, both kernels of a band row stacked: one product each
     order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
-    # the band offset d = e - 2 of every table row (row e of the band)
-    row_offsets = np.concatenate([np.full(len(ms), e - 2) for e, _, ms in plan])
+    # the band offset |d| (d = e - 2) of every table row: the band's row of its
+    # entries (`band_row`)
+    row_offsets = np.concatenate([np.full(len(ms), abs(e - 2)) for e, _, ms in plan])
     memo = reused("tables")
     key = None if memo is None else _tables_key(op, grid, geom, W, reach, tol, EI)
     stored = memo.get(key) if key is not None else None
@@ -516,7 +544,9 @@ def green_path(
     t0 = time.perf_counter()
     G = np.zeros((geom.n_steps + 1, geom.n_lags + 1))
     Gt = np.zeros_like(G)
-    args = (Tg, Tt, rows, cols, D, geom.delta, geom.n_lags, nb, 1.0 / (EI * op.h))
+    shifts = (float(geom.x_shift), float(geom.xi_shift))
+    args = (Tg, Tt, rows, cols, D, geom.delta, *shifts, geom.n_lags, nb)
+    args += (1.0 / (EI * op.h),)
     in_blocks(gather_path, geom.n_steps + 1, *args, G, Gt)
     timing["gather"] = time.perf_counter() - t0
     LAST_TIMING.clear()

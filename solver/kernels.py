@@ -138,8 +138,33 @@ def band_inverse_imag(l1, l2, u0, W, out, p_stop, start, f0, f1):
     return out
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _table_entry(T, rows, cols, D, p, q, m, j):
+    """T's entry for observer node p, source node q at lag m, from offset row j
+    (d = p - q = D[m] + j - 2): per source column for d >= -2, per observer
+    column below (the band's symmetric half, `green._offset_plan`)."""
+    k = cols[q] if p - q >= -2 else cols[p]
+    return T[rows[j, m], k]
+
+
 @numba.njit(cache=True, nogil=True)
-def gather_path(Tg, Tt, rows, cols, D, delta, n_lags, n_nodes, scale, G, Gt, n0, n1):
+def gather_path(
+    Tg,
+    Tt,
+    rows,
+    cols,
+    D,
+    delta,
+    x_shift,
+    xi_shift,
+    n_lags,
+    n_nodes,
+    scale,
+    G,
+    Gt,
+    n0,
+    n1,
+):
     """G[n, m] and Gt[n, m] (steps n0..n1-1) by curvature-corrected bilinear
     interpolation of the lag tables; G, Gt: (n_steps + 1, n_lags + 1), written in
     place.
@@ -147,8 +172,9 @@ def gather_path(Tg, Tt, rows, cols, D, delta, n_lags, n_nodes, scale, G, Gt, n0,
     Tg[rows[j, m], cols[b]] = sum_f kernel[f, m] Im Z_f[b + D[m] - 2 + j, b]
     (j = 0..5; Tt the same with the rate's kernel): the tables as `green_path`
     accumulates them, one row per (j, m), one column per distinct source column
-    (cols maps every grid node to its column). The corners of (x, xi) =
-    (n delta, (n - m) delta) in node units. Linear
+    (cols maps every grid node to its column; for an offset below -2 the
+    column is the observer's, `_table_entry`). The corners of (x, xi) =
+    (n delta + x_shift, (n - m) delta + xi_shift) in node units. Linear
     interpolation alone is off by alpha (1 - alpha) h^2 w''/2 between nodes, a
     ripple at the node-passing frequency v/h that the stiff Hertz spring turns into
     a spurious contact-force oscillation; subtracting the interpolated nodal second
@@ -157,12 +183,12 @@ def gather_path(Tg, Tt, rows, cols, D, delta, n_lags, n_nodes, scale, G, Gt, n0,
     """
     last = n_nodes - 1
     for n in range(n0, n1):
-        x = min(n * delta, last * 1.0)
+        x = min(max(n * delta + x_shift, 0.0), last * 1.0)
         a0 = min(int(np.floor(x)), last - 1)
         al = x - a0
         ca = 0.5 * al * (1.0 - al)
         for m in range(min(n, n_lags) + 1):
-            xi = min(max((n - m) * delta, 0.0), last * 1.0)
+            xi = min(max((n - m) * delta + xi_shift, 0.0), last * 1.0)
             b0 = min(int(np.floor(xi)), last - 1)
             be = xi - b0
             cb = 0.5 * be * (1.0 - be)
@@ -175,19 +201,24 @@ def gather_path(Tg, Tt, rows, cols, D, delta, n_lags, n_nodes, scale, G, Gt, n0,
                 wb = be if (c >> 1) else 1.0 - be
                 j = a - b - D[m] + 2
                 j = min(max(j, 1), 4)
-                r0, r1, r2 = rows[j - 1, m], rows[j, m], rows[j + 1, m]
-                k = cols[b]
-                val = Tg[r1, k]
-                valt = Tt[r1, k]
+                val = _table_entry(Tg, rows, cols, D, a, b, m, j)
+                valt = _table_entry(Tt, rows, cols, D, a, b, m, j)
                 corr = 0.0
                 corrt = 0.0
                 if 0 < a < last:  # second difference in x: rows a -/+ 1
-                    corr += ca * (Tg[r2, k] - 2.0 * val + Tg[r0, k])
-                    corrt += ca * (Tt[r2, k] - 2.0 * valt + Tt[r0, k])
-                if 0 < b < last:  # in xi: Z[a, b -/+ 1] = E[b -/+ 1, d +/- 1]
-                    km, kp = cols[b - 1], cols[b + 1]
-                    corr += cb * (Tg[r2, km] - 2.0 * val + Tg[r0, kp])
-                    corrt += cb * (Tt[r2, km] - 2.0 * valt + Tt[r0, kp])
+                    up = _table_entry(Tg, rows, cols, D, a + 1, b, m, j + 1)
+                    dn = _table_entry(Tg, rows, cols, D, a - 1, b, m, j - 1)
+                    corr += ca * (up - 2.0 * val + dn)
+                    up = _table_entry(Tt, rows, cols, D, a + 1, b, m, j + 1)
+                    dn = _table_entry(Tt, rows, cols, D, a - 1, b, m, j - 1)
+                    corrt += ca * (up - 2.0 * valt + dn)
+                if 0 < b < last:  # in xi: Z[a, b -/+ 1], offsets d +/- 1
+                    lo = _table_entry(Tg, rows, cols, D, a, b - 1, m, j + 1)
+                    hi = _table_entry(Tg, rows, cols, D, a, b + 1, m, j - 1)
+                    corr += cb * (lo - 2.0 * val + hi)
+                    lo = _table_entry(Tt, rows, cols, D, a, b - 1, m, j + 1)
+                    hi = _table_entry(Tt, rows, cols, D, a, b + 1, m, j - 1)
+                    corrt += cb * (lo - 2.0 * valt + hi)
                 g += wa * wb * (val - corr)
                 gt += wa * wb * (valt - corrt)
             G[n, m] = scale * g

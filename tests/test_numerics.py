@@ -70,6 +70,29 @@ def test_green_path_production_equals_reference(monkeypatch):
     assert np.max(np.abs(Gt - Gtr)) < 1e-6 * np.max(np.abs(Gtr))
 
 
+@pytest.mark.parametrize(
+    "x_shift, xi_shift",
+    [(0.0, 12.5), (12.5, 0.0), (3.3, 0.0), (0.0, 40.2), (40.2, 0.0)],
+)
+def test_green_path_between_two_paths_equals_reference(x_shift, xi_shift):
+    """Two wheels at a fixed distance (PathGeometry's shifts, in nodes): the
+    observer ahead of the source's path (offsets beyond the one-wheel band) or
+    behind it (negative offsets, from the band's symmetric half) gives the plain
+    solves' G to 1e-10 of the peak (measured 1e-14), wherever both paths are on
+    the grid; the window of exact columns to its tolerance."""
+    import dataclasses
+
+    op = _op(n=121, h=0.2)
+    geom, grid = path_geometry(op)
+    geom = dataclasses.replace(geom, x_shift=x_shift, xi_shift=xi_shift)
+    G, Gt = green_path(op, grid, geom, EI)
+    Gr, Gtr = green_path_reference(op, grid, geom, EI)
+    inside = slice(0, int((op.n - 2 - max(x_shift, xi_shift)) / geom.delta) + 1)
+    for a, b in ((G, Gr), (Gt, Gtr)):
+        a, b = a[inside], b[inside]
+        assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(b))
+
+
 def test_green_path_on_nodes_is_exactly_the_reference():
     """With v dt = h every path point is a node: no interpolation, identical sums."""
     op = _op(n=41, h=0.2)
