@@ -26,6 +26,35 @@ so how Q0 is split among the masses does not matter):
                  + k_s (u_c - u_b) + c_s (u_c,t - u_b,t),
     m_c u_c,tt = -k_s (u_c - u_b) - c_s (u_c,t - u_b,t).
 
+Extension, several contact points (`fe_run_vehicle`; `fe_run` and its `Vehicle`
+path are unchanged): a linear vehicle on J wheels on the one rail (all masses one
+rail's share), wheel j at x_j(t) = v t - d_j (d_0 = 0 the leading wheel, d_j > 0
+behind it), each with its own Hertz contact Q_j = C_H (w(x_j) - u_j)^(3/2) when
+positive, else 0 (loss and re-contact per wheel). A `VehicleModel` holds M, C, K
+(deviations from the static state), the contacts' kinematics B (u = B^T y) and the
+offsets d_j:
+
+    M y'' + C y' + K y = B (Q - Q0),   beam load sum_j -Q_j delta(x - x_j).
+
+Builders from named parameters: `bogie_model` (2 wheels, bogie bounce and pitch,
+a body share's bounce: 5 DOFs), `car_model` (4 wheels, 2 bogies, body bounce and
+pitch: 10 DOFs), `rigid_bogie_model` (one rigid body on 2 wheels), `chain_model`
+(the one-contact chain of `fe_run`), and `rose_double_deck` (Deltares ROSE's Dutch
+double-deck coach, `ROSE_DOUBLE_DECK`). Pitch is positive nose-up (the end ahead
+rises). Per step the J contacts are coupled through the beam (G_ij = b_i . A^-1
+b_j: one extra right-hand side per wheel with the factored effective matrix) and
+through the vehicle's condensed Newmark compliance beta = B^T A_v^-1 B; the J
+coupled Hertz equations are solved by a damped Newton iteration on the
+penetrations with an implicit active set (`contact_forces`). The initial beam state
+is the superposed steady state of all the moving dead loads (the single-load
+eigenfields shifted by d_j), every wheel in static equilibrium on it and the
+vehicle at rest in its unstrained static state (`VehicleModel.static_state`).
+Numerical coupling of far-apart wheels: at h = 0.1 m, dt = 0.25 ms a wheel 50 to
+300 m behind another, with the suspension decoupled, differs from the same wheel
+alone by 0.9e-4 to 2.1e-4 Q0 (high-frequency waves, which Newmark's average
+acceleration hardly damps: 1.0e-5 Q0 at h/2, dt/2), the leading wheel by 1e-7 to
+7e-6 Q0 (tests/test_fe_peer.py).
+
 Method (nothing here is taken from solver/; only the input objects of solver.params
 are used):
 
@@ -680,6 +709,718 @@ def fe_run(
         }
     )
     return out
+
+
+# --- several contact points: vehicles on J wheels ----------------------------------
+
+G_ACC = 9.81  # [m/s^2], for the default static wheel loads
+C_H_TABLE1 = 1.1864e11  # Hertz constant [N/m^1.5] (Table 1)
+ARMIJO = 1e-4  # sufficient decrease of |F|_2 in the damped Newton iteration
+MAX_HALVINGS = 40  # line-search halvings before a step is taken as it is
+# run-in of `fe_run_vehicle` [m]: closely spaced wheels start with a larger transient
+# (the continuous eigenfields' mismatch with the discrete steady state adds up at
+# the neighbours: |Q/Q0 - 1| up to 1.9e-3 in the first metres at h = 0.1 m, dt =
+# 0.25 ms, against 0.7e-3 for one wheel), which decays to the node-crossing floor
+# (~5e-4) after about 13 m
+RUN_IN_VEHICLE = 15.0
+
+# Dutch double-deck coach (VIRM), one rail's share, Deltares ROSE,
+# rose/pre_process/default_trains.py, set_double_dekker_train: cart mass 50e3/2,
+# inertia 128.8e3/2, secondary 2708e3 N/m and 64e3 N s/m per bogie, bogie distances
+# +-9.95 m; bogie mass 6e3/2, inertia 0.31e3/2, primary 4800e3 N/m and 0.25e3 N s/m
+# per wheel, wheel distances +-1.25 m; wheel 1.5e3 kg
+ROSE_DOUBLE_DECK = dict(
+    m_w=1500.0,
+    m_b=3000.0,
+    I_b=155.0,
+    m_c=25000.0,
+    I_c=64.4e3,
+    k_p=4.8e6,
+    c_p=250.0,
+    k_s=2.708e6,
+    c_s=64e3,
+    a=1.25,
+    b=9.95,
+)
+
+
+class VehicleModel:
+    """A linear vertical vehicle on J wheels, in deviations from its static state:
+
+        M y'' + C y' + K y = B (Q - Q0),    u = B^T y,
+
+    y (n,) [m, rad] the DOFs, Q, Q0 (J,) [N] the contact forces and static wheel
+    loads, u (J,) [m] the wheels' displacements at the contacts (positive upward),
+    B (n, J) [-, m] the contacts' kinematics (a column of the identity for a wheel
+    DOF; the force Q_j does the work Q_j u_j). Wheel j runs at x_j(t) = v t - d_j,
+    d_0 = 0 the leading wheel. At Q = Q0 a y in the null space of K (no spring
+    strained) is static: that is the vehicle's static state whatever the wheels'
+    heights, and how the dead load is split among the masses does not matter.
+
+    Attributes: name, mass, damping, stiffness (n, n) [kg | kg m^2, N s/m, N/m],
+    contact (n, J), offsets d (J,) [m], Q0 (J,) [N], C_H [N/m^1.5], v_ratio [-] (of
+    c_ph,min of the soft side, as Vehicle.v_ratio), dof_names (n,), contact_dofs
+    (J,) the wheel DOFs (None when the contacts are not DOFs, the rigid bogie),
+    body_dof the index of the body's bounce (a_body), springs: tuples (name, k
+    [N/m], c [N s/m], e (n,)) whose elongation is e . y (K = sum k e e^T, C = sum
+    c e e^T; kept for inspection, empty for the rigid bogie).
+    """
+
+    def __init__(
+        self,
+        name,
+        mass,
+        stiffness,
+        damping,
+        contact,
+        offsets,
+        Q0,
+        *,
+        C_H=C_H_TABLE1,
+        v_ratio=0.9,
+        dof_names=None,
+        contact_dofs=None,
+        body_dof=None,
+        springs=(),
+    ):
+        self.name = name
+        self.mass = np.array(mass, dtype=float)
+        self.stiffness = np.array(stiffness, dtype=float)
+        self.damping = np.array(damping, dtype=float)
+        self.contact = np.array(contact, dtype=float)
+        n = self.mass.shape[0]
+        if self.contact.ndim == 1:
+            self.contact = self.contact[:, None]
+        J = self.contact.shape[1]
+        self.offsets = np.array(offsets, dtype=float).reshape(J)
+        self.Q0 = np.broadcast_to(np.asarray(Q0, dtype=float), (J,)).copy()
+        self.C_H, self.v_ratio = float(C_H), float(v_ratio)
+        self.dof_names = tuple(dof_names or (f"y{i}" for i in range(n)))
+        self.contact_dofs = None if contact_dofs is None else tuple(contact_dofs)
+        self.body_dof = n - 1 if body_dof is None else int(body_dof)
+        self.springs = tuple(springs)
+        for mat, what in ((self.stiffness, "stiffness"), (self.damping, "damping")):
+            if mat.shape != (n, n) or not np.allclose(mat, mat.T, rtol=1e-14, atol=0):
+                raise ValueError(f"{name}: `{what}` must be symmetric ({n} x {n}).")
+        if self.contact.shape[0] != n or len(self.dof_names) != n:
+            raise ValueError(f"{name}: contact/dof_names do not match {n} DOFs.")
+        if np.any(np.linalg.eigvalsh(self.mass) <= 0.0):
+            raise ValueError(f"{name}: the mass matrix must be positive definite.")
+        if self.offsets[0] != 0.0 or np.any(np.diff(self.offsets) <= 0.0):
+            raise ValueError(f"{name}: offsets must be 0 = d_0 < d_1 < ... [m].")
+        if not (np.all(self.Q0 > 0.0) and self.C_H > 0.0 and self.v_ratio > 0.0):
+            raise ValueError(f"{name}: Q0, C_H and v_ratio must be positive.")
+
+    @property
+    def n_wheels(self):
+        return self.contact.shape[1]
+
+    @property
+    def n_dof(self):
+        return self.mass.shape[0]
+
+    def static_state(self, u):
+        """y (n,) [m, rad] in the null space of K with B^T y = u (the wheels' static
+        heights u (J,) [m]): all springs unstrained, so at Q = Q0 it is at rest.
+
+        Raises ValueError if no such y exists (the suspension cannot take the
+        wheels to these heights without straining a spring)."""
+        K = self.stiffness
+        scale = max(float(np.abs(K).max()), 1.0)
+        N = sla.null_space(K / scale, rcond=1e-10)
+        coef = np.linalg.lstsq(self.contact.T @ N, u, rcond=None)[0]
+        y = N @ coef
+        if not np.allclose(self.contact.T @ y, u, rtol=1e-12, atol=1e-18):
+            raise ValueError(f"{self.name}: no static state with these wheel heights.")
+        return y
+
+
+def _assemble_suspension(n, springs):
+    """K, C (n, n) from springs (name, k, c, e): K = sum k e e^T, C = sum c e e^T."""
+    K, C = np.zeros((n, n)), np.zeros((n, n))
+    for _, k, c, e in springs:
+        K += k * np.outer(e, e)
+        C += c * np.outer(e, e)
+    return K, C
+
+
+def _unit(n, *pairs):
+    """Vector (n,) with e[i] = value for the (i, value) pairs (accumulated)."""
+    e = np.zeros(n)
+    for i, value in pairs:
+        e[i] += value
+    return e
+
+
+def _default_q0(Q0, total_mass, J):
+    """Q0 (J,) [N]: given, or the symmetric vehicle's weight shared equally."""
+    if Q0 is None:
+        return np.full(J, G_ACC * total_mass / J)
+    return np.broadcast_to(np.asarray(Q0, dtype=float), (J,)).copy()
+
+
+def bogie_model(
+    *,
+    m_w,
+    m_b,
+    I_b,
+    m_c,
+    k_p,
+    c_p,
+    k_s,
+    c_s,
+    a,
+    Q0=None,
+    C_H=C_H_TABLE1,
+    v_ratio=0.9,
+    name="bogie",
+):
+    """A bogie on two wheels with a car body share: 5 DOFs, one rail's share.
+
+    m_w [kg] each wheel, m_b [kg] and I_b [kg m^2] the bogie frame (bounce, pitch),
+    m_c [kg] the body share on the bogie (bounce only), k_p [N/m], c_p [N s/m] the
+    primary suspension of each wheel, k_s, c_s the secondary at the bogie centre,
+    a [m] half the wheelbase (wheels at d = 0 and 2a). DOFs y = (u0, u1, z_b, th_b,
+    z_c): the leading and trailing wheel, the bogie's bounce and pitch (positive
+    nose-up: the leading end, at +a, rises by a th_b) and the body's bounce. Q0
+    None: g (2 m_w + m_b + m_c)/2 per wheel. Returns a `VehicleModel` (contact_dofs
+    (0, 1), offsets (0, 2a)).
+    """
+    n = 5
+    springs = (
+        ("primary 0", k_p, c_p, _unit(n, (2, 1.0), (3, a), (0, -1.0))),
+        ("primary 1", k_p, c_p, _unit(n, (2, 1.0), (3, -a), (1, -1.0))),
+        ("secondary", k_s, c_s, _unit(n, (4, 1.0), (2, -1.0))),
+    )
+    K, C = _assemble_suspension(n, springs)
+    return VehicleModel(
+        name,
+        np.diag([m_w, m_w, m_b, I_b, m_c]),
+        K,
+        C,
+        np.eye(n)[:, :2],
+        (0.0, 2.0 * a),
+        _default_q0(Q0, 2 * m_w + m_b + m_c, 2),
+        C_H=C_H,
+        v_ratio=v_ratio,
+        dof_names=("u0", "u1", "z_b", "th_b", "z_c"),
+        contact_dofs=(0, 1),
+        body_dof=4,
+        springs=springs,
+    )
+
+
+def car_model(
+    *,
+    m_w,
+    m_b,
+    I_b,
+    m_c,
+    I_c,
+    k_p,
+    c_p,
+    k_s,
+    c_s,
+    a,
+    b,
+    Q0=None,
+    C_H=C_H_TABLE1,
+    v_ratio=0.9,
+    name="car",
+):
+    """A car on two bogies and four wheels: the usual 10-DOF vertical model.
+
+    m_w [kg] each wheel, m_b [kg], I_b [kg m^2] each bogie frame, m_c [kg], I_c
+    [kg m^2] the car body, k_p [N/m], c_p [N s/m] the primary of each wheel, k_s,
+    c_s the secondary of each bogie (at its centre), a [m] half the wheelbase, b [m]
+    half the distance between the bogie centres (b > a). Wheels at d = 0, 2a, 2b,
+    2b + 2a. DOFs y = (u0, u1, u2, u3, z_b1, th_b1, z_b2, th_b2, z_c, th_c): the
+    wheels from the front, the leading bogie's bounce and pitch, the trailing
+    bogie's, the body's. Pitch positive nose-up: a point at +s ahead of a centre
+    rises by s th. Q0 None: g (4 m_w + 2 m_b + m_c)/4 per wheel. Returns a
+    `VehicleModel` (contact_dofs (0, 1, 2, 3)).
+    """
+    if not b > a:
+        raise ValueError(f"car: b = {b!r} m must exceed a = {a!r} m.")
+    n = 10
+    springs = []
+    for i in range(2):  # bogie i: z at 4 + 2i, th at 5 + 2i, wheels 2i (front), 2i+1
+        z, th = 4 + 2 * i, 5 + 2 * i
+        for j, s in ((2 * i, a), (2 * i + 1, -a)):
+            springs.append(
+                (f"primary {j}", k_p, c_p, _unit(n, (z, 1.0), (th, s), (j, -1.0)))
+            )
+        s = b if i == 0 else -b
+        springs.append(
+            (f"secondary {i + 1}", k_s, c_s, _unit(n, (8, 1.0), (9, s), (z, -1.0)))
+        )
+    K, C = _assemble_suspension(n, springs)
+    return VehicleModel(
+        name,
+        np.diag([m_w] * 4 + [m_b, I_b, m_b, I_b, m_c, I_c]),
+        K,
+        C,
+        np.eye(n)[:, :4],
+        (0.0, 2.0 * a, 2.0 * b, 2.0 * b + 2.0 * a),
+        _default_q0(Q0, 4 * m_w + 2 * m_b + m_c, 4),
+        C_H=C_H,
+        v_ratio=v_ratio,
+        dof_names=(
+            "u0",
+            "u1",
+            "u2",
+            "u3",
+            "z_b1",
+            "th_b1",
+            "z_b2",
+            "th_b2",
+            "z_c",
+            "th_c",
+        ),
+        contact_dofs=(0, 1, 2, 3),
+        body_dof=8,
+        springs=tuple(springs),
+    )
+
+
+def rigid_bogie_model(
+    *, m, inertia, a, Q0, C_H=C_H_TABLE1, v_ratio=0.9, name="rigid bogie"
+):
+    """One rigid body on two wheels (no suspension): DOFs (z, th), bounce and pitch
+    (positive nose-up) about the centre; m [kg], inertia [kg m^2] about the centre,
+    a [m] half the wheelbase. The wheels are not DOFs: u0 = z + a th, u1 = z - a th
+    (contact matrix B = [[1, 1], [a, -a]]). The rigid limit of `bogie_model` is
+    m = 2 m_w + m_b + m_c, inertia = I_b + 2 m_w a^2."""
+    return VehicleModel(
+        name,
+        np.diag([m, inertia]),
+        np.zeros((2, 2)),
+        np.zeros((2, 2)),
+        np.array([[1.0, 1.0], [a, -a]]),
+        (0.0, 2.0 * a),
+        Q0,
+        C_H=C_H,
+        v_ratio=v_ratio,
+        dof_names=("z", "th"),
+        body_dof=0,
+    )
+
+
+def chain_model(vehicle, name="chain"):
+    """The one-contact sprung chain of `fe_run` (wheel, bogie share, body share;
+    `vehicle_chain`) as a J = 1 `VehicleModel` (Q0, C_H, v_ratio from vehicle)."""
+    masses, springs_k, dashpots = vehicle_chain(vehicle)
+    n = len(masses)
+    springs = tuple(
+        (f"stage {i + 1}", k, c, _unit(n, (i + 1, 1.0), (i, -1.0)))
+        for i, (k, c) in enumerate(zip(springs_k, dashpots, strict=True))
+    )
+    K, C = _assemble_suspension(n, springs)
+    return VehicleModel(
+        name,
+        np.diag(masses),
+        K,
+        C,
+        np.eye(n)[:, :1],
+        (0.0,),
+        vehicle.Q0,
+        C_H=vehicle.C_H,
+        v_ratio=vehicle.v_ratio,
+        dof_names=("u", "u_b", "u_c")[:n],
+        contact_dofs=(0,),
+        body_dof=n - 1,
+        springs=springs,
+    )
+
+
+def rose_double_deck(kind="car", **overrides):
+    """The ROSE double-deck coach (ROSE_DOUBLE_DECK, one rail's share) as a
+    `car_model` (kind 'car': 4 wheels, Q0 = 90742.5 N each) or a `bogie_model`
+    (kind 'bogie': one bogie with half the car body, m_c = 12 500 kg, same Q0);
+    overrides replace any builder argument."""
+    p = dict(ROSE_DOUBLE_DECK)
+    if kind == "bogie":
+        p["m_c"] = p["m_c"] / 2
+        p.pop("I_c")
+        p.pop("b")
+        p.update(overrides)
+        return bogie_model(**p)
+    if kind != "car":
+        raise ValueError(f"kind = {kind!r}: 'car' or 'bogie'.")
+    p.update(overrides)
+    return car_model(**p)
+
+
+class LinearVehicle:
+    """Newmark average acceleration of a `VehicleModel`:
+
+        M y'' + C y' + K y = B (Q - Q0).
+
+    The effective matrix A_v = K + 2/dt C + 4/dt^2 M is constant and symmetric
+    positive definite: it is factored once (Cholesky), and the end-of-step state
+    is linear in Q, y = y_free + A_v^-1 B Q, so the wheels are u = u_pred + beta Q
+    with u_pred = B^T y_free and the condensed compliance beta = B^T A_v^-1 B (J x
+    J, symmetric positive definite). `predict()` returns (u_pred, beta),
+    `advance(Q)` completes the step. For one wheel: `SprungChain`'s equations.
+    """
+
+    def __init__(self, model, y, y_dot, y_ddot, dt):
+        self.M, self.C = model.mass, model.damping
+        self.B, self.Q0, self.dt = model.contact, model.Q0, dt
+        self.y = np.array(y, dtype=float)
+        self.y_dot = np.array(y_dot, dtype=float)
+        self.y_ddot = np.array(y_ddot, dtype=float)
+        A_v = model.stiffness + (2.0 / dt) * self.C + (4.0 / dt**2) * self.M
+        self.factor = sla.cho_factor(A_v)
+        self.g = sla.cho_solve(self.factor, self.B)  # (n, J): response to unit Q_j
+        beta = self.B.T @ self.g
+        self.beta = 0.5 * (beta + beta.T)
+        self.BQ0 = self.B @ self.Q0
+
+    def predict(self):
+        dt, y, y_dot = self.dt, self.y, self.y_dot
+        r = self.M @ ((4.0 / dt**2) * y + (4.0 / dt) * y_dot + self.y_ddot)
+        r += self.C @ ((2.0 / dt) * y + y_dot)
+        r -= self.BQ0
+        self.y_free = sla.cho_solve(self.factor, r)
+        return self.B.T @ self.y_free, self.beta
+
+    def advance(self, Q):
+        dt = self.dt
+        y_new = self.y_free + self.g @ Q
+        y_ddot_new = (
+            (4.0 / dt**2) * (y_new - self.y) - (4.0 / dt) * self.y_dot - self.y_ddot
+        )
+        self.y_dot = self.y_dot + 0.5 * dt * (self.y_ddot + y_ddot_new)
+        self.y, self.y_ddot = y_new, y_ddot_new
+
+
+def contact_forces(R0, S, C_H, z_guess=None):
+    """The J coupled Hertz contacts of one step: (z, Q, iterations, damped).
+
+    Unknowns the penetrations z (J,) [m]; the forces are Q_j = phi(z_j) =
+    C_H max(z_j, 0)^(3/2) [N] (zero exactly when z_j <= 0: contact lost), and
+
+        F(z) = z + S phi(z) - R0 = 0,
+
+    with R0 (J,) [m] the penetrations w - u if no wheel pushed (beam and vehicle
+    predicted with Q = 0) and S = G + beta (J x J) [m/N] the compliance of beam
+    plus vehicle within the step, symmetric positive definite (G_ij = b_i . A^-1
+    b_j, beta the vehicle's condensed Newmark compliance).
+
+    Existence and uniqueness: the solution is the minimiser over Q >= 0 of the
+    strictly convex 1/2 Q.S Q - R0.Q + sum_j (3/5) C_H^(-2/3) Q_j^(5/3) (its KKT
+    conditions are F = 0 with z_j <= 0 where Q_j = 0).
+
+    Method: Newton on z with the Jacobian I + S D, D = diag(phi'(z)) = diag(1.5 C_H
+    max(z, 0)^(1/2)) >= 0. It is nonsingular for every z (S D has the eigenvalues
+    of D^(1/2) S D^(1/2) >= 0), and phi is C^1, so the Newton step is a descent
+    direction of |F|_2^2: the step is damped by halving until |F|_2 falls by the
+    Armijo factor (1 - ARMIJO t). The active set is implicit: a wheel with z_i <=
+    0 has phi = phi' = 0, so its equation is linear and one step sets z_i to R0_i
+    - sum_(j != i) S_ij Q_j, its penetration with the others' forces; at the
+    solution Q_i = 0 exactly when that is <= 0 (the wheel is off the rail), and
+    the set is re-decided at every iteration (re-contact included). For J = 1, F
+    is convex and increasing with F' >= 1: from any start the first full step lands
+    at or above the root, and from there the full Newton iterates decrease
+    monotonically to it, each reducing F by the factor 1 - 1/F' or better (so the
+    Armijo test accepts them; the damping can act on the first step only). Wheels
+    coupled weakly (S nearly diagonal: 3e-6 off the diagonal, normalised, for the
+    ROSE car) behave alike; the damping did not act in any FE run of the tests.
+
+    Convergence check: stop after the first full step with max_i |dz_i| <=
+    NEWTON_RTOL * scale, scale = max(max_i |R0_i|, max_i |z_i|), a bound of the
+    penetrations. The error after that step is O(dz^2): round-off. Start from
+    z_guess (the previous step's z) or R0. `damped` counts the damped steps.
+    """
+    R0 = np.asarray(R0, dtype=float)
+    J = R0.size
+    eye = np.eye(J)
+    z = R0.copy() if z_guess is None else np.array(z_guess, dtype=float)
+
+    def residual(z):
+        zp = np.maximum(z, 0.0)
+        Q = C_H * zp * np.sqrt(zp)
+        return z + S @ Q - R0, zp
+
+    F, zp = residual(z)
+    damped = 0
+    for it in range(1, NEWTON_MAXITER + 1):
+        jac = eye + S * (1.5 * C_H * np.sqrt(zp))[None, :]
+        step = -np.linalg.solve(jac, F)
+        scale = max(float(np.abs(R0).max()), float(np.abs(z).max()), 1e-300)
+        if np.abs(step).max() <= NEWTON_RTOL * scale:
+            z = z + step
+            zp = np.maximum(z, 0.0)
+            return z, C_H * zp * np.sqrt(zp), it, damped
+        norm, t = float(np.sqrt(F @ F)), 1.0
+        for _ in range(MAX_HALVINGS):
+            F_try, zp_try = residual(z + t * step)
+            if np.sqrt(F_try @ F_try) <= (1.0 - ARMIJO * t) * norm:
+                break
+            t *= 0.5
+        damped += t < 1.0
+        z = z + t * step
+        F, zp = F_try, zp_try
+    raise RuntimeError(f"coupled contact Newton did not converge (R0={R0}, S={S})")
+
+
+def initial_state_loads(track, mesh, v, positions, loads, system, k_left):
+    """Nodal (d, d_dot, d_ddot) of the superposed steady state of the constant loads
+    `loads` (J,) [N] at `positions` (J,) [m], all moving at v [m/s].
+
+    The sum of the single-load eigenfields of the homogeneous left side (linear),
+    each shifted to its load; Hermite-interpolated (w, w' at nodes), velocity -v
+    dW/dxi, acceleration solved from M a = f - C d_dot - K d.
+    """
+    M_mat, C_mat, K_mat = system
+    c_left = float(foundation_damping(k_left, track))
+    d, d_dot = np.zeros(mesh.n_dof), np.zeros(mesh.n_dof)
+    f = np.zeros(mesh.n_dof)
+    for x_j, Q0_j in zip(positions, loads, strict=True):
+        W, W1, W2 = steady_state(
+            mesh.x - x_j, track.EI, track.rho, k_left, c_left, v, Q0_j
+        )
+        d[0::2] += W
+        d[1::2] += W1
+        d_dot[0::2] -= v * W1
+        d_dot[1::2] -= v * W2
+        dofs, b = mesh.load_vector(x_j)
+        f[dofs] -= Q0_j * b
+    mass = sla.cholesky_banded(lower_banded(M_mat), lower=True)
+    a = sla.cho_solve_banded((mass, True), f - C_mat @ d_dot - K_mat @ d)
+    return d, d_dot, a
+
+
+def march_vehicle(mesh, system, state, stepper, model, x_start, v, dt, n_steps):
+    """Newmark average acceleration for the beam and a `LinearVehicle` on J wheels,
+    the leading wheel from x_start [m], wheel j at x_start - d_j + v n dt.
+
+    Per step: one banded solve with J + 1 right-hand sides (the beam with no
+    contact force and the J unit loads b_j), so w_i = w_free_i - sum_j G_ij Q_j with
+    G_ij = b_i . A^-1 b_j; the vehicle's u = u_pred + beta Q; the coupled Hertz
+    contacts by `contact_forces`. Returns (history (n_steps + 1, 3 J + 3 n): Q, w
+    under each wheel, z the solved penetrations, then y, y_dot, y_ddot; the
+    final nodal beam state d; stats dict newton_max, newton_damped,
+    coupling_max = max over steps of |S_ij| / sqrt(S_ii S_jj), i != j).
+    """
+    M_mat, C_mat, K_mat = system
+    A = K_mat + (2.0 / dt) * C_mat + (4.0 / dt**2) * M_mat
+    factor = (sla.cholesky_banded(lower_banded(A), lower=True), True)
+    C_H, J, n_v = model.C_H, model.n_wheels, model.n_dof
+    d, d_dot, d_ddot = state
+
+    def loads(x_lead):
+        return [mesh.load_vector(x) for x in x_lead - model.offsets]
+
+    def under(vectors, field):
+        return np.array([b @ field[dofs] for dofs, b in vectors])
+
+    hist = np.empty((n_steps + 1, 3 * J + 3 * n_v))
+    vec = loads(x_start)
+    w0 = under(vec, d)
+    z = w0 - model.contact.T @ stepper.y
+    hist[0] = (*model.Q0, *w0, *z, *stepper.y, *stepper.y_dot, *stepper.y_ddot)
+    stats = dict(newton_max=0, newton_damped=0, coupling_max=0.0)
+    rhs = np.zeros((mesh.n_dof, 1 + J), order="F")
+    for n in range(1, n_steps + 1):
+        vec = loads(x_start + v * n * dt)
+        rhs[:, 0] = M_mat @ ((4.0 / dt**2) * d + (4.0 / dt) * d_dot + d_ddot)
+        rhs[:, 0] += C_mat @ ((2.0 / dt) * d + d_dot)
+        rhs[:, 1:] = 0.0
+        for j, (dofs, b) in enumerate(vec):
+            rhs[dofs, 1 + j] = b
+        sol = sla.cho_solve_banded(factor, rhs, check_finite=False)
+        w_free = under(vec, sol[:, 0])
+        G = np.array([[b @ sol[dofs, 1 + j] for j in range(J)] for dofs, b in vec])
+        u_pred, beta = stepper.predict()
+        S = 0.5 * (G + G.T) + beta
+        z, Q, it, damped = contact_forces(w_free - u_pred, S, C_H, z)
+        stats["newton_max"] = max(stats["newton_max"], it)
+        stats["newton_damped"] += damped
+        if J > 1:
+            diag = np.sqrt(np.diag(S))
+            off = np.abs(S / np.outer(diag, diag) - np.eye(J)).max()
+            stats["coupling_max"] = max(stats["coupling_max"], float(off))
+
+        d_new = sol[:, 0] - sol[:, 1:] @ Q
+        d_ddot_new = (4.0 / dt**2) * (d_new - d) - (4.0 / dt) * d_dot - d_ddot
+        d_dot = d_dot + 0.5 * dt * (d_ddot + d_ddot_new)
+        d, d_ddot = d_new, d_ddot_new
+        stepper.advance(Q)
+        hist[n] = (
+            *Q,
+            *under(vec, d),
+            *z,
+            *stepper.y,
+            *stepper.y_dot,
+            *stepper.y_ddot,
+        )
+    return hist, d, stats
+
+
+def fe_run_vehicle(
+    track: Track,
+    transition: Transition,
+    model: VehicleModel,
+    h: float,
+    dt: float,
+    x_end: float | None = None,
+    pad: float = 30.0,
+    x_report=(0.0, None),
+    run_in: float = RUN_IN_VEHICLE,
+) -> dict:
+    """Run a vehicle on J wheels (a `VehicleModel`) over the transition.
+
+    The FE track, the pads and Newmark are those of `fe_run`; `fe_run` itself (the
+    `Vehicle` path, one contact) is unchanged. Positions: x [m] is the leading
+    wheel's, x = v t (t = 0 at x = 0), wheel j at x - d_j. run_in [m]: see below
+    (RUN_IN_VEHICLE; RUN_IN = 5 m starts the wheels where `fe_run` does).
+
+    Stretch: x_report (x0, x1) and x_end [m] are the stretch that *every* wheel
+    covers. The leading wheel starts at x_start = x0 - run_in (wheel j run_in + d_j
+    before x0, all on the homogeneous left side, in the superposed steady state of
+    all the dead loads Q0_j at their positions and each wheel in its static
+    equilibrium on it: u_j = w(x_j) - (Q0_j/C_H)^(2/3), the vehicle at rest in its
+    unstrained static state `VehicleModel.static_state`), and runs until the
+    trailing wheel reaches x_end (None: x_tc + lt/2 + DEFAULT_TAIL), i.e. to x_end +
+    d_max. The reported rows are those with x in [x0, x1 + d_max] (x1 None: x_end),
+    so wheel j's rows cover [x0 - d_j, x1 + d_max - d_j], which contains [x0, x1];
+    `wheel_rows(res, j, x0, x1)` selects wheel j's part. The mesh spans [x_start -
+    d_max - pad, x_end + d_max + pad].
+
+    Returns a dict of arrays over the reported steps: t [s], x [m] (the leading
+    wheel), x_wheels (n_t, J) [m]; per wheel (n_t, J): Q [N] (>= 0 pushes the beam
+    down), w [m] the beam under it, u [m] the wheel at the contact (B^T y), u_dot
+    [m/s], z [m] the solved penetration of the coupled Hertz solve (Q = C_H z^1.5
+    where z > 0, Q = 0 exactly where z <= 0; z = w - u to round-off); vehicle_y,
+    vehicle_y_dot, vehicle_y_ddot (n_t, n) [m, rad, /s, /s^2] all the DOFs
+    (Newmark's accelerations); a_body [m/s^2] the body's bounce acceleration
+    (model.body_dof); energy: E_kin = y'.M y'/2 and E_spring = y.K y/2 [J], P_damp =
+    y'.C y' [W], P_in = sum_j (Q_j - Q0_j) u_j' [W], and W_in, W_damp [J] summed
+    from x_start with Newmark's quadrature (du . (f_n + f_n+1)/2, dt v_mid.C
+    v_mid), for which E_kin + E_spring - (W_in - W_damp) is constant to round-off.
+    Also beam_x [m] (the mesh nodes), beam_w_start, beam_w_end [m] (nodal w at
+    the first and the last step of the march), t_end [s] (that last step's time),
+    elapsed_s and the parameters: h, dt, v, x_start, x_end, pad, run_in, x_mesh, n_dof,
+    n_steps, newton_max, newton_damped, coupling_max (largest normalised
+    off-diagonal of S = G + beta over the run), offsets, Q0, C_H, n_wheels,
+    n_vehicle_dof, dof_names, contact_dofs, model (its name), initial_condition.
+    """
+    if transition.profile is not None or transition.x_tc is None:
+        raise ValueError(
+            "fe_run_vehicle needs an Eq. (35) transition with an explicit `x_tc`."
+        )
+    if h <= 0 or dt <= 0:
+        raise ValueError("`h` and `dt` must be positive.")
+    if pad <= PAD_MARGIN:
+        raise ValueError(f"`pad` must exceed PAD_MARGIN = {PAD_MARGIN} m.")
+    t_start = time.perf_counter()
+    J, n_v = model.n_wheels, model.n_dof
+    d_max = float(model.offsets[-1])
+    k_left, _ = side_stiffness(track, transition)
+    v = model.v_ratio * c_ph_min(track.EI, track.rho, track.k_soft)
+    if x_end is None:
+        x_end = transition.x_tc + transition.lt / 2 + DEFAULT_TAIL
+    x0, x1 = x_report
+    x1 = float(x_end) if x1 is None else x1
+    if not run_in >= 0.0:
+        raise ValueError("`run_in` must be >= 0 m.")
+    x_start, x_end = x0 - run_in, float(x_end)
+    mesh = Mesh(x_start - d_max - pad, x_end + d_max + pad, h)
+    system = build_system(
+        track,
+        transition,
+        mesh,
+        x_start - d_max - PAD_MARGIN,
+        x_end + d_max + PAD_MARGIN,
+        pad - PAD_MARGIN,
+    )
+    positions = x_start - model.offsets
+    state = initial_state_loads(track, mesh, v, positions, model.Q0, system, k_left)
+    w_start = np.array(
+        [b @ state[0][dofs] for dofs, b in map(mesh.load_vector, positions)]
+    )
+    u_start = w_start - (model.Q0 / model.C_H) ** (2.0 / 3.0)
+    zero = np.zeros(n_v)
+    stepper = LinearVehicle(model, model.static_state(u_start), zero, zero, dt)
+    n_steps = int(np.floor((x_end + d_max - x_start) / (v * dt) + 1e-9))
+    hist, d_end, stats = march_vehicle(
+        mesh, system, state, stepper, model, x_start, v, dt, n_steps
+    )
+    x = x_start + v * dt * np.arange(n_steps + 1)
+    keep = (x >= x0 - 1e-9) & (x <= x1 + d_max + 1e-9)
+
+    Q, w, z = hist[:, :J], hist[:, J : 2 * J], hist[:, 2 * J : 3 * J]
+    y = hist[:, 3 * J : 3 * J + n_v]
+    y_dot = hist[:, 3 * J + n_v : 3 * J + 2 * n_v]
+    y_ddot = hist[:, 3 * J + 2 * n_v :]
+    Mv, Cv, Kv, B = model.mass, model.damping, model.stiffness, model.contact
+    kinetic = 0.5 * np.einsum("ti,ij,tj->t", y_dot, Mv, y_dot)
+    spring = 0.5 * np.einsum("ti,ij,tj->t", y, Kv, y)
+    p_damp = np.einsum("ti,ij,tj->t", y_dot, Cv, y_dot)
+    u, u_dot = y @ B, y_dot @ B
+    f = Q - model.Q0
+    w_in = np.sum(np.diff(u, axis=0) * 0.5 * (f[:-1] + f[1:]), axis=1)
+    v_mid = 0.5 * (y_dot[:-1] + y_dot[1:])
+    w_damp = dt * np.einsum("ti,ij,tj->t", v_mid, Cv, v_mid)
+    return {
+        "t": x[keep] / v,
+        "x": x[keep],
+        "x_wheels": x[keep, None] - model.offsets[None, :],
+        "Q": Q[keep],
+        "w": w[keep],
+        "u": u[keep],
+        "u_dot": u_dot[keep],
+        "z": z[keep],
+        "vehicle_y": y[keep],
+        "vehicle_y_dot": y_dot[keep],
+        "vehicle_y_ddot": y_ddot[keep],
+        "a_body": y_ddot[keep, model.body_dof],
+        "E_kin": kinetic[keep],
+        "E_spring": spring[keep],
+        "P_damp": p_damp[keep],
+        "P_in": np.sum(f * u_dot, axis=1)[keep],
+        "W_in": np.concatenate(([0.0], np.cumsum(w_in)))[keep],
+        "W_damp": np.concatenate(([0.0], np.cumsum(w_damp)))[keep],
+        "beam_x": mesh.x.copy(),
+        "beam_w_start": state[0][0::2].copy(),
+        "beam_w_end": d_end[0::2].copy(),
+        "t_end": float(x[-1] / v),
+        "elapsed_s": time.perf_counter() - t_start,
+        "h": h,
+        "dt": dt,
+        "v": v,
+        "x_start": x_start,
+        "x_end": x_end,
+        "pad": pad,
+        "run_in": run_in,
+        "x_mesh": (float(mesh.x[0]), float(mesh.x[-1])),
+        "n_dof": mesh.n_dof,
+        "n_steps": n_steps,
+        **stats,
+        "offsets": model.offsets.copy(),
+        "Q0": model.Q0.copy(),
+        "C_H": model.C_H,
+        "n_wheels": J,
+        "n_vehicle_dof": n_v,
+        "dof_names": model.dof_names,
+        "contact_dofs": model.contact_dofs,
+        "model": model.name,
+        "initial_condition": (
+            f"superposed left-side eigenfields of the {J} dead loads, leading wheel "
+            f"at x = {x_start:g} m, run-in {run_in:g} m (+ d_j); the vehicle at rest "
+            "in its unstrained static state"
+        ),
+    }
+
+
+def wheel_rows(res, j, x0=0.0, x1=None):
+    """Boolean mask of the rows of `fe_run_vehicle`'s result where wheel j is in
+    [x0, x1] [m] (x1 None: res['x_end'])."""
+    x1 = res["x_end"] if x1 is None else x1
+    xj = res["x_wheels"][:, j]
+    return (xj >= x0 - 1e-9) & (xj <= x1 + 1e-9)
 
 
 # --- comparison helpers and the benchmark -----------------------------------------

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import march_sprung_steps, march_steps
+from .kernels import march_sprung_steps, march_steps, march_wheels_steps
 
 NEWTON_RTOL = 1e-13
 NEWTON_MAXITER = 60
@@ -145,6 +145,91 @@ def march_sprung(C, w_ic, dt, susp, Q0, C_H, u0, chunk=None, on_chunk=None):
     steps = tuple(np.ascontiguousarray(a) for a in (Phi, g0, g1))
     args = (C, w_ic, *steps, float(Q0), float(C_H))
     return _chunked(march_sprung_steps, args, (st.Q, st.w, X), st, chunk, on_chunk)
+
+
+MAX_SWEEPS = 100  # Gauss-Seidel sweeps over the wheels per step (2-3 are used)
+
+
+@dataclass
+class WheelsMarch:
+    """The march of several wheels: Q, w (wheels, nt) [N, m]; states (nt, 2 n)
+    [m or rad, then their rates] of the vehicle (`suspension.Suspension`)."""
+
+    Q: np.ndarray
+    w: np.ndarray
+    states: np.ndarray
+    newton_iterations: int
+    sweeps_max: int
+
+
+def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0):
+    """`march_sprung` for a vehicle on several wheels (`suspension.Suspension`
+    with its `contacts`): Cs (pairs, nt, M + 2) the weights of `pairs` ((obs,
+    src) each), w_ic (wheels, nt) [m] every wheel's initial-condition response
+    to all the dead loads Q0 (wheels,) [N], u0 (wheels,) [m] each wheel's start.
+    The vehicle starts at rest in its static state (each DOF as its wheels)."""
+    Phi, G0, G1 = susp.step(dt)
+    J = len(susp.contacts)
+    G0, G1 = G0.reshape(-1, J), G1.reshape(-1, J)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    pidx = np.full((J, J), -1, dtype=np.int64)
+    pidx[pairs[:, 0], pairs[:, 1]] = np.arange(len(pairs))
+    if np.any(np.diag(pidx) < 0):
+        raise ValueError("every wheel needs its own path's weights (pair (i, i))")
+    Cs = np.ascontiguousarray(Cs, dtype=float)
+    nt, n = Cs.shape[1], susp.n
+    Q0 = np.asarray(Q0, dtype=float)
+    X = np.zeros((nt, 2 * n))
+    X[0, :n] = static_state(susp, np.asarray(u0, dtype=float))
+    Q = np.zeros((J, nt))
+    w = np.zeros((J, nt))
+    Q[:, 0] = Q0
+    w_ic = np.ascontiguousarray(w_ic, dtype=float)
+    w[:, 0] = w_ic[:, 0]
+    its, sweeps = march_wheels_steps(
+        Cs,
+        np.ascontiguousarray(pairs[:, 0]),
+        np.ascontiguousarray(pairs[:, 1]),
+        pidx,
+        w_ic,
+        np.ascontiguousarray(Phi),
+        np.ascontiguousarray(G0),
+        np.ascontiguousarray(G1),
+        Q0,
+        np.asarray(susp.contacts, dtype=np.int64),
+        float(C_H),
+        Q,
+        w,
+        X,
+        1,
+        nt,
+        NEWTON_RTOL,
+        NEWTON_MAXITER,
+        MAX_SWEEPS,
+    )
+    if sweeps >= MAX_SWEEPS:
+        raise RuntimeError("the wheels' coupled Hertz laws did not converge")
+    return WheelsMarch(
+        Q=Q, w=w, states=X, newton_iterations=int(its), sweeps_max=int(sweeps)
+    )
+
+
+def static_state(susp, u0) -> np.ndarray:
+    """The DOFs [m, rad] of a vehicle at rest whose wheels stand at u0 [m]: each
+    spring at its static length (least squares over the links' extensions,
+    exact where the wheels' heights fit a rigid body: on a homogeneous track all
+    wheels alike, the frames and the body at that height, no pitch)."""
+    n, contacts = susp.n, list(susp.contacts)
+    y = np.zeros(n)
+    y[contacts] = u0
+    free = [i for i in range(n) if i not in contacts]
+    if free:
+        K = susp.stiff
+        # K_ff y_f = -K_fc y_c: the free DOFs where the springs are at rest
+        y[free] = np.linalg.solve(
+            K[np.ix_(free, free)], -K[np.ix_(free, contacts)] @ y[contacts]
+        )
+    return y
 
 
 def march_python(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:

@@ -123,8 +123,7 @@ def _tables_key(op, grid, geom, W, reach, tol, EI) -> str | None:
         float(geom.delta),
         float(geom.dt),
         int(geom.n_lags),
-        float(geom.x_shift),
-        float(geom.xi_shift),
+        float(geom.x_shift - geom.xi_shift),  # the tables see the offset only
         float(grid.d_omega),
         int(grid.n),
         float(grid.sigma),
@@ -449,6 +448,15 @@ def green_path(
     a distance [m], or None: every column exactly (the reference the window is
     tested against); tol: the edge tolerance (None: WINDOW_TOL).
     """
+    tables = _path_tables(op, grid, geom, EI, progress, reach, tol)
+    G, Gt = _gather(tables, op, geom, EI)
+    LAST_TIMING.clear()
+    LAST_TIMING.update(tables.timing)
+    return G, Gt
+
+
+def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None):
+    """The lag tables of `green_path` for geom's offset (band, window, sine sums)."""
     reach = WINDOW_REACH if reach == "auto" else reach
     if reach is not None:
         reach = (float(reach), float(reach))  # (left, right), grown per side
@@ -532,10 +540,29 @@ def green_path(
             memo.clear()
             info = {k: timing[k] for k in ("window_lo", "window_hi", "window_nodes")}
             memo[key] = (Tg, Tt, window, reach, dict(info, reach=reach))
+    return _Tables(Tg, Tt, window, plan, starts, D, timing)
+
+
+@dataclass
+class _Tables:
+    """The lag tables of one observer-source offset and how to read them."""
+
+    Tg: np.ndarray
+    Tt: np.ndarray
+    window: Window
+    plan: list
+    starts: np.ndarray
+    D: np.ndarray
+    timing: dict
+
+
+def _gather(tables: _Tables, op, geom: PathGeometry, EI: float):
+    """G, Gt along geom's paths from its offset's tables (`kernels.gather_path`)."""
     # the gather reads the tables as accumulated: the row of each (j, m) and the
     # column of each grid node (the left side, the window's own, the right side)
+    nb, window, timing = op.n, tables.window, tables.timing
     rows = np.empty((6, geom.n_lags + 1), dtype=np.int64)
-    for (_, js, ms), a0 in zip(plan, starts, strict=True):
+    for (_, js, ms), a0 in zip(tables.plan, tables.starts, strict=True):
         rows[js, ms] = a0 + np.arange(len(ms))
     nwin = max(window.hi - window.lo + 1, 0)
     cols = np.full(nb, nwin, dtype=np.int64)
@@ -545,13 +572,34 @@ def green_path(
     G = np.zeros((geom.n_steps + 1, geom.n_lags + 1))
     Gt = np.zeros_like(G)
     shifts = (float(geom.x_shift), float(geom.xi_shift))
-    args = (Tg, Tt, rows, cols, D, geom.delta, *shifts, geom.n_lags, nb)
-    args += (1.0 / (EI * op.h),)
+    args = (tables.Tg, tables.Tt, rows, cols, tables.D, geom.delta, *shifts)
+    args += (geom.n_lags, nb, 1.0 / (EI * op.h))
     in_blocks(gather_path, geom.n_steps + 1, *args, G, Gt)
-    timing["gather"] = time.perf_counter() - t0
-    LAST_TIMING.clear()
-    LAST_TIMING.update(timing)
+    timing["gather"] = timing.get("gather", 0.0) + time.perf_counter() - t0
     return G, Gt
+
+
+def green_paths(op, grid, geoms, EI: float, progress=None):
+    """`green_path` for several pairs of paths (the wheels of one vehicle): the
+    geometries with the same offset between observer and source (x_shift -
+    xi_shift; every wheel on its own path has 0) share one set of lag tables, and
+    each takes only its own gather. Returns [(G, Gt), ...] in the order of geoms;
+    progress('green', fraction) runs over all the tables."""
+    groups: dict[float, list[int]] = {}
+    for i, g in enumerate(geoms):
+        groups.setdefault(float(g.x_shift - g.xi_shift), []).append(i)
+    out: list = [None] * len(geoms)
+    for k, members in enumerate(groups.values()):
+
+        def prog(stage, frac, k=k):
+            if progress is not None:
+                progress(stage, (k + frac) / len(groups))
+
+        first = geoms[members[0]]
+        tables = _path_tables(op, grid, first, EI, prog)
+        for i in members:
+            out[i] = _gather(tables, op, geoms[i], EI)
+    return out
 
 
 def green_path_reference(

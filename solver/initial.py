@@ -121,7 +121,10 @@ class InitialResponse:
     field: eigenfield of the left domain (scaled Q0); a [1/s]: rate of the removed
     analytic term. span [s]: the remainder (w^IC minus the analytic term) is taken
     as zero after this time (`free_decay_time`); None: it is computed wherever it
-    is asked for, within the grid's period.
+    is asked for, within the grid's period. load_x [m]: where the load stands at
+    t = 0, from node 0 (0: the paper's start; a wheel behind the first one of a
+    vehicle starts inside the grid, its field behind it partly on the grid and
+    partly in the left domain).
     """
 
     def __init__(
@@ -132,13 +135,15 @@ class InitialResponse:
         a: float,
         progress=None,
         span: float | None = None,
+        load_x: float = 0.0,
     ):
         self.op, self.grid, self.field, self.a = op, grid, field, float(a)
         self.span = None if span is None else float(span)
+        self.load_x = float(load_x)
         x = np.arange(op.n) * op.h
         self.x = x
-        self.w0 = field.w(x, 0.0)
-        self.w0_dot = field.w_dot(x, 0.0)
+        self.w0 = field.w(x - self.load_x, 0.0)
+        self.w0_dot = field.w_dot(x - self.load_x, 0.0)
         # Im r-hat on the nodes: the inversion of Eq. (28) reads the imaginary part only
         self.remainder_imag = np.empty((op.n, grid.n))
         for sl in chunks(grid.n, IC_CHUNK):
@@ -146,7 +151,8 @@ class InitialResponse:
             lu = SymmetricBandLU(*op.diagonals(s))
             rhs = np.multiply.outer(self.w0, op.rho * s) + (op.c * self.w0)[:, None]
             rhs += (op.rho * self.w0_dot)[:, None]
-            rhs += op.end_rhs(s, left=tuple(left_particular(op, s, field)))
+            left = left_particular(op, s, field, self.load_x)
+            rhs += op.end_rhs(s, left=tuple(left))
             w_hat = lu.solve(rhs)
             self.remainder_imag[:, sl] = (w_hat - self._analytic(s)).imag
             if progress is not None:
@@ -244,21 +250,24 @@ def moving_on_response(op: BeamOperator, grid: FrequencyGrid, v, L, Q0s, t):
     return acc
 
 
-def left_particular(op: BeamOperator, s, field: Eigenfield):
+def left_particular(op: BeamOperator, s, field: Eigenfield, load_x: float = 0.0):
     """(p_-2, p_-1, p_0, p_1): the left domain's response to its initial conditions.
 
-    At t = 0 the left domain (x < 0, the load at x = 0) carries the eigenfield behind
-    the load, w0 = sum_a A_a e^{mu_a x} with mu = -i k2, -i k3 (Eq. 10), moving as
-    w0(x - v t), so its initial-condition load (rho s + c) w0 + rho w0_dot is
-    sum_a A_a [(rho s + c) - rho v mu_a] e^{mu_a x}: a sum of FD eigenvectors
-    (`closure.exponential_particular`; the discrete form of D1 in Eq. 32).
+    At t = 0 the left domain (x < 0, the load at x = load_x >= 0) carries the
+    eigenfield behind the load, w0 = sum_a A_a e^{mu_a (x - load_x)} with mu = -i
+    k2, -i k3 (Eq. 10), moving as w0(x - v t), so its initial-condition load
+    (rho s + c) w0 + rho w0_dot is sum_a A_a e^{-mu_a load_x} [(rho s + c) - rho v
+    mu_a] e^{mu_a x}: a sum of FD eigenvectors (`closure.exponential_particular`;
+    the discrete form of D1 in Eq. 32).
     """
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     cl, kl = op.left
     lam = op.rho * s * s + cl * s + kl
     mus = [-1j * field.k[j] for j in (1, 2)]
     loads = [
-        field.amp[j] * ((op.rho * s + cl) - op.rho * field.v * mu)
+        field.amp[j]
+        * np.exp(-mu * load_x)
+        * ((op.rho * s + cl) - op.rho * field.v * mu)
         for j, mu in zip((1, 2), mus, strict=True)
     ]
     x = np.arange(-2, 2) * op.h

@@ -319,6 +319,106 @@ def march_sprung_steps(C, w_ic, Phi, g0, g1, Q0, C_H, Q, w, X, n0, n1, rtol, max
 
 
 @numba.njit(cache=True, nogil=True)
+def march_wheels_steps(
+    Cs,
+    obs,
+    src,
+    pidx,
+    w_ic,
+    Phi,
+    G0,
+    G1,
+    Q0,
+    contacts,
+    C_H,
+    Q,
+    w,
+    X,
+    n0,
+    n1,
+    rtol,
+    maxiter,
+    max_sweeps,
+):
+    """Steps n0 .. n1 - 1 (n0 >= 1) of `contact.march_wheels`, in place on Q, w
+    (wheels, nt) and X (nt, 2 n_dof); returns (Newton iterations, largest number
+    of sweeps). Cs (pairs, nt, M + 2): the weights of pair p, wheel obs[p]
+    under wheel src[p]'s force; pidx[i, j] its index (-1: not coupled). Per
+    step the wheels' Hertz laws are coupled only through the in-step weights
+    (the beam's C_ij[n, 0], the vehicle's G1): a Gauss-Seidel sweep over the
+    wheels solves each one's scalar law (`hertz_force`) with the others' forces
+    held, until no force changes by more than rtol of the largest dead load."""
+    J = Q.shape[0]
+    P = Cs.shape[0]
+    M2 = Cs.shape[2]
+    ns = X.shape[1]
+    xs = np.empty(ns)
+    hist = np.empty(J)
+    R0 = np.empty(J)
+    q = np.empty(J)
+    q0max = 0.0
+    for i in range(J):
+        q0max = max(q0max, abs(Q0[i]))
+    its = 0
+    sweeps_max = 0
+    for n in range(n0, n1):
+        mm = min(n, M2 - 1)
+        for i in range(J):
+            hist[i] = 0.0
+        for p in range(P):
+            acc = 0.0
+            j = src[p]
+            for m in range(1, mm + 1):
+                acc += Cs[p, n, m] * Q[j, n - m]
+            hist[obs[p]] += acc
+        for i in range(ns):
+            acc = 0.0
+            for k in range(ns):
+                acc += Phi[i, k] * X[n - 1, k]
+            for j in range(J):
+                acc += G0[i, j] * (Q[j, n - 1] - Q0[j]) - G1[i, j] * Q0[j]
+            xs[i] = acc
+        for i in range(J):
+            R0[i] = w_ic[i, n] - hist[i] - xs[contacts[i]]
+            q[i] = 0.0
+        sweeps = 0
+        for _ in range(max_sweeps):
+            sweeps += 1
+            change = 0.0
+            for i in range(J):
+                r = R0[i]
+                beta = G1[contacts[i], i]
+                for j in range(J):
+                    b_ij = G1[contacts[i], j]
+                    if pidx[i, j] >= 0:
+                        b_ij += Cs[pidx[i, j], n, 0]
+                    if j == i:
+                        beta = b_ij
+                    else:
+                        r -= b_ij * q[j]
+                qi, k = hertz_force(r, beta, C_H, rtol, maxiter)
+                its += k
+                change = max(change, abs(qi - q[i]))
+                q[i] = qi
+            if change <= rtol * q0max:
+                break
+        sweeps_max = max(sweeps_max, sweeps)
+        for i in range(J):
+            Q[i, n] = q[i]
+            acc = 0.0
+            for j in range(J):
+                if pidx[i, j] >= 0:
+                    acc += Cs[pidx[i, j], n, 0] * q[j]
+            w[i, n] = w_ic[i, n] - hist[i] - acc
+        for i in range(ns):
+            acc = xs[i]
+            for j in range(J):
+                acc += G1[i, j] * q[j]
+            X[n, i] = acc
+    return its, sweeps_max
+
+
+@numba.njit(cache=True, nogil=True)
 def band_factor(d2, d1, d0, l1, l2, u0, u1, f0, f1):
     """L D L^T-type factorisation of `operator.SymmetricBandLU` for the frequencies
     f0..f1-1 (columns of the (n, F) diagonal arrays); fills l1, l2, u0, u1. The

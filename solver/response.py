@@ -178,6 +178,43 @@ def _operator(track, k_nodes, c_nodes, h, sides):
     )
 
 
+def lags_kept(track: Track, numerics: Numerics, soft_k: float, v: float, nt: int):
+    """The lags M the march keeps (`green.lag_cut` on the softer side), 2..nt."""
+    EI = track.EI
+    M = lag_cut(
+        track.rho / EI,
+        track.damping(soft_k) / EI,
+        soft_k / EI,
+        v,
+        numerics.dt,
+        numerics.f_max,
+        numerics.sigma,
+        numerics.lag_tol,
+    )
+    return max(2, min(M, nt))
+
+
+def green_grid(numerics: Numerics, M: int) -> FrequencyGrid:
+    """The Green's function's frequency grid for M lags (or numerics.df)."""
+    if numerics.df is None:
+        return FrequencyGrid.for_span(
+            numerics.f_max, M * numerics.dt, numerics.period_factor, numerics.sigma
+        )
+    n = int(np.ceil(numerics.f_max / numerics.df))
+    return FrequencyGrid(2 * np.pi * numerics.f_max / n, n, numerics.sigma)
+
+
+def side_meta(track: Track, kl: float, kr: float) -> dict:
+    """The summary's phase speeds [m/s] and cut-off frequencies [Hz] of the sides."""
+    return {
+        "c_ph_min": c_ph_min(track.EI, track.rho, min(kl, kr)),
+        "c_ph_min_left": c_ph_min(track.EI, track.rho, kl),
+        "c_ph_min_right": c_ph_min(track.EI, track.rho, kr),
+        "f_cutoff_left": cutoff_frequency(track.rho, kl),
+        "f_cutoff_right": cutoff_frequency(track.rho, kr),
+    }
+
+
 def track_response(
     track: Track,
     transition: Transition,
@@ -218,25 +255,9 @@ def track_response(
     t = np.arange(nt + 1) * dt
     x = v * t  # on the grid's own axis, which starts at x = -x0
     soft_k = min(kl, kr)
-    M = lag_cut(
-        rho,
-        track.damping(soft_k) / EI,
-        soft_k / EI,
-        v,
-        dt,
-        numerics.f_max,
-        numerics.sigma,
-        numerics.lag_tol,
-    )
-    M = max(2, min(M, nt))
+    M = lags_kept(track, numerics, soft_k, v, nt)
     geom = PathGeometry(h=h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=N + 1)
-    if numerics.df is None:
-        ggrid = FrequencyGrid.for_span(
-            numerics.f_max, M * dt, numerics.period_factor, numerics.sigma
-        )
-    else:
-        n = int(np.ceil(numerics.f_max / numerics.df))
-        ggrid = FrequencyGrid(2 * np.pi * numerics.f_max / n, n, numerics.sigma)
+    ggrid = green_grid(numerics, M)
     t0 = time.perf_counter()
     G, Gt = green_path(op, ggrid, geom, EI, progress)
     C = march_coefficients(G, dt)
@@ -295,11 +316,7 @@ def track_response(
     t_ic = time.perf_counter() - t0
 
     meta = {
-        "c_ph_min": c_ph_min(EI, track.rho, soft_k),
-        "c_ph_min_left": c_ph_min(EI, track.rho, kl),
-        "c_ph_min_right": c_ph_min(EI, track.rho, kr),
-        "f_cutoff_left": cutoff_frequency(track.rho, kl),
-        "f_cutoff_right": cutoff_frequency(track.rho, kr),
+        **side_meta(track, kl, kr),
         "n_lags": M,
         "lag_s": M * dt,
         "n_freq_green": ggrid.n,

@@ -35,47 +35,58 @@ from .params import STAGES, Vehicle
 
 @dataclass(frozen=True)
 class Suspension:
-    """The linear vehicle over one wheel: Mass, Damp, Stiff [kg, N s/m, N/m], (n, n).
+    """The linear vehicle: Mass, Damp, Stiff [kg or kg m^2, N s/m, N/m], (n, n).
 
-    names: the DOFs from the wheel up ('wheel', 'bogie', 'body').
+    names: the DOFs (displacements [m] and pitch angles [rad], positive upward
+    and nose up); contacts: the DOF of each wheel, the leading one first;
+    offsets [m]: how far each wheel runs behind the leading one. One wheel: the
+    chain from the wheel up ('wheel', 'bogie', 'body').
     """
 
     mass: np.ndarray
     damp: np.ndarray
     stiff: np.ndarray
     names: tuple
+    contacts: tuple = (0,)
+    offsets: tuple = (0.0,)
 
     @property
     def n(self) -> int:
         return len(self.names)
 
     def first_order(self) -> tuple[np.ndarray, np.ndarray]:
-        """(A, b) of x' = A x + b (Q - Q0), x = (y, y')."""
+        """(A, B) of x' = A x + B (Q - Q0), x = (y, y'); B is (2 n, wheels), a
+        vector for one wheel."""
         n = self.n
         minv = np.diag(1.0 / np.diag(self.mass))
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.eye(n)
         A[n:, :n] = -minv @ self.stiff
         A[n:, n:] = -minv @ self.damp
-        b = np.zeros(2 * n)
-        b[n] = 1.0 / self.mass[0, 0]
-        return A, b
+        B = np.zeros((2 * n, len(self.contacts)))
+        for j, dof in enumerate(self.contacts):
+            B[n + dof, j] = 1.0 / self.mass[dof, dof]
+        return A, (B[:, 0] if B.shape[1] == 1 else B)
 
     def step(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Phi, g0, g1) of the exact step for Q linear within it (module docstring)."""
-        A, b = self.first_order()
-        m = A.shape[0]
-        Z = np.zeros((m + 2, m + 2))
+        """(Phi, g0, g1) of the exact step for Q linear within it (module
+        docstring); g0, g1 are (2 n, wheels), vectors for one wheel."""
+        A, B = self.first_order()
+        B = B.reshape(A.shape[0], -1)
+        m, J = B.shape
+        Z = np.zeros((m + 2 * J, m + 2 * J))
         Z[:m, :m] = A * dt
-        Z[:m, m] = b * dt
-        Z[m, m + 1] = 1.0
+        Z[:m, m : m + J] = B * dt
+        Z[m : m + J, m + J :] = np.eye(J)
         # balancing (powers of two, exact) keeps the tiny entries of g0, g1
         # (dt^2/M ~ 1e-12) accurate relative to themselves
-        B, (scale, _) = sla.matrix_balance(Z, permute=False, separate=True)
-        E = scale[:, None] * sla.expm(B) / scale[None, :]
+        Bal, (scale, _) = sla.matrix_balance(Z, permute=False, separate=True)
+        E = scale[:, None] * sla.expm(Bal) / scale[None, :]
         Phi = E[:m, :m]
-        g1 = E[:m, m + 1]
-        g0 = E[:m, m] - g1
+        g1 = E[:m, m + J :]
+        g0 = E[:m, m : m + J] - g1
+        if J == 1:
+            return Phi, g0[:, 0], g1[:, 0]
         return Phi, g0, g1
 
     def energy(self, y: np.ndarray, y_dot: np.ndarray) -> np.ndarray:
@@ -87,6 +98,74 @@ class Suspension:
     def dissipation(self, y_dot: np.ndarray) -> np.ndarray:
         """Power dissipated in the dashpots [W], y' of shape (nt, n)."""
         return np.einsum("ti,ij,tj->t", y_dot, self.damp, y_dot)
+
+
+def assemble(masses, links, names, contacts, offsets) -> Suspension:
+    """A vehicle from its masses (or pitch inertias) and links: (k [N/m], c [N s/m],
+    e) with e the n-vector whose product with the DOFs is the link's extension
+    [m] (a spring between a wheel and a bogie's end: the bogie's bounce plus the
+    arm times its pitch, less the wheel)."""
+    n = len(masses)
+    stiff = np.zeros((n, n))
+    damp = np.zeros((n, n))
+    for k, c, e in links:
+        e = np.asarray(e, dtype=float)
+        stiff += k * np.outer(e, e)
+        damp += c * np.outer(e, e)
+    return Suspension(
+        mass=np.diag(np.asarray(masses, dtype=float)),
+        damp=damp,
+        stiff=stiff,
+        names=tuple(names),
+        contacts=tuple(int(c) for c in contacts),
+        offsets=tuple(float(d) for d in offsets),
+    )
+
+
+def bogie_model(m_w, m_b, I_b, m_c, k_p, c_p, k_s, c_s, a) -> Suspension:
+    """One rail's share of a bogie: two wheels (m_w [kg] each) 2 a [m] apart, the
+    frame (m_b [kg], pitch inertia I_b [kg m^2]) on a primary (k_p, c_p) over
+    each wheel, and the car body's share m_c [kg] on the secondary (k_s, c_s) at
+    the frame's centre. DOFs: the wheels, the frame's bounce and pitch (nose up:
+    its leading end rises by a theta), the body's bounce."""
+    names = ("wheel_1", "wheel_2", "bogie", "bogie_pitch", "body")
+    e = np.eye(5)
+    links = [
+        (k_p, c_p, e[2] + a * e[3] - e[0]),  # over the leading wheel
+        (k_p, c_p, e[2] - a * e[3] - e[1]),
+        (k_s, c_s, e[4] - e[2]),
+    ]
+    return assemble([m_w, m_w, m_b, I_b, m_c], links, names, (0, 1), (0.0, 2 * a))
+
+
+def car_model(m_w, m_b, I_b, m_c, I_c, k_p, c_p, k_s, c_s, a, b) -> Suspension:
+    """One rail's share of a car: four wheels (m_w [kg] each), two bogies with
+    wheelbase 2 a [m] (frames m_b [kg], I_b [kg m^2]) whose centres are 2 b [m]
+    apart, and the car body (m_c [kg], pitch inertia I_c [kg m^2]) on the two
+    secondaries (k_s, c_s); primaries (k_p, c_p) over each wheel. DOFs: the
+    four wheels, each bogie's bounce and pitch, the body's bounce and pitch (10,
+    the usual vertical model); pitch nose up."""
+    names = (
+        "wheel_1",
+        "wheel_2",
+        "wheel_3",
+        "wheel_4",
+        "bogie_1",
+        "bogie_1_pitch",
+        "bogie_2",
+        "bogie_2_pitch",
+        "body",
+        "body_pitch",
+    )
+    e = np.eye(10)
+    links = []
+    for bogie, (w_front, w_rear), arm in ((4, (0, 1), b), (6, (2, 3), -b)):
+        links.append((k_p, c_p, e[bogie] + a * e[bogie + 1] - e[w_front]))
+        links.append((k_p, c_p, e[bogie] - a * e[bogie + 1] - e[w_rear]))
+        links.append((k_s, c_s, e[8] + arm * e[9] - e[bogie]))
+    masses = [m_w] * 4 + [m_b, I_b, m_b, I_b, m_c, I_c]
+    offsets = (0.0, 2 * a, 2 * b, 2 * b + 2 * a)
+    return assemble(masses, links, names, (0, 1, 2, 3), offsets)
 
 
 def chain(masses, springs, dashpots, names) -> Suspension:

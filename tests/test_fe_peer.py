@@ -423,3 +423,397 @@ def test_sprung_vehicle_at_paper_resolution_matches_the_converged_peer(direction
     sel = tz.x <= X_END
     peer = np.interp(tz.x[sel], f_s["x"], f_s["Q"])
     assert np.abs(peer - tz.Q[sel]).max() <= 1e-2 * Q0
+
+
+# --- several contact points: a bogie, a car (the ROSE double-deck coach) ------------
+
+ROSE = fe.ROSE_DOUBLE_DECK
+Q0_ROSE = 9.81 * (25000.0 / 4 + 3000.0 / 2 + 1500.0)  # 90742.5 N per wheel
+HOMOGENEOUS = Transition(p=1.0, lt=0.1, x_tc=10.0)
+
+
+def car_energy(y, y_dot, p=ROSE):
+    """(kinetic + spring energy [J], dashpot power [W]) of the 10-DOF car, written
+    out from its picture, not from the builder's matrices: y = (u0..u3, z_b1, th_b1,
+    z_b2, th_b2, z_c, th_c), pitch nose-up, wheels 0, 1 on the leading bogie (ahead
+    of and behind its centre), 2, 3 on the trailing one."""
+    a, b = p["a"], p["b"]
+
+    def pieces(q):
+        u, zb, thb, zc, thc = q[:, :4], q[:, [4, 6]], q[:, [5, 7]], q[:, 8], q[:, 9]
+        ends = np.stack(
+            [zb[:, 0] + a * thb[:, 0], zb[:, 0] - a * thb[:, 0]]
+            + [zb[:, 1] + a * thb[:, 1], zb[:, 1] - a * thb[:, 1]],
+            axis=1,
+        )
+        secondary = np.stack([zc + b * thc - zb[:, 0], zc - b * thc - zb[:, 1]], 1)
+        return u, zb, thb, zc, thc, ends - u, secondary
+
+    u, zb, thb, zc, thc, prim, sec = pieces(y)
+    ud, zbd, thbd, zcd, thcd, primd, secd = pieces(y_dot)
+    kinetic = 0.5 * (
+        p["m_w"] * (ud**2).sum(1)
+        + p["m_b"] * (zbd**2).sum(1)
+        + p["I_b"] * (thbd**2).sum(1)
+        + p["m_c"] * zcd**2
+        + p["I_c"] * thcd**2
+    )
+    spring = 0.5 * (p["k_p"] * (prim**2).sum(1) + p["k_s"] * (sec**2).sum(1))
+    damp = p["c_p"] * (primd**2).sum(1) + p["c_s"] * (secd**2).sum(1)
+    return kinetic + spring, damp
+
+
+@pytest.fixture(scope="module")
+def car_separation():
+    """The ROSE car on p = 10: every wheel loses contact on the way."""
+    car = fe.rose_double_deck("car")
+    return fe.fe_run_vehicle(TRACK, SEPARATION, car, H, DT, x_end=X_END)
+
+
+@pytest.fixture(scope="module")
+def car_homogeneous():
+    car = fe.rose_double_deck("car")
+    return fe.fe_run_vehicle(TRACK, HOMOGENEOUS, car, H, DT, x_end=15.0)
+
+
+def test_vehicle_builders():
+    """The ROSE coach as a bogie (5 DOFs) and a car (10 DOFs): the given parameters,
+    the static loads, the offsets, symmetric matrices whose null spaces are the
+    unstrained states (bogie: its rigid bounce and pitch; car: the body's bounce and
+    pitch and each bogie's pitch), and K against the written-out spring energy."""
+    car, bogie = fe.rose_double_deck("car"), fe.rose_double_deck("bogie")
+    assert car.n_dof == 10 and car.n_wheels == 4 and car.contact_dofs == (0, 1, 2, 3)
+    assert bogie.n_dof == 5 and bogie.n_wheels == 2 and bogie.contact_dofs == (0, 1)
+    np.testing.assert_allclose(car.offsets, [0.0, 2.5, 19.9, 22.4], rtol=1e-15)
+    np.testing.assert_allclose(bogie.offsets, [0.0, 2.5], rtol=1e-15)
+    np.testing.assert_allclose(car.Q0, Q0_ROSE, rtol=1e-14)
+    np.testing.assert_allclose(bogie.Q0, Q0_ROSE, rtol=1e-14)
+    assert Q0_ROSE == pytest.approx(90742.5, rel=1e-14)
+    np.testing.assert_array_equal(
+        np.diag(car.mass), [1500.0] * 4 + [3000.0, 155.0] * 2 + [25000.0, 64.4e3]
+    )
+    np.testing.assert_array_equal(
+        np.diag(bogie.mass), [1500.0, 1500.0, 3000.0, 155.0, 12500.0]
+    )
+    for model, n_free in ((car, 4), (bogie, 2)):
+        for mat in (model.stiffness, model.damping):
+            np.testing.assert_array_equal(mat, mat.T)
+            assert np.all(np.linalg.eigvalsh(mat) > -1e-9 * np.abs(mat).max())
+        null = fe.sla.null_space(model.stiffness / np.abs(model.stiffness).max())
+        assert null.shape[1] == n_free
+    # the car's K and C against the spring energy and dashpot power written out
+    rng = np.random.default_rng(0)
+    y, y_dot = rng.normal(size=(5, 10)), rng.normal(size=(5, 10))
+    E, p_damp = car_energy(y, y_dot)
+    E_mat = 0.5 * np.einsum("ti,ij,tj->t", y_dot, car.mass, y_dot)
+    E_mat += 0.5 * np.einsum("ti,ij,tj->t", y, car.stiffness, y)
+    np.testing.assert_allclose(E_mat, E, rtol=1e-13)
+    p_mat = np.einsum("ti,ij,tj->t", y_dot, car.damping, y_dot)
+    np.testing.assert_allclose(p_mat, p_damp, rtol=1e-13)
+    # the static state: unstrained, with the wheels at the given heights
+    u = np.array([-1.2e-3, -0.8e-3, -1.1e-3, -0.9e-3])
+    y0 = car.static_state(u)
+    np.testing.assert_allclose(y0[:4], u, rtol=1e-12)
+    assert np.abs(car.stiffness @ y0).max() < 1e-9 * car.stiffness.max() * 1e-3
+    # the rigid bogie: its wheels are not DOFs
+    rigid = fe.rigid_bogie_model(m=18500.0, inertia=4842.5, a=1.25, Q0=Q0_ROSE)
+    assert rigid.contact_dofs is None
+    np.testing.assert_allclose(rigid.static_state(u[:2]), [-1e-3, -0.16e-3], rtol=1e-12)
+    with pytest.raises(ValueError, match="b = .* must exceed a"):
+        fe.rose_double_deck("car", b=1.0)
+
+
+def test_one_wheel_model_reproduces_fe_run(fig6_fe):
+    """The general path with J = 1 (the chain as a `VehicleModel`, the coupled Newton
+    on the penetration) against `fe_run` (its scalar Newton on Q), both vehicles:
+    measured max |dQ|/Q0 8.7e-13 (sprung) and 2.8e-13 (one mass), |du| 3e-16 m."""
+    for vehicle, ref in (
+        (Vehicle(**SPRUNG), fe.fe_run(TRACK, FIG6, Vehicle(**SPRUNG), H, DT, x_end=30)),
+        (VEHICLE, fig6_fe),
+    ):
+        res = fe.fe_run_vehicle(
+            TRACK, FIG6, fe.chain_model(vehicle), H, DT, x_end=X_END, run_in=fe.RUN_IN
+        )
+        assert res["Q"].shape == (ref["Q"].size, 1)
+        np.testing.assert_allclose(res["x"], ref["x"], rtol=0, atol=1e-9)
+        assert np.max(np.abs(res["Q"][:, 0] - ref["Q"])) < 1e-10 * vehicle.Q0
+        assert np.max(np.abs(res["u"][:, 0] - ref["u"])) < 1e-15
+        np.testing.assert_allclose(res["a_body"], ref["a_body"], rtol=0, atol=1e-8)
+
+
+def test_far_apart_decoupled_wheels_are_each_the_single_wheel_run():
+    """Superposition: a car with its wheels 50 m apart (2a = 50 m, 2b = 100 m), its
+    suspension decoupled (each bogie a dumbbell, I_b = m_b a^2, so that each end
+    carries m_b/2 alone; a car body of 1 g, I_c = m_c b^2), is four independent
+    chains (wheel m_w, primary, m_b/2). Each wheel's Q history is compared with the
+    sprung-chain run (`fe_run`) of that wheel started where it starts (shifted by
+    d_j, on the same mesh nodes), over its own stretch [0, 30] m of Fig. 6's track
+    (where the chain loses contact; its peak is 2.90 Q0). Measured max |dQ|/Q0:
+    7.4e-6 for the leading wheel, 1.26e-4, 2.13e-4 and 1.60e-4 for the others, the
+    same to 1e-9 Q0 with a body of 0.1 g: the peer's numerical coupling through the
+    beam's weakly damped high-frequency waves (12 times less at h/2, see the slow
+    test), below its node-crossing floor of 5e-4 Q0. Before x = 0, while the
+    leading wheel's transition event's waves pass, it reaches 1.3e-3 Q0."""
+    a, b = 25.0, 50.0
+    p = dict(ROSE, I_b=ROSE["m_b"] * a**2, m_c=1e-3, I_c=1e-3 * b**2, a=a, b=b)
+    car = fe.car_model(**p, Q0=Q0_ROSE)
+    res = fe.fe_run_vehicle(TRACK, FIG6, car, H, DT, x_end=X_END, run_in=fe.RUN_IN)
+    chain = Vehicle(
+        M=ROSE["m_w"],
+        m_bogie=ROSE["m_b"] / 2,
+        k_primary=ROSE["k_p"],
+        c_primary=ROSE["c_p"],
+        Q0=Q0_ROSE,
+    )
+    err = []
+    for j, d in enumerate(car.offsets):
+        single = fe.fe_run(TRACK, FIG6, chain, H, DT, x_end=X_END, x_report=(-d, None))
+        n = single["Q"].size
+        np.testing.assert_allclose(res["x_wheels"][:n, j], single["x"], atol=1e-9)
+        own = single["x"] >= 0.0
+        assert np.array_equal(own, fe.wheel_rows(res, j, 0.0, X_END)[:n])
+        err.append(np.max(np.abs(res["Q"][:n, j] - single["Q"])[own]) / Q0_ROSE)
+        if j == 0:
+            assert np.any(single["Q"][own] == 0.0)  # the chain loses contact
+            assert single["Q"].max() > 2.5 * Q0_ROSE
+    assert err[0] < 2e-5
+    assert max(err) < 4e-4
+
+
+def test_rigid_suspension_is_the_rigid_bogie():
+    """k_p = k_s -> infinity, no dashpots: the ROSE bogie moves as one rigid body
+    (bounce and pitch). Reference: `rigid_bogie_model`, assembled on its own (mass
+    2 m_w + m_b + m_c = 18 500 kg, pitch inertia I_b + 2 m_w a^2 = 4842.5 kg m^2,
+    wheels at z +- a th), on the same FE track. The difference is the springs'
+    compliance: measured max |dQ|/Q0 0.58, 5.4e-2, 5.4e-3, 5.4e-4 at 1e10 ... 1e13
+    N/m; at 1e12 N/m the wheels follow the rigid body to 0.72 um (of a 2.1 mm
+    range) and its pitch to 4.9e-4 of the pitch's range. Without the wheels' share of
+    the pitch inertia (I = I_b) the rigid bogie is off by 2.3 Q0."""
+    m_c = ROSE["m_c"] / 2
+    rigid = fe.rigid_bogie_model(
+        m=2 * ROSE["m_w"] + ROSE["m_b"] + m_c,
+        inertia=ROSE["I_b"] + 2 * ROSE["m_w"] * ROSE["a"] ** 2,
+        a=ROSE["a"],
+        Q0=Q0_ROSE,
+    )
+    ref = fe.fe_run_vehicle(TRACK, FIG6, rigid, H, DT, x_end=X_END)
+    assert np.all(ref["Q"].max(axis=0) > 3.0 * Q0_ROSE)  # both wheels hit hard
+    assert np.all(np.any(ref["Q"] == 0.0, axis=0))  # and both lose contact
+    err, runs = {}, {}
+    for k in (1e11, 1e12):
+        bogie = fe.rose_double_deck("bogie", k_p=k, c_p=0.0, k_s=k, c_s=0.0)
+        runs[k] = fe.fe_run_vehicle(TRACK, FIG6, bogie, H, DT, x_end=X_END)
+        err[k] = np.max(np.abs(runs[k]["Q"] - ref["Q"])) / Q0_ROSE
+    assert err[1e12] < 1e-2
+    assert 7.0 < err[1e11] / err[1e12] < 14.0  # first order in 1/k (measured 10.0)
+    stiff, th = runs[1e12], ref["vehicle_y"][:, 1]
+    # the wheels at the rigid body's z +- a th, the bogie's pitch the rigid pitch
+    np.testing.assert_allclose(stiff["u"], ref["u"], rtol=0, atol=2e-6)
+    assert np.max(np.abs(stiff["vehicle_y"][:, 3] - th)) < 2e-3 * np.ptp(th)
+    assert np.max(np.abs(stiff["vehicle_y"][:, 4] - stiff["vehicle_y"][:, 2])) < 1e-6
+    # the wheels' share of the pitch inertia matters (the test can fail on it)
+    no_wheels = fe.rigid_bogie_model(
+        m=rigid.mass[0, 0], inertia=ROSE["I_b"], a=ROSE["a"], Q0=Q0_ROSE
+    )
+    other = fe.fe_run_vehicle(TRACK, FIG6, no_wheels, H, DT, x_end=X_END)
+    assert np.max(np.abs(other["Q"] - ref["Q"])) > 0.5 * Q0_ROSE
+
+
+def test_car_energy_balance_with_contact_loss(car_separation):
+    """The car's E_kin + E_spring changes by sum_j of the contacts' work minus the
+    dashpots', on p = 10 where every wheel loses contact (81, 38, 73 and 38 steps).
+    With Newmark's own quadrature it is an identity: measured 2.1e-13 of max E =
+    161 J (the contacts' net work 68 J, the dashpots' 9.7 J). The energy pieces are
+    recomputed from the returned states with the car written out (`car_energy`).
+    The trapezoidal rule on the powers is O(dt^2): 3.3e-5 of int |P_in| dt = 1507 J
+    at dt, 7.9e-6 at dt/2."""
+    res, car = car_separation, fe.rose_double_deck("car")
+    assert np.all(np.any(res["Q"] == 0.0, axis=0))
+    E, p_damp = car_energy(res["vehicle_y"], res["vehicle_y_dot"])
+    scale = np.max(E)
+    np.testing.assert_allclose(
+        res["E_kin"] + res["E_spring"], E, rtol=0, atol=1e-12 * scale
+    )
+    np.testing.assert_allclose(res["P_damp"], p_damp, rtol=1e-12, atol=0)
+    f = res["Q"] - car.Q0
+    np.testing.assert_allclose(
+        res["P_in"], np.sum(f * res["u_dot"], axis=1), rtol=1e-12, atol=0
+    )
+    u = res["u"]
+    w_in = np.concatenate(
+        ([0.0], np.cumsum(np.sum(np.diff(u, axis=0) * 0.5 * (f[:-1] + f[1:]), 1)))
+    )
+    y_dot = res["vehicle_y_dot"]
+    v_mid = 0.5 * (y_dot[:-1] + y_dot[1:])
+    w_damp = np.concatenate(([0.0], np.cumsum(DT * car_energy(0 * v_mid, v_mid)[1])))
+    np.testing.assert_allclose(res["W_in"] - res["W_in"][0], w_in, atol=1e-12 * scale)
+    np.testing.assert_allclose(
+        res["W_damp"] - res["W_damp"][0], w_damp, rtol=0, atol=1e-12 * scale
+    )
+    balance = E - E[0] - (w_in - w_damp)
+    assert np.max(np.abs(balance)) < 1e-10 * scale
+    assert abs(w_in[-1]) > 0.1 * scale and w_damp[-1] > 0.01 * scale
+
+    def trapezoid_residual(r):
+        E_r, p_damp_r = car_energy(r["vehicle_y"], r["vehicle_y_dot"])
+        p_in = np.sum((r["Q"] - car.Q0) * r["u_dot"], axis=1)
+        residual = E_r[-1] - E_r[0] - np.trapezoid(p_in - p_damp_r, r["t"])
+        return residual / np.trapezoid(np.abs(p_in), r["t"])
+
+    half = fe.fe_run_vehicle(TRACK, SEPARATION, car, H, DT / 2, x_end=X_END)
+    coarse, fine = trapezoid_residual(res), trapezoid_residual(half)
+    assert abs(coarse) < 1e-4
+    assert 3.0 < abs(coarse / fine) < 5.5  # second order (measured 4.1)
+
+
+def test_car_stays_in_steady_state_on_homogeneous_track(car_homogeneous):
+    """p = 1: every wheel at its static load, the beam in the superposed steady state
+    of the four moving dead loads, the car at rest.
+
+    Measured: |Q_j/Q0 - 1| at most 5.6e-4 (the node-crossing ripple; below the
+    one-wheel bound 1e-3; with fe_run's 5 m run-in instead of RUN_IN_VEHICLE the
+    start transient of the closely spaced wheels reaches 1.9e-3). w under each
+    wheel within 0.19 % (each bogie's leading wheel) and 0.36 % (its trailing
+    wheel: 2.7 um, 4.1 times less at h/2; the discrete steady state) of the Fourier
+    integral of the superposed continuous steady state, which differs between the
+    wheels of a bogie by 33 % (-1.125 mm under the leading, -0.757 mm under the
+    trailing), and constant to 2.3e-7 m. The whole beam at the end within 0.89 % of
+    the peak of the superposed eigenfield moved with the loads (O(h^2): 0.22 % at
+    h/2; the leading wheel's alone is off by 100 %). The body 1.9e-4 m/s^2, every
+    DOF within 3e-6 m or rad of its start."""
+    res, car = car_homogeneous, fe.rose_double_deck("car")
+    q = res["Q"] / car.Q0
+    assert np.max(np.abs(q - 1.0)) < 1e-3
+    for j in range(4):
+        own = fe.wheel_rows(res, j, 0.0, 15.0)
+        assert own.sum() > 150 and np.max(np.abs(q[own, j] - 1.0)) < 1e-3
+    # w under wheel j: sum_k W(x_j - x_k) = sum_k W(d_k - d_j), W the Fourier integral
+    EI, rho, k, c, v = soft_side()
+    assert res["v"] == pytest.approx(v, rel=1e-12)
+    xi = np.unique(np.round(car.offsets[None, :] - car.offsets[:, None], 12))
+    W = dict(zip(xi, fourier_steady_state(xi, EI, rho, k, c, v, 1.0), strict=True))
+    d = car.offsets
+    w_ref = np.array(
+        [
+            sum(W[round(dk - dj, 12)] * q0 for dk, q0 in zip(d, car.Q0, strict=True))
+            for dj in d
+        ]
+    )
+    w_err = np.max(np.abs(res["w"] / w_ref - 1.0), axis=0)
+    assert np.all(w_err < 5e-3)
+    assert w_ref[1] / w_ref[0] < 0.8  # the superposition matters
+    assert np.max(np.ptp(res["w"], axis=0)) < 1e-3 * np.abs(w_ref).min()
+    # the whole beam at the end: the superposed eigenfield, moved with the loads
+    x_lead = res["t_end"] * res["v"]
+    field = sum(
+        fe.steady_state(res["beam_x"] - (x_lead - dj), EI, rho, k, c, v, q0)[0]
+        for dj, q0 in zip(d, car.Q0, strict=True)
+    )
+    peak = np.abs(field).max()
+    assert np.max(np.abs(res["beam_w_end"] - field)) < 1.5e-2 * peak
+    leading_only = fe.steady_state(res["beam_x"] - x_lead, EI, rho, k, c, v, Q0_ROSE)
+    assert np.max(np.abs(res["beam_w_end"] - leading_only[0])) > 0.5 * peak
+    # the car at rest
+    M_total = 4 * ROSE["m_w"] + 2 * ROSE["m_b"] + ROSE["m_c"]
+    assert np.max(np.abs(res["a_body"])) < 1e-3 * 4 * Q0_ROSE / M_total
+    y = res["vehicle_y"]
+    assert np.max(np.abs(y - y[0])) < 1e-2 * np.abs(res["u"][0]).min()
+
+
+def test_coupled_hertz_law_holds_at_every_step(car_separation):
+    """Eq. 3 at each of the four wheels, every step, through loss and re-contact:
+    Q_j = C_H z_j^(3/2) with the solved penetration z_j = w_j - u_j (measured
+    3.5e-14 relative), Q_j = 0 exactly when off (w_j - u_j at most -4.3e-7 m
+    there). The trailing wheel of each bogie lifts first, at 17.35 m, before the
+    transition: the leading wheel's force on the stiff side lifts the rail behind."""
+    res, car = car_separation, fe.rose_double_deck("car")
+    Q, w, u, z = res["Q"], res["w"], res["u"], res["z"]
+    np.testing.assert_allclose(z, w - u, rtol=0, atol=1e-15)
+    on = Q > 0
+    for j in range(4):
+        off = ~on[:, j]
+        assert 0 < off.sum() < off.size
+        np.testing.assert_allclose(
+            (Q[on[:, j], j] / car.C_H) ** (2.0 / 3.0),
+            (w - u)[on[:, j], j],
+            rtol=1e-9,
+            atol=1e-15,
+        )
+        assert np.all((w - u)[off, j] <= 1e-15)
+        assert np.all(Q[off, j] == 0.0)
+    first_off = [res["x_wheels"][~on[:, j], j].min() for j in range(4)]
+    assert first_off[1] < 19.0 < first_off[0]
+    assert res["newton_max"] <= 8
+
+
+def gauss_seidel_contacts(R0, S, C_H):
+    """Reference for `contact_forces`: the coupled contacts by Gauss-Seidel sweeps of
+    the scalar monotone Newton `contact_force` (Q_i given the others' forces, each
+    sweep an exact coordinate minimisation of the convex potential)."""
+    Q = np.zeros(R0.size)
+    for _ in range(10_000):
+        Q_old = Q.copy()
+        for i in range(R0.size):
+            Q[i] = fe.contact_force(R0[i] - S[i] @ Q + S[i, i] * Q[i], S[i, i], C_H)[0]
+        if np.abs(Q - Q_old).max() <= 1e-15 * max(Q.max(), 1.0):
+            return Q
+    raise RuntimeError("Gauss-Seidel did not converge")
+
+
+def test_coupled_contact_solve_against_gauss_seidel():
+    """200 random systems (J = 1 to 5, coupling up to 0.95 of the diagonal, some
+    wheels off, random starts): the damped Newton agrees with the Gauss-Seidel
+    reference to 4.9e-16 of max Q (measured), satisfies the Hertz law and the
+    active set (z_i <= 0 exactly where Q_i = 0), and the strong couplings do need
+    the damping (5 damped steps measured; none in the FE runs: coupling 3e-6)."""
+    C_H, rng, damped = VEHICLE.C_H, np.random.default_rng(1), 0
+    for case in range(200):
+        J = int(rng.integers(1, 6))
+        A = rng.normal(size=(J, J))
+        S = A @ A.T
+        S /= np.sqrt(np.outer(np.diag(S), np.diag(S)))
+        corr = rng.uniform(0.0, 0.95)
+        S = (corr * S + (1 - corr) * np.eye(J)) * 1.5e-10 * rng.uniform(0.1, 10.0)
+        R0 = rng.uniform(-0.5, 1.5, J) * 1e-4
+        guess = rng.uniform(-1.0, 2.0, J) * 1e-4 if case % 2 else None
+        z, Q, it, n_damped = fe.contact_forces(R0, S, C_H, guess)
+        damped += n_damped
+        ref = gauss_seidel_contacts(R0, S, C_H)
+        assert np.abs(Q - ref).max() <= 1e-12 * max(ref.max(), 1.0)
+        np.testing.assert_allclose(z, R0 - S @ Q, rtol=0, atol=1e-18)
+        on = Q > 0
+        np.testing.assert_allclose((Q[on] / C_H) ** (2 / 3), z[on], rtol=1e-12)
+        assert np.all(z[~on] <= 0.0) and np.all(Q[~on] == 0.0)
+    assert damped > 0
+
+
+@pytest.mark.slow
+def test_numerical_coupling_of_far_wheels_falls_with_resolution():
+    """The 1e-4 Q0 between far-apart decoupled wheels (the superposition test) is the
+    peer's numerical coupling: two dumbbell-bogie wheels 100 m apart on Fig. 6, the
+    trailing wheel against its single-wheel run. Measured 1.23e-4 Q0 at h = 0.1 m,
+    dt = 0.25 ms and 1.02e-5 Q0 at h/2, dt/2 (the leading wheel 9e-8 at both)."""
+    a = 50.0
+    p = dict(ROSE, I_b=ROSE["m_b"] * a**2, m_c=1e-3, a=a)
+    for name in ("I_c", "b"):
+        p.pop(name)
+    bogie = fe.bogie_model(**p, Q0=Q0_ROSE)
+    chain = Vehicle(
+        M=ROSE["m_w"],
+        m_bogie=ROSE["m_b"] / 2,
+        k_primary=ROSE["k_p"],
+        c_primary=ROSE["c_p"],
+        Q0=Q0_ROSE,
+    )
+    err = []
+    for h, dt in ((H, DT), (H / 2, DT / 2)):
+        res = fe.fe_run_vehicle(
+            TRACK, FIG6, bogie, h, dt, x_end=X_END, run_in=fe.RUN_IN
+        )
+        single = fe.fe_run(
+            TRACK, FIG6, chain, h, dt, x_end=X_END, x_report=(-2 * a, None)
+        )
+        n = single["Q"].size
+        err.append(np.max(np.abs(res["Q"][:n, 1] - single["Q"])) / Q0_ROSE)
+    assert err[0] < 3e-4
+    assert err[1] < err[0] / 5.0

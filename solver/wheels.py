@@ -1,0 +1,320 @@
+"""The track's response under several wheels of one vehicle (the vehicle-independent
+stage for a bogie or a car).
+
+Wheel i runs at x_i(t) = v t - d_i, d_0 = 0 the leading wheel and d_i >= 0 how far
+behind it. The beam under wheel i answers every wheel's force:
+
+    w_i(t) = w^IC_i(t) - sum_j int g(x_i(t), x_j(tau), t - tau) Q_j(tau) d tau,
+
+so the march needs, for every pair (i, j), the Green's function from wheel j's path
+to wheel i's (`green.PathGeometry` with both paths' shifts; pairs with the same
+distance between them share their lag tables, `green.green_paths`), and the
+response to the initial conditions: the superposed eigenfields of all the dead
+loads, each wheel's at its own start (`initial.InitialResponse(load_x=...)`). The
+grid begins RUN_IN before the last wheel, so every wheel starts on it in the
+steady state of the homogeneous left side. Pairs whose coupling is below the
+lag tolerance are left out (`coupled`): an observer ahead of its source by more
+than the static field's reach, or behind it by more than the lag window covers.
+Sign convention as everywhere: w positive upward, Q >= 0 pushes the beam down.
+SI units outside the scaled operator.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import march_coefficients
+from .dispersion import cutoff_frequency, eigenfield
+from .foundation import grid_foundation, make_foundation
+from .green import PathGeometry, SingularRate, green_paths
+from .initial import InitialResponse
+from .inversion import FrequencyGrid
+from .params import Numerics, ParameterError, Track, Transition
+from .response import (
+    RUN_IN,
+    _operator,
+    boundary_margin,
+    green_grid,
+    lags_kept,
+    side_meta,
+)
+
+
+@dataclass
+class WheelsResponse:
+    """Green's-function weights of every coupled pair of wheels, and every
+    wheel's initial-condition response to every dead load (per newton).
+
+    C[(i, j)], Ct[(i, j)] [m/N, m/(N s)]: wheel i's displacement and its rate
+    from wheel j's force (w_i = w^IC_i - sum_j C_ij * Q_j); w_ic1[i, j],
+    w_ic1_t[i, j] [m/N, m/(N s)]: wheel i's path under the eigenfield of a unit
+    dead load at wheel j; we1 [m/N] the eigenfield under its own load. Step n is
+    at t = n dt; the leading wheel is at x = v t - x0 (x0 = the run-in), wheel i
+    d_i behind it, and the histories are reported from step n0 on (the leading
+    wheel at x = 0).
+    """
+
+    offsets: tuple
+    v: float
+    dt: float
+    n_steps: int
+    n0: int
+    x0: float
+    length: float
+    C: dict
+    Ct: dict
+    w_ic1: np.ndarray
+    w_ic1_t: np.ndarray
+    we1: float
+    meta: dict
+
+    @property
+    def n_wheels(self) -> int:
+        return len(self.offsets)
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.arange(self.n_steps + 1) * self.dt
+
+
+def coupled(lead: float, beta: float, lag_span: float, tol: float) -> bool:
+    """Whether an observer `lead` [m] ahead of its source (negative: behind)
+    feels it above `tol`: ahead, the source's field reaches e^{-beta lead}
+    (beta = (k/4 EI)^(1/4) of the softer side); behind, the observer passes the
+    source's earlier positions within the lag window `lag_span` [m] (v M dt)."""
+    if lead >= 0.0:
+        return bool(np.exp(-beta * lead) > tol)
+    return bool(-lead <= lag_span)
+
+
+def wheels_response(
+    track: Track,
+    transition: Transition,
+    numerics: Numerics,
+    x_tc: float,
+    length: float,
+    v: float,
+    offsets,
+    progress=None,
+) -> WheelsResponse:
+    """The vehicle-independent stage for wheels `offsets` [m] behind the first.
+
+    x_tc [m], length [m]: the domain as for one wheel (x = 0 where the leading
+    wheel's report starts); the march stops when the leading wheel is the
+    boundary margin before L. progress(stage, fraction) as in `track_response`.
+    """
+    offsets = tuple(float(d) for d in offsets)
+    if not offsets or offsets[0] != 0.0 or any(d < 0 for d in offsets):
+        raise ParameterError(
+            f"wheel offsets {offsets!r} must start with 0 (the leading wheel) and "
+            "be >= 0 m behind it.",
+            "offsets",
+        )
+    EI, h, dt = track.EI, numerics.dx, numerics.dt
+    d_max = max(offsets)
+    L = int(np.ceil(length / h - 1e-9)) * h
+    n0 = int(np.ceil(RUN_IN / (v * dt) - 1e-9))
+    x0 = n0 * v * dt
+    # the grid starts where the last wheel does (as one wheel's starts where it
+    # does: the same grid for offsets (0,), and the nodes' phase along the track
+    # is the last wheel's)
+    lead0 = x0 + d_max
+    N = int(np.ceil((L + lead0) / h - 1e-9))
+    x_nodes = np.arange(N + 1) * h - lead0
+    found = make_foundation(track, transition, x_tc)
+    k_nodes, c_nodes = grid_foundation(track, found, x_nodes, h)
+    kl, kr = found.k_left, found.k_right
+    op = _operator(track, k_nodes, c_nodes, h, (kl, kr))
+    rho = track.rho / EI
+    margin = boundary_margin(track, kr)
+    # the march: the leading wheel from x = -x0 until the margin before L
+    nt = int(np.floor((L - margin + x0) / (v * dt) + 1e-9))
+    if nt <= n0:
+        raise ParameterError(
+            f"`length` = {length:g} m leaves no time steps before the boundary "
+            f"margin ({margin:.3g} m before L).",
+            "length",
+        )
+    t = np.arange(nt + 1) * dt
+    soft_k = min(kl, kr)
+    M = lags_kept(track, numerics, soft_k, v, nt)
+    beta = (soft_k / (4.0 * EI)) ** 0.25
+    # each wheel's start on the grid [nodes]: the leading wheel at lead0 - x0
+    start = [(lead0 - x0 - d) / h for d in offsets]
+    pairs = [
+        (i, j)
+        for i in range(len(offsets))
+        for j in range(len(offsets))
+        if i == j
+        or coupled(offsets[j] - offsets[i], beta, v * M * dt, numerics.lag_tol)
+    ]
+    geoms = [
+        PathGeometry(
+            h=h,
+            v=v,
+            dt=dt,
+            n_steps=nt,
+            n_lags=M,
+            n_nodes=N + 1,
+            x_shift=start[i],
+            xi_shift=start[j],
+        )
+        for i, j in pairs
+    ]
+    ggrid = green_grid(numerics, M)
+    t0 = time.perf_counter()
+    sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
+    C, Ct = {}, {}
+    tables = green_paths(op, ggrid, geoms, EI, progress)
+    for pair, (G, Gt) in zip(pairs, tables, strict=True):
+        C[pair] = march_coefficients(G, dt)
+        if pair[0] == pair[1]:  # the singular short-time rate: a wheel's own path
+            Ct[pair] = sing.coefficients(
+                march_coefficients(Gt - sing.numeric[None, :], dt)
+            )
+        else:
+            Ct[pair] = march_coefficients(Gt, dt)
+    t_green = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    ef1 = eigenfield(v, rho, float(track.damping(kl)) / EI, kl / EI, 1.0 / EI)
+    a_rate = 2 * np.pi * cutoff_frequency(track.rho, kl)
+    igrid = FrequencyGrid.for_span(
+        numerics.f_max, t[-1], numerics.period_factor, numerics.sigma
+    )
+    J = len(offsets)
+    w_ic1 = np.zeros((J, J, nt + 1))  # zero for the pairs left out
+    w_ic1_t = np.zeros_like(w_ic1)
+    paths = [start[i] * h + v * t for i in range(J)]
+    for j in range(J):
+        ic = InitialResponse(op, igrid, ef1, a_rate, load_x=start[j] * h)
+        for i in range(J):
+            # a pair left out is left out whole: the free vibration of load j's
+            # initial field, which its force would cancel under wheel i, too
+            if (i, j) in C:
+                w_ic1[i, j], w_ic1_t[i, j] = ic.along_path(paths[i], t)
+        if progress is not None:
+            progress("initial", (j + 1) / J)
+    t_ic = time.perf_counter() - t0
+    J = len(offsets)
+    meta = {
+        **side_meta(track, kl, kr),
+        "n_lags": M,
+        "lag_s": M * dt,
+        "n_freq_green": ggrid.n,
+        "n_freq_initial": igrid.n,
+        "pairs": [list(p) for p in pairs],
+        # the unit eigenfield of wheel j's load under wheel i (at rest on the
+        # homogeneous start): the wheels' static heights
+        "eigenfield_at": [
+            [float(ef1.w(offsets[j] - offsets[i])) for j in range(J)] for i in range(J)
+        ],
+        "green_s": t_green,
+        "initial_s": t_ic,
+        "run_in": x0,
+        "boundary_margin": margin,
+    }
+    return WheelsResponse(
+        offsets=offsets,
+        v=float(v),
+        dt=dt,
+        n_steps=nt,
+        n0=n0,
+        x0=x0,
+        length=L,
+        C=C,
+        Ct=Ct,
+        w_ic1=w_ic1,
+        w_ic1_t=w_ic1_t,
+        we1=float(ef1.w(0.0)),
+        meta=meta,
+    )
+
+
+@dataclass
+class WheelsResult:
+    """Histories of every wheel from the leading wheel's x = 0 on (SI): t [s],
+    x [m] the leading wheel's position (wheel i is offsets[i] behind it), Q, w,
+    u (wheels, steps) [N, m]; y (steps, DOFs) the vehicle's DOFs [m, rad], y_dot
+    their rates and acc their accelerations [m/s^2, rad/s^2]; summary: per
+    wheel q_max_ratio, q_min_ratio, contact_loss ([[t0, t1], ...]), and the
+    sweeps the coupled contact solve took at most."""
+
+    t: np.ndarray
+    x: np.ndarray
+    Q: np.ndarray
+    w: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    y_dot: np.ndarray
+    acc: np.ndarray
+    names: tuple
+    offsets: tuple
+    summary: dict
+
+
+def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float) -> WheelsResult:
+    """The march of the vehicle `susp` (`suspension.Suspension`, its wheels at
+    resp.offsets) with static wheel loads Q0 (one per wheel) [N] and the Hertz
+    constant C_H [N/m^1.5] on the computed track response (cheap)."""
+    from .contact import march_wheels
+    from .energy import contact_loss_intervals
+
+    J = resp.n_wheels
+    if tuple(susp.offsets) != tuple(resp.offsets):
+        raise ValueError(
+            f"the vehicle's wheels {susp.offsets!r} m are not the response's "
+            f"{resp.offsets!r} m"
+        )
+    Q0 = np.broadcast_to(np.asarray(Q0, dtype=float), (J,)).copy()
+    pairs = sorted(resp.C)
+    Cs = np.stack([resp.C[p] for p in pairs])
+    w_ic = np.einsum("ijn,j->in", resp.w_ic1, Q0)
+    # each wheel's static height on the superposed eigenfield of all dead loads
+    field = np.array(
+        [sum(Q0[j] * _field_at(resp, i, j) for j in range(J)) for i in range(J)]
+    )
+    u0 = field - (Q0 / C_H) ** (2.0 / 3.0)
+    mr = march_wheels(Cs, pairs, w_ic, resp.dt, susp, Q0, C_H, u0)
+    N0 = resp.n0
+    n = susp.n
+    X = mr.states[N0:]
+    y, yd = X[:, :n], X[:, n:]
+    force = np.zeros_like(y)
+    Q = mr.Q[:, N0:]
+    for j, dof in enumerate(susp.contacts):
+        force[:, dof] = Q[j] - Q0[j]
+    acc = (force - y @ susp.stiff.T - yd @ susp.damp.T) / np.diag(susp.mass)
+    t = resp.t[N0:] - resp.t[N0]
+    u = y[:, list(susp.contacts)].T
+    summary = {
+        "offsets": list(resp.offsets),
+        "Q0": Q0.tolist(),
+        "q_max_ratio": (Q.max(axis=1) / Q0).tolist(),
+        "q_min_ratio": (Q.min(axis=1) / Q0).tolist(),
+        "contact_loss": [contact_loss_intervals(t, Q[i]) for i in range(J)],
+        "sweeps_max": mr.sweeps_max,
+        "dt": resp.dt,
+        "v": resp.v,
+    }
+    return WheelsResult(
+        t=t,
+        x=resp.v * t,
+        Q=Q,
+        w=mr.w[:, N0:],
+        u=u,
+        y=y,
+        y_dot=yd,
+        acc=acc,
+        names=tuple(susp.names),
+        offsets=tuple(resp.offsets),
+        summary=summary,
+    )
+
+
+def _field_at(resp: WheelsResponse, i: int, j: int) -> float:
+    """The unit eigenfield of wheel j's load under wheel i at the start [m/N]."""
+    return float(resp.meta["eigenfield_at"][i][j])

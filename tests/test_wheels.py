@@ -1,0 +1,134 @@
+"""Several wheels of one vehicle on the track (solver.wheels, contact.march_wheels).
+
+References: the superposed eigenfield of all the dead loads on a homogeneous
+track (analytic, Appendix A), the one-wheel run for wheels too far apart to
+interact, and the vehicle's energy balance. Draft resolution (dx 0.1 m, f_max 2
+kHz) so that the file runs in seconds. Sign convention: w, u positive upward,
+Q >= 0 pushes the beam down.
+"""
+
+import numpy as np
+import pytest
+
+from solver.dispersion import eigenfield
+from solver.params import Numerics, Track, Transition, Vehicle
+from solver.simulate import simulate, speed
+from solver.suspension import bogie_model
+from solver.wheels import wheels_response, wheels_run
+
+TRACK = Track()
+DRAFT = Numerics(dx=0.1, f_max=2000.0)
+V = speed(TRACK, Transition(), Vehicle())
+C_H = Vehicle().C_H
+G = 9.81
+# one rail's share of ROSE's double-deck coach (docs/vehicles.md): wheel, frame
+# and its pitch inertia, half the body per bogie, primary and secondary, a
+BOGIE = dict(
+    m_w=1500.0,
+    m_b=3000.0,
+    I_b=155.0,
+    m_c=12500.0,
+    k_p=4.8e6,
+    c_p=250.0,
+    k_s=2.708e6,
+    c_s=64e3,
+    a=1.25,
+)
+Q0_BOGIE = G * (1500.0 + 3000.0 / 2 + 12500.0 / 2)
+
+
+def unit_field():
+    EI, k = TRACK.EI, TRACK.k_soft
+    return eigenfield(V, TRACK.rho / EI, float(TRACK.damping(k)) / EI, k / EI, 1 / EI)
+
+
+@pytest.mark.parametrize("offsets", [(0.0, 2.5), (0.0, 2.5, 19.9, 22.4)])
+def test_homogeneous_track_carries_the_superposed_eigenfield(offsets):
+    """p = 1 under constant loads: every wheel's beam displacement is the sum of
+    all the loads' eigenfields at its place (the cross Green's functions, the
+    interior starts of the trailing wheels' initial conditions and the pairs
+    left out all take part), within the one-wheel run's numerical floor at this
+    resolution: 8e-3 of a load's own eigenfield (measured 6.0e-3)."""
+    r = wheels_response(
+        TRACK, Transition(p=1.0, x_tc=20.0), DRAFT, 20.0, 40.0, V, offsets
+    )
+    ef = unit_field()
+    we = abs(ef.w(0.0))
+    J = len(offsets)
+    for i in range(J):
+        w = sum(
+            r.w_ic1[i, j] - r.C[(i, j)].sum(axis=1) for j in range(J) if (i, j) in r.C
+        )
+        exact = sum(ef.w(offsets[j] - offsets[i]) for j in range(J))
+        assert np.abs(w - exact)[r.n0 :].max() <= 8e-3 * we, i
+    if J == 4:  # the car: the bogies' far pairs are below the lag tolerance
+        assert [2, 0] not in r.meta["pairs"] and [0, 2] not in r.meta["pairs"]
+        assert [2, 1] in r.meta["pairs"]  # 17.4 m behind: within the lag window
+
+
+def test_bogie_on_a_homogeneous_track_stays_at_its_static_loads():
+    """p = 1: both wheels of the coach's bogie keep Q0 within the start's
+    transient at this resolution (2 % over the first metre, as for one wheel,
+    measured 1.35 %) and 0.6 % after 3 m (measured 0.46 %)."""
+    bog = bogie_model(**BOGIE)
+    r = wheels_response(
+        TRACK, Transition(p=1.0, x_tc=19.0), DRAFT, 19.0, 45.0, V, bog.offsets
+    )
+    res = wheels_run(r, bog, Q0_BOGIE, C_H)
+    for i, d in enumerate(bog.offsets):
+        dev = np.abs(res.Q[i] / Q0_BOGIE - 1)
+        x = res.x - d
+        assert dev[(x >= 0) & (x < 1)].max() <= 0.02
+        assert dev[x >= 3].max() <= 6e-3
+    assert res.summary["sweeps_max"] <= 5
+
+
+def test_wheels_far_apart_are_independent_wheels():
+    """Two wheels 30 m apart on a frame and body of negligible mass: no pair is
+    coupled through the beam, and each wheel is the one-mass oscillator of its
+    own mass. The leading wheel, which starts 30 m into the grid (its field
+    behind it on the grid), equals the one-wheel run; the trailing one, which
+    starts where the grid does, equals the one-wheel run on the same track moved
+    30 m on (the transition at 49 m). Both to 2e-5 Q0 (measured 5.4e-6 and
+    1.5e-6)."""
+    far = dict(BOGIE, m_b=1e-6, I_b=1e-6, m_c=1e-6, a=15.0)
+    bog = bogie_model(**far)
+    tr = Transition(p=5.0, lt=0.1, x_tc=19.0)
+    r = wheels_response(TRACK, tr, DRAFT, 19.0, 75.0, V, bog.offsets)
+    assert sorted(map(tuple, r.meta["pairs"])) == [(0, 0), (1, 1)]
+    Q0 = 80e3
+    res = wheels_run(r, bog, Q0, C_H)
+    wheel = Vehicle(M=far["m_w"], Q0=Q0)
+    one = simulate(TRACK, tr, wheel, Numerics(dx=0.1, f_max=2000.0, length=75.0))
+    n = min(one.Q.size, res.Q.shape[1])
+    assert np.abs(res.Q[0, :n] - one.Q[:n]).max() <= 2e-5 * Q0
+    moved = simulate(
+        TRACK,
+        Transition(p=5.0, lt=0.1, x_tc=49.0),
+        wheel,
+        Numerics(dx=0.1, f_max=2000.0, length=105.0),
+    )
+    n = min(moved.Q.size, res.Q.shape[1])
+    assert np.abs(res.Q[1, :n] - moved.Q[:n]).max() <= 2e-5 * Q0
+
+
+def test_vehicle_energy_balance_with_two_contacts():
+    """Fig. 6's track under the coach's bogie (both wheels lose contact): the
+    work of the contacts on the vehicle, sum_j (Q_j - Q0_j) u_j', equals the
+    change of its kinetic and spring energy plus its dashpots' loss, by the
+    trapezoid rule: 5e-5 of the work's absolute integral (measured 1.4e-5, and
+    3.7e-6 at half the time step: second order)."""
+    bog = bogie_model(**BOGIE)
+    tr = Transition(p=5.0, lt=0.1, x_tc=19.0)
+    r = wheels_response(TRACK, tr, DRAFT, 19.0, 45.0, V, bog.offsets)
+    res = wheels_run(r, bog, Q0_BOGIE, C_H)
+    assert all(len(loss) > 0 for loss in res.summary["contact_loss"])
+    dt = res.summary["dt"]
+    power = sum(
+        (res.Q[j] - Q0_BOGIE) * res.y_dot[:, dof] for j, dof in enumerate(bog.contacts)
+    )
+    work = np.trapezoid(power, dx=dt)
+    lost = np.trapezoid(bog.dissipation(res.y_dot), dx=dt)
+    energy = bog.energy(res.y, res.y_dot)  # the springs' deviations from rest
+    gap = work - lost - (energy[-1] - energy[0])
+    assert abs(gap) <= 5e-5 * np.trapezoid(np.abs(power), dx=dt)
