@@ -132,3 +132,91 @@ def test_vehicle_energy_balance_with_two_contacts():
     energy = bog.energy(res.y, res.y_dot)  # the springs' deviations from rest
     gap = work - lost - (energy[-1] - energy[0])
     assert abs(gap) <= 5e-5 * np.trapezoid(np.abs(power), dx=dt)
+
+
+# --- against the FE peer with the same bogie (benchmarks/fe_peer.py) ------------
+
+
+def load_peer():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "fe_peer.py"
+    spec = importlib.util.spec_from_file_location("fe_peer", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+CROSSINGS = {
+    "soft-to-stiff": (Transition(p=5.0, lt=0.1, x_tc=19.0), 19.0),
+    "stiff-to-soft": (
+        Transition(p=5.0, lt=0.1, x_tc=11.0, direction="stiff-to-soft"),
+        11.0,
+    ),
+}
+
+
+def bogie_against_peer(direction, numerics, h, dt):
+    """[(Q_max/Q0 peer, transzone, max |dQ|/Q0, RMS dQ/Q0) per wheel] over each
+    wheel's own 0..30 m, on the leading wheel's positions of the peer."""
+    fe = load_peer()
+    tr, x_tc = CROSSINGS[direction]
+    bog = bogie_model(**BOGIE)
+    r = wheels_response(TRACK, tr, numerics, x_tc, 45.0, V, bog.offsets)
+    res = wheels_run(r, bog, Q0_BOGIE, C_H)
+    f = fe.fe_run_vehicle(TRACK, tr, fe.rose_double_deck("bogie"), h, dt, x_end=30.0)
+    out = []
+    for j, d in enumerate(bog.offsets):
+        rows = fe.wheel_rows(f, j, 0.0, 30.0)
+        x, q_fe = f["x"][rows], f["Q"][rows, j]
+        q_tz = np.interp(x, res.x, res.Q[j])
+        own = (res.x - d >= 0.0) & (res.x - d <= 30.0)
+        diff = (q_tz - q_fe) / Q0_BOGIE
+        out.append(
+            (
+                q_fe.max() / Q0_BOGIE,
+                res.Q[j][own].max() / Q0_BOGIE,
+                np.abs(diff).max(),
+                np.sqrt(np.mean(diff**2)),
+            )
+        )
+    return out
+
+
+# direction -> per wheel (Q_max relative, RMS in Q0) allowed at the draft
+# resolution, where both methods carry their own discretisation error (the
+# trailing wheel, which loses contact first, the most: measured Q_max 0.6 % and
+# 3.1 %, RMS 1.9 % and 3.2 % of Q0 soft-to-stiff; 0.1 %, 0.01 % and 0.5 %,
+# 0.6 % stiff-to-soft)
+DRAFT_LIMITS = {
+    "soft-to-stiff": ((0.02, 0.03), (0.05, 0.045)),
+    "stiff-to-soft": ((0.005, 0.01), (0.005, 0.01)),
+}
+
+
+@pytest.mark.parametrize("direction", list(CROSSINGS))
+def test_bogie_agrees_with_the_peer_at_the_draft_resolution(direction):
+    """The coach's bogie over Fig. 6's track: both wheels' contact forces from
+    transzone and from the FE peer (Newmark, h 0.1 m, dt 0.25 ms), at the
+    resolution where each has its own ~1-5 % error (DRAFT_LIMITS)."""
+    rows = bogie_against_peer(direction, DRAFT, 0.1, 2.5e-4)
+    for (q_fe, q_tz, _, rms), (q_tol, rms_tol) in zip(
+        rows, DRAFT_LIMITS[direction], strict=True
+    ):
+        assert q_tz == pytest.approx(q_fe, rel=q_tol)
+        assert rms <= rms_tol
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", list(CROSSINGS))
+def test_bogie_at_paper_resolution_matches_the_converged_peer(direction):
+    """The vehicles issue's criteria, transzone at the paper's resolution
+    against the FE peer at h 12.5 mm, dt 31.25 us: each wheel's Q_max/Q0 within
+    1 % (measured 0.04 % and 0.50 % soft-to-stiff, 0.00 % and 0.04 %
+    stiff-to-soft) and its history within 2 % of Q0 pointwise (measured 0.78 %
+    and 1.45 %, 0.15 % and 0.12 %)."""
+    rows = bogie_against_peer(direction, Numerics(), 0.0125, 3.125e-5)
+    for q_fe, q_tz, worst, _ in rows:
+        assert q_tz == pytest.approx(q_fe, rel=0.01)
+        assert worst <= 0.02
