@@ -1,5 +1,5 @@
 """The track's response under several wheels of one vehicle (the vehicle-independent
-stage for a bogie or a car).
+stage for a bogie).
 
 Wheel i runs at x_i(t) = v t - d_i, d_0 = 0 the leading wheel and d_i >= 0 how far
 behind it. The beam under wheel i answers every wheel's force:
@@ -12,9 +12,11 @@ distance between them share their lag tables, `green.green_paths`), and the
 response to the initial conditions: the superposed eigenfields of all the dead
 loads, each wheel's at its own start (`initial.InitialResponse(load_x=...)`). The
 grid begins RUN_IN before the last wheel, so every wheel starts on it in the
-steady state of the homogeneous left side. Pairs whose coupling is below the
-lag tolerance are left out (`coupled`): an observer ahead of its source by more
-than the static field's reach, or behind it by more than the lag window covers.
+steady state of the homogeneous left side. Every pair of wheels within
+`reach` (~6 m for Table 1: a bogie's wheels) is coupled, and the lags kept are
+one wheel's plus the time the trailing wheel takes to reach the leading one's
+place (where it meets that wheel's wake). Wheels further apart (the two bogies
+of a car, ~20 m) are refused for now (`reach`).
 Sign convention as everywhere: w positive upward, Q >= 0 pushes the beam down.
 SI units outside the scaled operator.
 """
@@ -80,14 +82,16 @@ class WheelsResponse:
         return np.arange(self.n_steps + 1) * self.dt
 
 
-def coupled(lead: float, beta: float, lag_span: float, tol: float) -> bool:
-    """Whether an observer `lead` [m] ahead of its source (negative: behind)
-    feels it above `tol`: ahead, the source's field reaches e^{-beta lead}
-    (beta = (k/4 EI)^(1/4) of the softer side); behind, the observer passes the
-    source's earlier positions within the lag window `lag_span` [m] (v M dt)."""
-    if lead >= 0.0:
-        return bool(np.exp(-beta * lead) > tol)
-    return bool(-lead <= lag_span)
+def reach(beta: float, tol: float) -> float:
+    """The distance [m] within which transzone couples wheels: where the static
+    field of one wheel's load, e^{-beta r} (beta = (k/4 EI)^(1/4) of the softer
+    side), is above `tol` at the other (~6 m for Table 1): the wheels of a bogie.
+    Wheels further apart are not independent either (an impact at a transition
+    sends bending waves 20 m in ~10 ms, and the trailing wheel crosses the
+    leading one's wake), and cutting those pairs moved the trailing bogie's
+    forces of a car by 12-17 % of Q0 against the FE peer: such vehicles are
+    refused until the far pairs and their longer lags are computed."""
+    return float(np.log(1.0 / tol) / beta)
 
 
 def wheels_response(
@@ -144,13 +148,27 @@ def wheels_response(
     beta = (soft_k / (4.0 * EI)) ** 0.25
     # each wheel's start on the grid [nodes]: the leading wheel at lead0 - x0
     start = [(lead0 - x0 - d) / h for d in offsets]
-    pairs = [
-        (i, j)
-        for i in range(len(offsets))
-        for j in range(len(offsets))
-        if i == j
-        or coupled(offsets[j] - offsets[i], beta, v * M * dt, numerics.lag_tol)
-    ]
+    r_max = reach(beta, numerics.lag_tol)
+    pairs, behind = [], 0.0
+    for i, d_i in enumerate(offsets):
+        for j, d_j in enumerate(offsets):
+            lead = d_j - d_i  # how far wheel i runs ahead of wheel j
+            if abs(lead) <= r_max:
+                pairs.append((i, j))
+                behind = max(behind, -lead)
+            elif lead < 0:
+                raise ParameterError(
+                    f"wheels {d_j:g} m and {d_i:g} m behind the first are "
+                    f"{-lead:g} m apart, more than the {r_max:.3g} m within which "
+                    "transzone couples wheels (further apart they still meet "
+                    "each other's waves and wake, which are not computed yet): "
+                    "vehicles with several bogies are not supported yet; run one "
+                    "bogie.",
+                    "offsets",
+                )
+    # an observer behind its source meets the source's wake `behind` later:
+    # the lags kept grow by that much, for every pair alike
+    M += int(np.ceil(behind / (v * dt)))
     geoms = [
         PathGeometry(
             h=h,

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from solver.dispersion import eigenfield
-from solver.params import Numerics, Track, Transition, Vehicle
-from solver.simulate import simulate, speed
-from solver.suspension import bogie_model
+from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
+from solver.simulate import speed
+from solver.suspension import bogie_model, car_model
 from solver.wheels import wheels_response, wheels_run
 
 TRACK = Track()
@@ -42,28 +42,38 @@ def unit_field():
     return eigenfield(V, TRACK.rho / EI, float(TRACK.damping(k)) / EI, k / EI, 1 / EI)
 
 
-@pytest.mark.parametrize("offsets", [(0.0, 2.5), (0.0, 2.5, 19.9, 22.4)])
+@pytest.mark.parametrize("offsets", [(0.0, 2.5), (0.0, 1.8, 3.6)])
 def test_homogeneous_track_carries_the_superposed_eigenfield(offsets):
     """p = 1 under constant loads: every wheel's beam displacement is the sum of
-    all the loads' eigenfields at its place (the cross Green's functions, the
-    interior starts of the trailing wheels' initial conditions and the pairs
-    left out all take part), within the one-wheel run's numerical floor at this
-    resolution: 8e-3 of a load's own eigenfield (measured 6.0e-3)."""
+    all the loads' eigenfields at its place (the cross Green's functions and the
+    interior starts of the trailing wheels' initial conditions take part), within
+    the one-wheel run's numerical floor at this resolution: 8e-3 of a load's own
+    eigenfield (measured 6.0e-3)."""
     r = wheels_response(
         TRACK, Transition(p=1.0, x_tc=20.0), DRAFT, 20.0, 40.0, V, offsets
     )
     ef = unit_field()
     we = abs(ef.w(0.0))
     J = len(offsets)
+    assert len(r.meta["pairs"]) == J * J  # all within the reach
     for i in range(J):
-        w = sum(
-            r.w_ic1[i, j] - r.C[(i, j)].sum(axis=1) for j in range(J) if (i, j) in r.C
-        )
+        w = sum(r.w_ic1[i, j] - r.C[(i, j)].sum(axis=1) for j in range(J))
         exact = sum(ef.w(offsets[j] - offsets[i]) for j in range(J))
         assert np.abs(w - exact)[r.n0 :].max() <= 8e-3 * we, i
-    if J == 4:  # the car: the bogies' far pairs are below the lag tolerance
-        assert [2, 0] not in r.meta["pairs"] and [0, 2] not in r.meta["pairs"]
-        assert [2, 1] in r.meta["pairs"]  # 17.4 m behind: within the lag window
+
+
+def test_a_car_with_two_bogies_is_refused_naming_the_spacing():
+    """The car's bogies are 19.9 m apart: the trailing bogie crosses the leading
+    one's wake and the waves the leading one sends back, which neither leaving
+    the pair out nor the one-wheel lag window covers (that moved the trailing
+    wheels' forces by 12-17 % of Q0 against the FE peer): refused with a
+    message, not computed wrong."""
+    car = car_model(**dict(BOGIE, m_c=25000.0), I_c=64.4e3, b=9.95)
+    with pytest.raises(ParameterError, match="19.9 m apart.*several bogies") as e:
+        wheels_response(
+            TRACK, Transition(p=5.0, x_tc=19.0), DRAFT, 19.0, 45.0, V, car.offsets
+        )
+    assert e.value.field == "offsets"
 
 
 def test_bogie_on_a_homogeneous_track_stays_at_its_static_loads():
@@ -81,35 +91,6 @@ def test_bogie_on_a_homogeneous_track_stays_at_its_static_loads():
         assert dev[(x >= 0) & (x < 1)].max() <= 0.02
         assert dev[x >= 3].max() <= 6e-3
     assert res.summary["sweeps_max"] <= 5
-
-
-def test_wheels_far_apart_are_independent_wheels():
-    """Two wheels 30 m apart on a frame and body of negligible mass: no pair is
-    coupled through the beam, and each wheel is the one-mass oscillator of its
-    own mass. The leading wheel, which starts 30 m into the grid (its field
-    behind it on the grid), equals the one-wheel run; the trailing one, which
-    starts where the grid does, equals the one-wheel run on the same track moved
-    30 m on (the transition at 49 m). Both to 2e-5 Q0 (measured 5.4e-6 and
-    1.5e-6)."""
-    far = dict(BOGIE, m_b=1e-6, I_b=1e-6, m_c=1e-6, a=15.0)
-    bog = bogie_model(**far)
-    tr = Transition(p=5.0, lt=0.1, x_tc=19.0)
-    r = wheels_response(TRACK, tr, DRAFT, 19.0, 75.0, V, bog.offsets)
-    assert sorted(map(tuple, r.meta["pairs"])) == [(0, 0), (1, 1)]
-    Q0 = 80e3
-    res = wheels_run(r, bog, Q0, C_H)
-    wheel = Vehicle(M=far["m_w"], Q0=Q0)
-    one = simulate(TRACK, tr, wheel, Numerics(dx=0.1, f_max=2000.0, length=75.0))
-    n = min(one.Q.size, res.Q.shape[1])
-    assert np.abs(res.Q[0, :n] - one.Q[:n]).max() <= 2e-5 * Q0
-    moved = simulate(
-        TRACK,
-        Transition(p=5.0, lt=0.1, x_tc=49.0),
-        wheel,
-        Numerics(dx=0.1, f_max=2000.0, length=105.0),
-    )
-    n = min(moved.Q.size, res.Q.shape[1])
-    assert np.abs(res.Q[1, :n] - moved.Q[:n]).max() <= 2e-5 * Q0
 
 
 def test_vehicle_energy_balance_with_two_contacts():
@@ -213,9 +194,9 @@ def test_bogie_agrees_with_the_peer_at_the_draft_resolution(direction):
 def test_bogie_at_paper_resolution_matches_the_converged_peer(direction):
     """The vehicles issue's criteria, transzone at the paper's resolution
     against the FE peer at h 12.5 mm, dt 31.25 us: each wheel's Q_max/Q0 within
-    1 % (measured 0.04 % and 0.50 % soft-to-stiff, 0.00 % and 0.04 %
-    stiff-to-soft) and its history within 2 % of Q0 pointwise (measured 0.78 %
-    and 1.45 %, 0.15 % and 0.12 %)."""
+    1 % (measured 0.04 % and 0.48 % soft-to-stiff, 0.00 % and 0.04 %
+    stiff-to-soft) and its history within 2 % of Q0 pointwise (measured 0.88 %
+    and 1.37 %, 0.15 % and 0.12 %)."""
     rows = bogie_against_peer(direction, Numerics(), 0.0125, 3.125e-5)
     for q_fe, q_tz, worst, _ in rows:
         assert q_tz == pytest.approx(q_fe, rel=0.01)
