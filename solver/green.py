@@ -401,16 +401,17 @@ def _sine_sums(plan, starts, stops, Kplan, ImE, Tg, Tt, lo, hi):
         Tt[a0:a1] += out[k:]
 
 
-def _edge_error(Tg, Tt, window: Window, rows) -> tuple[float, float]:
+def _edge_error(Tg, Tt, window: Window, rows, peaks=None) -> tuple[float, float]:
     """(left, right): largest difference, relative to the tables' peak, between a
     window's edge column and the side it borders (0 where the window reaches the
     end, and only the entries whose row b + d lies on the grid). rows: the offset
-    d of each table row."""
+    d of each table row; peaks: (of Tg, of Tt) to measure against instead (a
+    wheel's own path's, for the smaller tables between two wheels)."""
     nwin = window.hi - window.lo + 1
     err = [0.0, 0.0]
     on_grid = window.hi + rows <= window.n_nodes - 1
-    for T in (Tg, Tt):
-        peak = np.max(np.abs(T))
+    for i, T in enumerate((Tg, Tt)):
+        peak = np.max(np.abs(T)) if peaks is None else peaks[i]
         if peak == 0.0:
             continue
         if window.lo > 0:
@@ -455,8 +456,9 @@ def green_path(
     return G, Gt
 
 
-def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None):
-    """The lag tables of `green_path` for geom's offset (band, window, sine sums)."""
+def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None, peaks=None):
+    """The lag tables of `green_path` for geom's offset (band, window, sine sums);
+    peaks: what the window's edge check measures against (`_edge_error`)."""
     reach = WINDOW_REACH if reach == "auto" else reach
     if reach is not None:
         reach = (float(reach), float(reach))  # (left, right), grown per side
@@ -519,7 +521,7 @@ def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None):
             )
         if reach is None or window.full or window.hi < window.lo:
             break
-        edge = _edge_error(Tg, Tt, window, row_offsets)
+        edge = _edge_error(Tg, Tt, window, row_offsets, peaks)
         timing.setdefault("edge_errors", []).append(max(edge))
         if max(edge) <= tol:
             break
@@ -588,15 +590,22 @@ def green_paths(op, grid, geoms, EI: float, progress=None):
     groups: dict[float, list[int]] = {}
     for i, g in enumerate(geoms):
         groups.setdefault(float(g.x_shift - g.xi_shift), []).append(i)
+    # a wheel's own path first: the other tables' window is checked against its
+    # peaks (theirs are smaller, and the contact force sees the sum)
+    order = sorted(groups, key=lambda d: d != 0.0)
     out: list = [None] * len(geoms)
-    for k, members in enumerate(groups.values()):
+    peaks = None
+    for k, delta in enumerate(order):
+        members = groups[delta]
 
         def prog(stage, frac, k=k):
             if progress is not None:
                 progress(stage, (k + frac) / len(groups))
 
         first = geoms[members[0]]
-        tables = _path_tables(op, grid, first, EI, prog)
+        tables = _path_tables(op, grid, first, EI, prog, peaks=peaks)
+        if delta == 0.0:
+            peaks = (np.max(np.abs(tables.Tg)), np.max(np.abs(tables.Tt)))
         for i in members:
             out[i] = _gather(tables, op, geoms[i], EI)
     return out

@@ -167,34 +167,36 @@ def wheels_response(
                     "offsets",
                 )
     # an observer behind its source meets the source's wake `behind` later:
-    # the lags kept grow by that much, for every pair alike
-    M += int(np.ceil(behind / (v * dt)))
+    # those pairs keep that many more lags (the others' weights are zero there)
+    extra = int(np.ceil(behind / (v * dt)))
     geoms = [
         PathGeometry(
             h=h,
             v=v,
             dt=dt,
             n_steps=nt,
-            n_lags=M,
+            n_lags=M + (extra if offsets[j] < offsets[i] else 0),
             n_nodes=N + 1,
             x_shift=start[i],
             xi_shift=start[j],
         )
         for i, j in pairs
     ]
-    ggrid = green_grid(numerics, M)
+    ggrid = green_grid(numerics, M + extra)  # made for the longest lag window
     t0 = time.perf_counter()
     sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
     C, Ct = {}, {}
     tables = green_paths(op, ggrid, geoms, EI, progress)
+    width = M + extra + 2  # every pair's weights on the longest lag window
     for pair, (G, Gt) in zip(pairs, tables, strict=True):
-        C[pair] = march_coefficients(G, dt)
+        c = march_coefficients(G, dt)
         if pair[0] == pair[1]:  # the singular short-time rate: a wheel's own path
-            Ct[pair] = sing.coefficients(
-                march_coefficients(Gt - sing.numeric[None, :], dt)
-            )
+            ct = sing.coefficients(march_coefficients(Gt - sing.numeric[None, :], dt))
         else:
-            Ct[pair] = march_coefficients(Gt, dt)
+            ct = march_coefficients(Gt, dt)
+        pad = ((0, 0), (0, width - c.shape[1]))
+        C[pair], Ct[pair] = np.pad(c, pad), np.pad(ct, pad)
+    M += extra
     t_green = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -194,9 +194,9 @@ def test_bogie_agrees_with_the_peer_at_the_draft_resolution(direction):
 def test_bogie_at_paper_resolution_matches_the_converged_peer(direction):
     """The vehicles issue's criteria, transzone at the paper's resolution
     against the FE peer at h 12.5 mm, dt 31.25 us: each wheel's Q_max/Q0 within
-    1 % (measured 0.04 % and 0.48 % soft-to-stiff, 0.00 % and 0.04 %
-    stiff-to-soft) and its history within 2 % of Q0 pointwise (measured 0.88 %
-    and 1.37 %, 0.15 % and 0.12 %)."""
+    1 % (measured 0.04 % and 0.49 % soft-to-stiff, 0.00 % and 0.04 %
+    stiff-to-soft) and its history within 2 % of Q0 pointwise (measured 0.79 %
+    and 1.34 %, 0.15 % and 0.12 %)."""
     rows = bogie_against_peer(direction, Numerics(), 0.0125, 3.125e-5)
     for q_fe, q_tz, worst, _ in rows:
         assert q_tz == pytest.approx(q_fe, rel=0.01)
