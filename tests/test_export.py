@@ -146,15 +146,36 @@ def test_stored_values_cover_every_reproduced_figure():
 
     stored = json.loads(DATA.read_text())
     assert sorted(int(k) for k in stored) == list(FIGURES)
-    assert 5 not in FIGURES and 5 in NOT_REPRODUCED
+    assert not NOT_REPRODUCED  # Fig. 5's question is answered with the presets
 
 
-@pytest.mark.parametrize("number", [2, 3, 4, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15])
+@pytest.mark.parametrize("number", [2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15])
 def test_figure_data_matches_stored_values(draft, number):
     stored = json.loads(DATA.read_text())[str(number)]
     got = _nan_to_none(json.loads(json.dumps(reference_values(draft[number]))))
     diffs = _compare(got, stored)
     assert not diffs, "\n".join(diffs[:10])
+
+
+def test_fig5_one_mass_curves_are_the_fig10_sweep(draft):
+    """Fig. 5's one-mass curves are cases that the l_t sweep behind Fig. 10 also
+    runs (solved here one by one, there as a sweep): equal to 1e-12; and the
+    presets' heavier wheel (the coach's 1500 kg) raises Q_max above the paper's
+    750 kg wheel at every l_t and speed soft-to-stiff."""
+    ds = draft[10].sweep
+    facts = draft[5].facts
+    for direction in ("soft-to-stiff", "stiff-to-soft"):
+        for v in (0.5, 0.95):
+            curve = facts[direction][f"one-mass, v = {v:g} c_ph,min"]
+            for lt, q in curve.items():
+                cell = ds["q_max_ratio"].sel(
+                    direction=direction, v_ratio=v, lt=float(lt)
+                )
+                assert q == pytest.approx(float(cell), rel=1e-12), (direction, v, lt)
+    for v in (0.5, 0.95):
+        one = facts["soft-to-stiff"][f"one-mass, v = {v:g} c_ph,min"]
+        coach = facts["soft-to-stiff"][f"coach, v = {v:g} c_ph,min"]
+        assert all(coach[lt] > one[lt] for lt in one)
 
 
 def test_paper_behaviour_visible_at_draft_resolution(draft):

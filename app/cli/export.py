@@ -49,9 +49,10 @@ What is written (in --out DIR, created if missing):
                        <stem>_<metric>_heatmap.png and <stem>_<metric>_lines.png.
 
 Figures: 2, 3, 4, 6, 7, 8, 9 (cases) and 10-15 (sweeps: 10/11 over l_t, 12/13
-over v, 14/15 over p, both directions; two figures share one sweep). Fig. 5 is
-not reproduced: it compares with the three-mass vehicle of Ang and Dai [19],
-whose parameters the paper does not give.
+over v, 14/15 over p, both directions; two figures share one sweep). Fig. 5
+answers the paper's question (does the vehicle model matter?) with transzone's
+vehicle presets: Q_max/Q0 over l_t at 0.5 and 0.95 c_ph,min for the one-mass
+oscillator and two sprung wheels (the paper's three-mass vehicle is not given).
 
 Resolution (--figure, --all; for --case it replaces --dx/--f-max when given):
   draft   dx 0.1 m, f_max 2 kHz, 2-3 points per sweep curve (CI, previews)
@@ -104,7 +105,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         type=_figure_number,
         action="append",
         metavar="N",
-        help="a figure of the paper: 2, 3, 4, 6-15 (repeatable; not 5)",
+        help="a figure of the paper: 2-15 (repeatable; 5: the vehicle presets)",
     )
     one.add_argument("--all", action="store_true", help="all reproduced figures")
     one.add_argument(

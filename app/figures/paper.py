@@ -1,4 +1,4 @@
-"""The paper's figures 2-4 and 6-15 as cases and sweeps, with plain Bokeh builders.
+"""The paper's figures 2-15 as cases and sweeps, with plain Bokeh builders.
 
     fig = paper_figure(6, "paper", service)   # -> PaperFigure (data + facts)
     layout = fig.layout(width=560, height=300)  # gridplot of the panels
@@ -18,8 +18,10 @@ the full sweep grids) and 'paper' (dx 0.05 m, f_max 8 kHz as in the paper,
 the full grids). Fig. 3 varies f_max itself (panel a) and Fig. 4 uses the
 paper's f_max for the field.
 
-Fig. 5 is not reproduced: it compares with the three-mass vehicle of Ang and
-Dai [19], whose parameters the paper does not give (see NOT_REPRODUCED).
+Fig. 5 asks whether the vehicle model matters: the paper compares its one-mass
+oscillator with the three-mass vehicle of Ang and Dai [19], whose parameters it
+does not give. transzone's Fig. 5 answers the question with its vehicle presets
+(solver.presets): Q_max/Q0 against l_t at two speeds, both directions.
 
 Cases, as the paper states them (Table 1 track and wheel throughout):
 
@@ -46,11 +48,14 @@ import numpy as np
 from cache.service import Case, SolverService
 from solver.params import Numerics, Track, Transition, Vehicle
 
-FIGURES = (2, 3, 4, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
-NOT_REPRODUCED = {
-    5: "Fig. 5 compares with the three-mass vehicle of Ang and Dai [19], whose "
-    "parameters the paper does not give",
-}
+FIGURES = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
+# Fig. 5 is the paper's question, not its curves: it compares the one-mass
+# oscillator with the three-mass vehicle of Ang and Dai [19], whose parameters it
+# does not give; transzone's Fig. 5 answers it with the vehicle presets
+# (solver.presets: named vehicles with published values).
+NOT_REPRODUCED: dict[int, str] = {}
+FIG5_VEHICLES = ("one-mass", "coach", "high-speed")
+FIG5_SPEEDS = (0.5, 0.95)
 DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
 
 
@@ -157,6 +162,14 @@ CAPTIONS = {
     4: "Displacement field under the moving constant load, limit case A (black) "
     "and the semi-analytical benchmark (grey dashed), at six times; abrupt "
     "transition at x_tc = 10 m, v = 0.95 c_ph,min, p = 5.",
+    5: "Does the vehicle model matter? The paper's Fig. 5 question, answered with "
+    "transzone's presets: Q_max/Q0 against the transition length l_t for the "
+    "paper's one-mass oscillator (750 kg under 80 kN) and two sprung wheels "
+    "(a double-deck coach, Deltares ROSE; a high-speed coach, AVE S-103 after "
+    "Goicolea 2014: the wheel with its bogie and car body shares on their "
+    "suspensions), at v = 0.5 and 0.95 c_ph,min, p = 5, x_tc automatic; (a) "
+    "soft-to-stiff, (b) stiff-to-soft. The paper's own three-mass vehicle is not "
+    "reproduced: its parameters are not given.",
     6: "Displacement of the mass (dashed) and of the beam at the contact point "
     "(solid), (a) and (b), and the normalised contact force, (c) and (d); l_t = "
     "0.1 m, v = 0.90 c_ph,min, p = 5; x_tc = 19 m soft-to-stiff (left), 11 m "
@@ -761,6 +774,53 @@ def fig09(resolution, service, progress=None, refine=0):
     return fig
 
 
+def fig05(resolution, service, progress=None, refine=0):
+    """Q_max/Q0 against l_t for the vehicle presets at two speeds, both directions
+    (the tracks are shared: a vehicle on a known track only marches)."""
+    from dataclasses import replace
+
+    from solver.presets import PRESETS
+
+    fig = PaperFigure(5, CAPTIONS[5], resolution, ncols=2)
+    spec = SWEEPS["lt"]
+    lts = spec.x_values if RESOLUTIONS[resolution].full_grid else spec.x_draft
+    facts: dict = {}
+    for k, direction in enumerate(DIRECTIONS):
+        curves = []
+        for i, v_ratio in enumerate(FIG5_SPEEDS):
+            for j, name in enumerate(FIG5_VEHICLES):
+                vehicle = replace(PRESETS[name].vehicle, v_ratio=v_ratio)
+                q = []
+                for lt in lts:
+                    case = Case(
+                        Track(),
+                        Transition(p=5.0, lt=lt, direction=direction, x_tc=None),
+                        vehicle,
+                        numerics(resolution),
+                    )
+                    r = service.solve(case, progress=progress, refine=refine)
+                    _run(fig, f"{name} {v_ratio:g} c_ph,min l_t {lt:g} {direction}", r)
+                    q.append(float(r.summary["q_max_ratio"]))
+                label = f"{name}, v = {v_ratio:g} c_ph,min"
+                curves.append(
+                    Curve(label, np.asarray(lts), np.asarray(q), COLORS[j], DASHES[i])
+                )
+                facts.setdefault(direction, {})[label] = dict(
+                    zip(map(str, lts), q, strict=True)
+                )
+        fig.panels.append(
+            Panel(
+                "ab"[k],
+                f"{direction}: maximum contact force",
+                "transition length l_t [m]",
+                "Q_max / Q0 [-]",
+                curves,
+            )
+        )
+    fig.facts = facts
+    return fig
+
+
 def run_sweep(
     key: str,
     resolution: str,
@@ -845,6 +905,7 @@ BUILDERS: dict[int, Callable] = {
     2: fig02,
     3: fig03,
     4: fig04,
+    5: fig05,
     6: fig06,
     7: fig07,
     8: fig08,
@@ -862,7 +923,7 @@ def paper_figure(
     executor="serial",
     refine: int = 0,
 ) -> PaperFigure:
-    """Compute figure `number` (2-4, 6-15) at `resolution` through `service`.
+    """Compute figure `number` (2-15) at `resolution` through `service`.
 
     progress(stage, fraction) is passed to each solve; on_result(index, values,
     row) to each sweep cell; `sweeps` (key -> Dataset) shares a sweep between the
