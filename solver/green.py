@@ -338,9 +338,12 @@ def _band_chunks(
     timing,
     progress,
     window,
+    more=(),
 ):
     """Accumulate the lag tables Tg, Tt (rows, window.columns) over the frequency
-    chunks (see green_path): the window's columns, then the left and right sides."""
+    chunks (see green_path): the window's columns, then the left and right sides.
+    more: further (plan, starts, stops, order, lags, Tg, Tt) of other offsets
+    between two paths, summed from the same band (W covers them all)."""
     sub = op.nodes(window.start, window.stop) if window.hi >= window.lo else None
     nwin = max(window.hi - window.lo + 1, 0)
     # One buffer per chunk size: the short domain's band with two spare columns;
@@ -379,11 +382,25 @@ def _band_chunks(
         band[side_col + 1] = g_r.imag
         ImE = band[first : side_col + 2]  # (window + 2 sides, W + 3, F), a view
         t1 = time.perf_counter()
-        Kg, Kt = sine_kernels(grid, lags, sl)
-        Kplan = np.concatenate([Kg.T, Kt.T])[order].astype(BAND_DTYPE, copy=False)
-        # one product per band row; the rows' table slices are disjoint, so
-        # blocks of band rows run on several threads (BLAS releases the GIL)
-        in_blocks(_sine_sums, len(plan), plan, starts, stops, Kplan, ImE, Tg, Tt)
+        for g_plan, g_starts, g_stops, g_order, g_lags, g_Tg, g_Tt in (
+            (plan, starts, stops, order, lags, Tg, Tt),
+            *more,
+        ):
+            Kg, Kt = sine_kernels(grid, g_lags, sl)
+            Kplan = np.concatenate([Kg.T, Kt.T])[g_order].astype(BAND_DTYPE, copy=False)
+            # one product per band row; the rows' table slices are disjoint, so
+            # blocks of band rows run on several threads (BLAS releases the GIL)
+            in_blocks(
+                _sine_sums,
+                len(g_plan),
+                g_plan,
+                g_starts,
+                g_stops,
+                Kplan,
+                ImE,
+                g_Tg,
+                g_Tt,
+            )
         timing["band"] += t1 - t0
         timing["sine"] += time.perf_counter() - t1
         done += s.size
@@ -584,30 +601,88 @@ def _gather(tables: _Tables, op, geom: PathGeometry, EI: float):
 def green_paths(op, grid, geoms, EI: float, progress=None):
     """`green_path` for several pairs of paths (the wheels of one vehicle): the
     geometries with the same offset between observer and source (x_shift -
-    xi_shift; every wheel on its own path has 0) share one set of lag tables, and
-    each takes only its own gather. Returns [(G, Gt), ...] in the order of geoms;
-    progress('green', fraction) runs over all the tables."""
+    xi_shift; every wheel on its own path has 0) share one set of lag tables,
+    and all the sets are summed from one band of A^-1 (its width the widest
+    offset's); each geometry takes only its own gather. The window of exact
+    columns is checked for every set, the sets between two wheels against a
+    wheel's own tables' peaks (theirs are smaller, and the contact force sees
+    the sum). Returns [(G, Gt), ...] in the order of geoms; progress('green',
+    fraction) as for one path."""
     groups: dict[float, list[int]] = {}
     for i, g in enumerate(geoms):
         groups.setdefault(float(g.x_shift - g.xi_shift), []).append(i)
-    # a wheel's own path first: the other tables' window is checked against its
-    # peaks (theirs are smaller, and the contact force sees the sum)
-    order = sorted(groups, key=lambda d: d != 0.0)
+    order = sorted(groups, key=lambda d: d != 0.0)  # a wheel's own path first
+    reps = [geoms[groups[d][0]] for d in order]
+    W = max(max(g.width for g in reps), 2)
+    plans = []
+    for g in reps:
+        D, plan = _offset_plan(g)
+        sizes = np.array([len(ms) for _, _, ms in plan])
+        stops = np.cumsum(sizes)
+        starts = stops - sizes
+        M1 = g.n_lags + 1
+        korder = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
+        offs = np.concatenate([np.full(len(ms), abs(e - 2)) for e, _, ms in plan])
+        lags = np.arange(g.n_lags + 1) * g.dt
+        plans.append((D, plan, starts, stops, korder, lags, offs))
+    reach = (WINDOW_REACH, WINDOW_REACH)
+    timing = {"factor": 0.0, "band": 0.0, "sine": 0.0, "passes": 0}
+    while True:
+        window = window_for(op, W, reach)
+        n_sub = max(window.stop - window.start + 1, 0)
+        item = np.dtype(BAND_DTYPE).itemsize
+        per_freq = item * (W + 3) * (n_sub + 2) + 16 * 12 * max(n_sub, 1)
+        size = int(max(MIN_CHUNK, min(grid.n, CHUNK_BYTES // per_freq)))
+        n_chunks = -(-grid.n // size)
+        size = -(-grid.n // n_chunks)
+        tables = []
+        for *_, stops, _, _, _ in plans:
+            Tg = np.zeros((int(stops[-1]), window.columns))
+            tables.append((Tg, np.zeros_like(Tg)))
+        timing["passes"] += 1
+        groups_args = [
+            (plan, starts, stops, korder, lags, Tg, Tt)
+            for (_, plan, starts, stops, korder, lags, _), (Tg, Tt) in zip(
+                plans, tables, strict=True
+            )
+        ]
+        with threadpool_limits(limits=1, user_api="blas"):
+            _band_chunks(
+                op,
+                grid,
+                reps[0],
+                W,
+                size,
+                *groups_args[0],
+                timing,
+                progress,
+                window,
+                more=groups_args[1:],
+            )
+        if window.full or window.hi < window.lo:
+            break
+        Tg0, Tt0 = tables[0]
+        peaks = (np.max(np.abs(Tg0)), np.max(np.abs(Tt0)))
+        edge = [0.0, 0.0]
+        for (Tg, Tt), (*_, offs) in zip(tables, plans, strict=True):
+            e = _edge_error(Tg, Tt, window, offs, peaks)
+            edge = [max(a, b) for a, b in zip(edge, e, strict=True)]
+        timing.setdefault("edge_errors", []).append(max(edge))
+        if max(edge) <= WINDOW_TOL:
+            break
+        reach = tuple(
+            r * 2.0 if e > WINDOW_TOL else r for r, e in zip(reach, edge, strict=True)
+        )
+    timing.update(window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub)
     out: list = [None] * len(geoms)
-    peaks = None
-    for k, delta in enumerate(order):
-        members = groups[delta]
-
-        def prog(stage, frac, k=k):
-            if progress is not None:
-                progress(stage, (k + frac) / len(groups))
-
-        first = geoms[members[0]]
-        tables = _path_tables(op, grid, first, EI, prog, peaks=peaks)
-        if delta == 0.0:
-            peaks = (np.max(np.abs(tables.Tg)), np.max(np.abs(tables.Tt)))
-        for i in members:
-            out[i] = _gather(tables, op, geoms[i], EI)
+    for d, (Tg, Tt), (D, plan, starts, *_rest) in zip(
+        order, tables, plans, strict=True
+    ):
+        t = _Tables(Tg, Tt, window, plan, starts, D, timing)
+        for i in groups[d]:
+            out[i] = _gather(t, op, geoms[i], EI)
+    LAST_TIMING.clear()
+    LAST_TIMING.update(timing)
     return out
 
 

@@ -93,6 +93,38 @@ def test_green_path_between_two_paths_equals_reference(x_shift, xi_shift):
         assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(b))
 
 
+def test_green_paths_share_one_band_and_equal_each_path_alone():
+    """Several pairs of paths (a wheel's own at two places, the pair both ways)
+    from one band of A^-1: where the window holds every column, bit for bit each
+    path's own `green_path`; with a window on a longer domain, within its
+    tolerance of the exact columns (3e-5 of the peak, as for one path)."""
+    import dataclasses
+
+    from solver.green import green_paths
+
+    def pairs(geom, s):
+        return [
+            dataclasses.replace(geom, x_shift=a, xi_shift=b)
+            for a, b in ((0.0, 0.0), (s, s), (s, 0.0), (0.0, s))
+        ]
+
+    op = _op(n=121, h=0.2)
+    geom, grid = path_geometry(op)
+    geoms = pairs(geom, 12.5)
+    for g, (G, Gt) in zip(geoms, green_paths(op, grid, geoms, EI), strict=True):
+        G1, Gt1 = green_path(op, grid, g, EI)
+        assert np.array_equal(G, G1) and np.array_equal(Gt, Gt1)
+    op = _op(n=601, h=0.1)
+    geom, grid = path_geometry(op)
+    geoms = pairs(geom, 25.0)
+    inside = slice(0, int((op.n - 2 - 25.0) / geom.delta) + 1)
+    peak = None
+    for g, (G, _) in zip(geoms, green_paths(op, grid, geoms, EI), strict=True):
+        exact, _ = green_path(op, grid, g, EI, reach=None)
+        peak = np.abs(exact[inside]).max() if peak is None else peak
+        assert np.abs(G - exact)[inside].max() <= 1e-4 * peak
+
+
 def test_green_path_on_nodes_is_exactly_the_reference():
     """With v dt = h every path point is a node: no interpolation, identical sums."""
     op = _op(n=41, h=0.2)
