@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_banded
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from .dispersion import wavenumber
 from .closure import infinite_inverse
@@ -62,6 +62,19 @@ WINDOW_TOL = 3e-5
 # lowest and newest admitted numpy): a cached result must not depend on where it
 # was computed, so double it is.
 BAND_DTYPE = np.float64
+
+
+# The BLAS thread pools, found once, at import: a ThreadpoolController scans the
+# loaded libraries (dl_iterate_phdr, whose callback needs the GIL), and a scan
+# per call (`threadpool_limits`) could deadlock with another thread's dlopen
+# (seen: numba launching its threading layer in a second dashboard session's
+# first solve). `_BLAS.limit` reuses the libraries found here.
+_BLAS = ThreadpoolController()
+
+
+def one_blas_thread():
+    """Context: the BLAS pools at one thread (see `_path_tables`)."""
+    return _BLAS.limit(limits=1, user_api="blas")
 
 
 # The memos of the enclosing `reuse_tables()` block, per thread: name -> {key:
@@ -518,7 +531,7 @@ def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None, peak
         timing["passes"] += 1
         # Many small products: one BLAS thread is as fast, and idle BLAS threads
         # spinning between calls would halve the speed of the compiled recursion.
-        with threadpool_limits(limits=1, user_api="blas"):
+        with one_blas_thread():
             _band_chunks(
                 op,
                 grid,
@@ -646,7 +659,7 @@ def green_paths(op, grid, geoms, EI: float, progress=None):
                 plans, tables, strict=True
             )
         ]
-        with threadpool_limits(limits=1, user_api="blas"):
+        with one_blas_thread():
             _band_chunks(
                 op,
                 grid,

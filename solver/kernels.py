@@ -33,6 +33,11 @@ def threads() -> int:
     return max(1, int(numba.get_num_threads()))
 
 
+# numba launches its threading layer (a dlopen) at the first get_num_threads:
+# here, at import, not in two solving threads at once (see `green._BLAS`)
+numba.get_num_threads()
+
+
 @functools.cache
 def _pool() -> ThreadPoolExecutor:
     """The helper threads of `in_blocks` (the calling thread is the last one)."""
