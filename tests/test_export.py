@@ -207,13 +207,12 @@ def test_figure_table_holds_every_curve(draft):
     assert np.array_equal(np.asarray(table["y"])[sel], r_curve.y)
 
 
-def test_figure_5_and_unknown_figures_are_refused(service):
+def test_unknown_figures_are_refused(service):
     from app.figures.paper import paper_figure
 
-    with pytest.raises(ValueError, match="Ang and Dai"):
-        paper_figure(5, "draft", service)
-    with pytest.raises(ValueError, match="reproduced"):
-        paper_figure(1, "draft", service)
+    for number in (1, 16):
+        with pytest.raises(ValueError, match="the reproduced figures are 2, 3, 4, 5"):
+            paper_figure(number, "draft", service)
 
 
 # ------------------------------------------------------------------ sweep figures
@@ -357,8 +356,8 @@ def test_cli_exports_paper_figures_with_their_data(draft, service, tmp_path, cap
     assert code == exits.EXIT_NOT_OK and "did not finish 'ok'" in printed.err
     ds = load_sweep(out / "fig14.nc")
     assert np.allclose(ds["q_max_ratio"].values, want["q_max_ratio"].values)
-    assert cli.main(args[:1] + ["--figure", "5", "--out", str(out)]) == 2
-    assert "Ang and Dai" in capsys.readouterr().err
+    assert cli.main(args[:1] + ["--figure", "16", "--out", str(out)]) == 2
+    assert "--figure 16" in capsys.readouterr().err
 
 
 @needs_browser
