@@ -80,7 +80,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "solve",
         help="run one case and write its time histories (CSV) and summary (JSON)",
         description=(
-            "Run one case: a loaded one-mass oscillator (Hertzian contact) moving "
+            "Run one case: a wheel in Hertzian contact (the paper's loaded "
+            "one-mass oscillator, or a sprung vehicle over it: --vehicle) moving "
             "at constant speed over a beam on a Kelvin foundation whose stiffness "
             "changes across a transition zone."
         ),
