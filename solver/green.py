@@ -293,6 +293,11 @@ class Window:
         return self.lo == 0 and self.hi == self.n_nodes - 1
 
     @property
+    def nodes(self) -> int:
+        """Nodes of the short domain the recursion runs on."""
+        return max(self.stop - self.start + 1, 0)
+
+    @property
     def columns(self) -> int:
         """Columns that need their own sine sums: the window and two sides."""
         return max(self.hi - self.lo + 1, 0) + 2
@@ -486,6 +491,34 @@ def green_path(
     return G, Gt
 
 
+def _table_plan(geom: PathGeometry):
+    """(D, plan, starts, stops, order, lags, row_offsets) of geom's lag tables:
+    `_offset_plan`'s rows, the table rows [starts, stops) of each band row, the
+    kernel rows in plan order (both kernels of a band row stacked: one product
+    each), the lags [s], and the band offset |d| (d = e - 2) of every table row
+    (the band's row of its entries, `band_row`)."""
+    D, plan = _offset_plan(geom)
+    sizes = np.array([len(ms) for _, _, ms in plan])
+    stops = np.cumsum(sizes)
+    starts = stops - sizes
+    lags = np.arange(geom.n_lags + 1) * geom.dt
+    M1 = geom.n_lags + 1
+    order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
+    row_offsets = np.concatenate([np.full(len(ms), abs(e - 2)) for e, _, ms in plan])
+    return D, plan, starts, stops, order, lags, row_offsets
+
+
+def _chunk_size(grid, W: int, window: Window) -> int:
+    """Frequencies per batched factorisation: the band buffer bounded to about
+    CHUNK_BYTES, at least MIN_CHUNK, in equal chunks (one reusable buffer)."""
+    n_sub = window.nodes
+    item = np.dtype(BAND_DTYPE).itemsize
+    per_freq = item * (W + 3) * (n_sub + 2) + 16 * 12 * max(n_sub, 1)
+    size = int(max(MIN_CHUNK, min(grid.n, CHUNK_BYTES // per_freq)))
+    n_chunks = -(-grid.n // size)
+    return -(-grid.n // n_chunks)
+
+
 def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None, peaks=None):
     """The lag tables of `green_path` for geom's offset (band, window, sine sums);
     peaks: what the window's edge check measures against (`_edge_error`)."""
@@ -496,18 +529,8 @@ def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None, peak
     W = max(geom.width, 2)
     nb = op.n
     timing = {"factor": 0.0, "band": 0.0, "sine": 0.0, "passes": 0}
-    D, plan = _offset_plan(geom)
     # lag tables in plan order: rows [start_e, stop_e) belong to band row e
-    sizes = np.array([len(ms) for _, _, ms in plan])
-    stops = np.cumsum(sizes)
-    starts = stops - sizes
-    lags = np.arange(geom.n_lags + 1) * geom.dt
-    M1 = geom.n_lags + 1
-    # kernel rows in plan order, both kernels of a band row stacked: one product each
-    order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
-    # the band offset |d| (d = e - 2) of every table row: the band's row of its
-    # entries (`band_row`)
-    row_offsets = np.concatenate([np.full(len(ms), abs(e - 2)) for e, _, ms in plan])
+    D, plan, starts, stops, order, lags, row_offsets = _table_plan(geom)
     memo = reused("tables")
     key = None if memo is None else _tables_key(op, grid, geom, W, reach, tol, EI)
     stored = memo.get(key) if key is not None else None
@@ -520,12 +543,7 @@ def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None, peak
             window = Window(lo=0, hi=nb - 1, start=0, stop=nb - 1, n_nodes=nb)
         else:
             window = window_for(op, W, reach)
-        n_sub = max(window.stop - window.start + 1, 0)
-        item = np.dtype(BAND_DTYPE).itemsize
-        per_freq = item * (W + 3) * (n_sub + 2) + 16 * 12 * max(n_sub, 1)
-        size = int(max(MIN_CHUNK, min(grid.n, CHUNK_BYTES // per_freq)))
-        n_chunks = -(-grid.n // size)
-        size = -(-grid.n // n_chunks)  # equal chunks: one reusable band buffer
+        size = _chunk_size(grid, W, window)
         Tg = np.zeros((int(stops[-1]), window.columns))
         Tt = np.zeros_like(Tg)
         timing["passes"] += 1
@@ -559,9 +577,11 @@ def _path_tables(op, grid, geom, EI, progress=None, reach="auto", tol=None, peak
             r * 2.0 if e > tol else r for r, e in zip(reach, edge, strict=True)
         )
     if stored is None:
-        n_sub = max(window.stop - window.start + 1, 0)
         timing.update(
-            window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub, reach=reach
+            window_lo=window.lo,
+            window_hi=window.hi,
+            window_nodes=window.nodes,
+            reach=reach,
         )
         # kept for a longer domain only if nothing in them saw this one's end:
         # the window closes before it and every row of its right edge is on it
@@ -627,27 +647,12 @@ def green_paths(op, grid, geoms, EI: float, progress=None):
     order = sorted(groups, key=lambda d: d != 0.0)  # a wheel's own path first
     reps = [geoms[groups[d][0]] for d in order]
     W = max(max(g.width for g in reps), 2)
-    plans = []
-    for g in reps:
-        D, plan = _offset_plan(g)
-        sizes = np.array([len(ms) for _, _, ms in plan])
-        stops = np.cumsum(sizes)
-        starts = stops - sizes
-        M1 = g.n_lags + 1
-        korder = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
-        offs = np.concatenate([np.full(len(ms), abs(e - 2)) for e, _, ms in plan])
-        lags = np.arange(g.n_lags + 1) * g.dt
-        plans.append((D, plan, starts, stops, korder, lags, offs))
+    plans = [_table_plan(g) for g in reps]
     reach = (WINDOW_REACH, WINDOW_REACH)
     timing = {"factor": 0.0, "band": 0.0, "sine": 0.0, "passes": 0}
     while True:
         window = window_for(op, W, reach)
-        n_sub = max(window.stop - window.start + 1, 0)
-        item = np.dtype(BAND_DTYPE).itemsize
-        per_freq = item * (W + 3) * (n_sub + 2) + 16 * 12 * max(n_sub, 1)
-        size = int(max(MIN_CHUNK, min(grid.n, CHUNK_BYTES // per_freq)))
-        n_chunks = -(-grid.n // size)
-        size = -(-grid.n // n_chunks)
+        size = _chunk_size(grid, W, window)
         tables = []
         for *_, stops, _, _, _ in plans:
             Tg = np.zeros((int(stops[-1]), window.columns))
@@ -686,7 +691,7 @@ def green_paths(op, grid, geoms, EI: float, progress=None):
         reach = tuple(
             r * 2.0 if e > WINDOW_TOL else r for r, e in zip(reach, edge, strict=True)
         )
-    timing.update(window_lo=window.lo, window_hi=window.hi, window_nodes=n_sub)
+    timing.update(window_lo=window.lo, window_hi=window.hi, window_nodes=window.nodes)
     out: list = [None] * len(geoms)
     for d, (Tg, Tt), (D, plan, starts, *_rest) in zip(
         order, tables, plans, strict=True
