@@ -19,24 +19,14 @@ import statistics
 import time
 
 from solver.params import Numerics, Track, Transition, Vehicle
-from solver.presets import PRESETS
+from solver.presets import COACH_BOGIE, PRESETS
 from solver.response import track_response
 from solver.simulate import speed, vehicle_run
 from solver.suspension import bogie_model
 from solver.wheels import wheels_response, wheels_run
 
-BOGIE = dict(
-    m_w=1500.0,
-    m_b=3000.0,
-    I_b=155.0,
-    m_c=12500.0,
-    k_p=4.8e6,
-    c_p=250.0,
-    k_s=2.708e6,
-    c_s=64e3,
-    a=1.25,
-)
-Q0_BOGIE = 9.81 * (1500.0 + 3000.0 / 2 + 12500.0 / 2)
+BOGIE = COACH_BOGIE  # the ROSE coach's bogie with half the car body
+Q0_BOGIE = PRESETS["coach"].vehicle.Q0  # per wheel: the masses' weight
 
 
 def median_time(fn, repeat=5) -> float:

@@ -32,6 +32,30 @@ from .params import ParameterError, Vehicle
 
 G = 9.81  # m/s^2
 
+# Deltares ROSE's double-deck coach (VIRM), one rail's share, as ROSE gives it
+# (source in the module docstring): wheel m_w, bogie frame m_b and its pitch
+# inertia I_b, car body m_c and I_c [kg, kg m^2]; primary k_p, c_p per wheel and
+# secondary k_s, c_s per bogie [N/m, N s/m]; half wheelbase a and half the
+# distance between the bogie centres b [m] (`suspension.car_model`'s arguments).
+ROSE_COACH = dict(
+    m_w=1500.0,
+    m_b=3000.0,
+    I_b=155.0,
+    m_c=25000.0,
+    I_c=64.4e3,
+    k_p=4.8e6,
+    c_p=250.0,
+    k_s=2.708e6,
+    c_s=64e3,
+    a=1.25,
+    b=9.95,
+)
+# one of its bogies with half the car body (`suspension.bogie_model`'s arguments)
+COACH_BOGIE = {
+    **{k: v for k, v in ROSE_COACH.items() if k not in ("I_c", "b")},
+    "m_c": ROSE_COACH["m_c"] / 2,
+}
+
 
 @dataclass(frozen=True)
 class Preset:
@@ -69,10 +93,16 @@ PRESETS = {
         ),
         Preset(
             "coach",
-            # per rail: body 25 000 kg over 4 wheels, secondary 2708 kN/m and
-            # 64 kN s/m per bogie over its 2 wheels; bogie 3000 kg over 2 wheels
+            # per rail: the body over 4 wheels, a bogie's secondary over its 2
+            # wheels, the frame over 2 wheels
             _share(
-                1500.0, 3000.0 / 2, 25000.0 / 4, 4.8e6, 250.0, 2.708e6 / 2, 64e3 / 2
+                ROSE_COACH["m_w"],
+                ROSE_COACH["m_b"] / 2,
+                ROSE_COACH["m_c"] / 4,
+                ROSE_COACH["k_p"],
+                ROSE_COACH["c_p"],
+                ROSE_COACH["k_s"] / 2,
+                ROSE_COACH["c_s"] / 2,
             ),
             "double-deck intercity coach (VIRM), one wheel's share",
             "Deltares ROSE, rose/pre_process/default_trains.py "

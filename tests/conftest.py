@@ -16,6 +16,17 @@ C_SOFT = float(TRACK.damping(TRACK.k_soft)) / EI
 Q0 = 80e3
 # Quick resolution for the default suite (paper resolution runs are marked slow).
 QUICK = Numerics(dx=0.1, f_max=2000.0)
+# a coach-like share over one wheel with a damped primary (the `coach` preset
+# has ROSE's 250 N s/m): the sprung vehicle of tests/test_vehicles.py and of the
+# FE peer's tests
+SPRUNG = dict(
+    m_bogie=1500.0,
+    k_primary=4.8e6,
+    c_primary=2.5e4,
+    m_body=6250.0,
+    k_secondary=1.35e6,
+    c_secondary=3.2e4,
+)
 
 # The browser the tests use: Debian's, or where $TRANSZONE_CHROMIUM and
 # $TRANSZONE_CHROMEDRIVER point (as for `transzone export`). CI points them at a

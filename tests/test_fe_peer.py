@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import SPRUNG
 
 from solver.params import Numerics, Track, Transition, Vehicle
 from solver.simulate import simulate
@@ -182,14 +183,6 @@ def test_peer_converges_at_second_order():
 
 # --- the sprung vehicle (wheel, bogie share, body share; one contact) -------------
 
-SPRUNG = dict(
-    m_bogie=1500.0,
-    k_primary=4.8e6,
-    c_primary=2.5e4,
-    m_body=6250.0,
-    k_secondary=1.35e6,
-    c_secondary=3.2e4,
-)
 M_TOTAL = VEHICLE.M + SPRUNG["m_bogie"] + SPRUNG["m_body"]
 
 

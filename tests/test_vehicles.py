@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import SPRUNG
 from scipy.integrate import solve_ivp
 
 from solver.contact import march, march_sprung
@@ -23,15 +24,6 @@ TRACK = Track()
 Q0 = Vehicle().Q0
 LOW = Numerics(dx=0.1, f_max=2000.0, length=40.0)
 FIG6 = Transition(p=5.0, lt=0.1, direction="soft-to-stiff", x_tc=19.0)
-# a passenger coach's share over one wheel (the values of the `coach` preset)
-SPRUNG = dict(
-    m_bogie=1500.0,
-    k_primary=4.8e6,
-    c_primary=2.5e4,
-    m_body=6250.0,
-    k_secondary=1.35e6,
-    c_secondary=3.2e4,
-)
 
 
 @pytest.fixture(scope="module")

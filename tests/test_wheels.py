@@ -12,6 +12,7 @@ import pytest
 
 from solver.dispersion import eigenfield
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
+from solver.presets import COACH_BOGIE, PRESETS, ROSE_COACH
 from solver.simulate import speed
 from solver.suspension import bogie_model, car_model
 from solver.wheels import wheels_response, wheels_run
@@ -20,21 +21,10 @@ TRACK = Track()
 DRAFT = Numerics(dx=0.1, f_max=2000.0)
 V = speed(TRACK, Transition(), Vehicle())
 C_H = Vehicle().C_H
-G = 9.81
 # one rail's share of ROSE's double-deck coach (docs/vehicles.md): wheel, frame
 # and its pitch inertia, half the body per bogie, primary and secondary, a
-BOGIE = dict(
-    m_w=1500.0,
-    m_b=3000.0,
-    I_b=155.0,
-    m_c=12500.0,
-    k_p=4.8e6,
-    c_p=250.0,
-    k_s=2.708e6,
-    c_s=64e3,
-    a=1.25,
-)
-Q0_BOGIE = G * (1500.0 + 3000.0 / 2 + 12500.0 / 2)
+BOGIE = COACH_BOGIE  # the ROSE coach's bogie with half the car body
+Q0_BOGIE = PRESETS["coach"].vehicle.Q0  # per wheel: the masses' weight
 
 
 def unit_field():
@@ -68,7 +58,7 @@ def test_a_car_with_two_bogies_is_refused_naming_the_spacing():
     the pair out nor the one-wheel lag window covers (that moved the trailing
     wheels' forces by 12-17 % of Q0 against the FE peer): refused with a
     message, not computed wrong."""
-    car = car_model(**dict(BOGIE, m_c=25000.0), I_c=64.4e3, b=9.95)
+    car = car_model(**ROSE_COACH)
     with pytest.raises(ParameterError, match="19.9 m apart.*several bogies") as e:
         wheels_response(
             TRACK, Transition(p=5.0, x_tc=19.0), DRAFT, 19.0, 45.0, V, car.offsets
