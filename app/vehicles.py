@@ -23,12 +23,14 @@ from pathlib import Path
 from solver.params import ParameterError, Vehicle
 from solver.presets import G, PRESETS, preset
 
+from .userfiles import UserFileError, read_text
+
 MAX_FILE_BYTES = 1_000_000
 TEXT_KEYS = ("name", "source")
 NUMBER_KEYS = tuple(f.name for f in fields(Vehicle) if f.name != "v_ratio")
 
 
-class VehicleFileError(ValueError):
+class VehicleFileError(UserFileError):
     """A vehicle file that cannot be used; the message names the file and key."""
 
 
@@ -46,17 +48,9 @@ def vehicle_from_file(path: Path) -> Vehicle:
     """The Vehicle a JSON file describes (VehicleFileError naming file and key)."""
     where = f"vehicle file {str(path)!r}"
     try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise VehicleFileError(f"cannot read {where}: {exc.strerror}") from None
-    if size > MAX_FILE_BYTES:
-        raise VehicleFileError(
-            f"{where} is {size} bytes; a vehicle file is at most {MAX_FILE_BYTES} bytes"
-        )
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise VehicleFileError(f"cannot read {where}: {exc}") from None
+        data = json.loads(read_text(path, where, MAX_FILE_BYTES, "a vehicle file"))
+    except UserFileError as exc:
+        raise VehicleFileError(str(exc)) from None
     except json.JSONDecodeError as exc:
         raise VehicleFileError(
             f"{where} is not valid JSON: {exc.msg} at line {exc.lineno}, "

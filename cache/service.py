@@ -32,7 +32,14 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
+from solver.params import (
+    Numerics,
+    ParameterError,
+    RailGeometry,
+    Track,
+    Transition,
+    Vehicle,
+)
 from solver.response import track_response
 from solver.simulate import SOLVER_VERSION, Result, simulate
 
@@ -65,29 +72,41 @@ def _env_mb(name, default):
 
 @dataclass(frozen=True)
 class Case:
-    """A full case: track, transition, vehicle (with its speed) and numerics."""
+    """A full case: track, transition, vehicle (with its speed), numerics and
+    the rail top's geometry (default: the paper's straight rail)."""
 
     track: Track = field(default_factory=Track)
     transition: Transition = field(default_factory=Transition)
     vehicle: Vehicle = field(default_factory=Vehicle)
     numerics: Numerics = field(default_factory=Numerics)
+    rail: RailGeometry = field(default_factory=RailGeometry)
 
     def canonical(self) -> dict:
-        return {
+        out = {
             "track": self.track.canonical(),
             "transition": self.transition.canonical(),
             "vehicle": self.vehicle.canonical(),
             "numerics": self.numerics.canonical(),
         }
+        if not self.rail.straight:  # the straight rail keeps the keys it had
+            out["rail"] = self.rail.canonical()
+        return out
 
     def replace(self, **changes) -> Case:
         """Case with fields of its parts changed by name, e.g. p=10, M=500, dx=0.1."""
-        parts = {"track": {}, "transition": {}, "vehicle": {}, "numerics": {}}
+        parts = {
+            "track": {},
+            "transition": {},
+            "vehicle": {},
+            "numerics": {},
+            "rail": {},
+        }
         names = {
             "track": Track.__dataclass_fields__,
             "transition": Transition.__dataclass_fields__,
             "vehicle": Vehicle.__dataclass_fields__,
             "numerics": Numerics.__dataclass_fields__,
+            "rail": RailGeometry.__dataclass_fields__,
         }
         for key, val in changes.items():
             owner = [part for part, fields_ in names.items() if key in fields_]
@@ -140,14 +159,16 @@ def domain_key(case: Case) -> str | None:
     and numerics (`solver.simulate.Domain`); None when the length is given."""
     if case.numerics.length is not None:
         return None
-    return "domain-" + digest(
-        {
-            "track": case.track.canonical(),
-            "transition": case.transition.canonical(),
-            "v_ratio": float(case.vehicle.v_ratio),
-            "numerics": case.numerics.canonical(),
-        }
-    )
+    obj = {
+        "track": case.track.canonical(),
+        "transition": case.transition.canonical(),
+        "v_ratio": float(case.vehicle.v_ratio),
+        "numerics": case.numerics.canonical(),
+    }
+    extent = case.rail.extent()
+    if extent is not None:  # a rail geometry may move x_tc and extend the domain
+        obj["rail_extent"] = [float(e) for e in extent]
+    return "domain-" + digest(obj)
 
 
 MAX_REFINE = 3  # refinements a command may ask for (each costs ~8x the last run)
@@ -259,6 +280,7 @@ class SolverService:
                 case.numerics,
                 progress=progress,
                 stream=stream,
+                rail=case.rail,
             )
             res.summary.update(cache_hit=False, cache_layer=None)
             res.summary["compute_s"] = res.summary["elapsed_s"]
@@ -298,6 +320,7 @@ class SolverService:
             provider=provider,
             stream=stream,
             domain=domain,
+            rail=case.rail,
         )
         if dkey is not None and domain is None and res.domain is not None:
             responses.set(dkey, res.domain)

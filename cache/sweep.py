@@ -82,6 +82,7 @@ from solver.params import (
     DIRECTIONS,
     Numerics,
     ParameterError,
+    RailGeometry,
     Track,
     Transition,
     SPRUNG_FIELDS,
@@ -93,7 +94,8 @@ from .service import Case, SolverService, result_key, response_key, solve_refine
 
 # ------------------------------------------------------------------ axes, metrics
 
-# Case fields that can be swept: name -> (units, long_name). 'profile' cannot.
+# Case fields that can be swept: name -> (units, long_name). The profiles
+# ('profile', 'rail_profile') cannot.
 AXIS_INFO: dict[str, tuple[str, str]] = {
     "EI": ("N m^2", "bending stiffness of the beam"),
     "rho": ("kg/m", "mass of the beam per unit length"),
@@ -113,6 +115,9 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "m_body": ("kg", "car body share over the wheel"),
     "k_secondary": ("N/m", "secondary suspension stiffness"),
     "c_secondary": ("N s/m", "secondary suspension damping"),
+    "dip_depth": ("m", "depth of the rail's dip (> 0: the rail lower)"),
+    "dip_length": ("m", "length of the rail's dip"),
+    "dip_at": ("m", "centre of the rail's dip from the transition centre"),
     "dx": ("m", "grid step"),
     "f_max": ("Hz", "truncation frequency"),
     "length": ("m", "computational length"),
@@ -125,14 +130,15 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "substeps": ("1", "time steps per Nyquist step"),
 }
 # a field added to the parameter classes later is sweepable too (without units)
-for _cls in (Track, Transition, Vehicle, Numerics):
+for _cls in (Track, Transition, Vehicle, Numerics, RailGeometry):
     for _f in fields(_cls):
-        if _f.name != "profile":
+        if _f.name not in ("profile", "rail_profile"):
             AXIS_INFO.setdefault(_f.name, ("", _f.name))
 AXIS_NAMES = tuple(AXIS_INFO)
 # User-facing aliases (besides '-' for '_' and any letter case): CLI spellings.
 AXIS_ALIASES = {"mass": "M", "wheel_mass": "M"}
-# Fields that do not change the track response (only the march depends on them).
+# Fields that do not change the track response (only the march depends on them;
+# a rail geometry's place and length only where they move the domain).
 VEHICLE_FIELDS = ("M", "Q0", "C_H", *SPRUNG_FIELDS)
 
 
@@ -313,11 +319,14 @@ def check_axes(base_case: Case, axes: Mapping[str, Sequence]) -> OrderedDict:
 
 def track_group_key(case: Case) -> str:
     """Cells with equal keys share the track response (they differ in the
-    vehicle's fields but its speed: M, Q0, C_H and the sprung stages)."""
+    vehicle's fields but its speed: M, Q0, C_H and the sprung stages, or in the
+    rail geometry but where it lies, which may move the domain)."""
     canon = case.canonical()
     canon["vehicle"] = {
         k: v for k, v in canon["vehicle"].items() if k not in VEHICLE_FIELDS
     }
+    if "rail" in canon:
+        canon["rail"] = case.rail.extent()
     return json.dumps(canon, sort_keys=True)
 
 
@@ -470,7 +479,12 @@ def run_cases(config: dict, cases: Sequence[Case]) -> list[dict]:
             else:
                 summary = solve_refined(
                     lambda c: simulate(
-                        c.track, c.transition, c.vehicle, c.numerics, provider=provider
+                        c.track,
+                        c.transition,
+                        c.vehicle,
+                        c.numerics,
+                        provider=provider,
+                        rail=c.rail,
                     ),
                     case,
                     refine,
@@ -803,11 +817,15 @@ def case_from_json(text: str) -> Case:
         tr["profile"] = tuple(tuple(a) for a in tr["profile"])
     num = dict(d["numerics"])
     num["substeps"] = int(num["substeps"])
+    rail = dict(d.get("rail", {}))
+    if rail.get("rail_profile") is not None:
+        rail["rail_profile"] = tuple(tuple(a) for a in rail["rail_profile"])
     return Case(
         track=Track(**d["track"]),
         transition=Transition(**tr),
         vehicle=Vehicle(**d["vehicle"]),
         numerics=Numerics(**num),
+        rail=RailGeometry(**rail),
     )
 
 

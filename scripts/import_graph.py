@@ -4,8 +4,8 @@ Every import of `solver`, `cache` and `app` (module-level or inside a function:
 a lazy import is still a dependency) is read from the source with `ast`. The
 layers, lowest first:
 
-    solver  <  cache  <  app.quantities, app.outputs, app.vehicles  <  app.figures
-            <  app.export  <  app.web  <  app.cli
+    solver  <  cache  <  app.quantities, app.outputs, app.vehicles, app.profiles,
+            app.userfiles  <  app.figures  <  app.export  <  app.web  <  app.cli
 
 A module may import its own layer and the layers below it, never one above (the
 figures never import the web app or the command line; `cache` and `solver` never
@@ -29,7 +29,7 @@ PACKAGES = ("solver", "cache", "app")
 LAYERS = (
     ("solver",),
     ("cache",),
-    ("app.quantities", "app.outputs", "app.vehicles"),
+    ("app.quantities", "app.outputs", "app.vehicles", "app.profiles", "app.userfiles"),
     ("app.figures",),
     ("app.export",),
     ("app.web",),

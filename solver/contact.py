@@ -14,10 +14,13 @@ exactly for linear Q) is u_n = u*_n + dt^2/(6 M) Q_n. The Hertz law with contact
 
     z + beta C_H z^{3/2} = R0,   Q_n = C_H z^{3/2},   beta = C[n, 0] + dt^2/(6 M),
 
-for the penetration z >= 0, with R0 the penetration if Q_n were 0. For R0 <= 0 the
-wheel is off the rail and Q_n = 0; for R0 > 0 the left side is increasing and convex
-in z, so Newton's method from an upper bound converges monotonically. Re-contact is
-the same step with R0 > 0 again. SI units: Q [N], w, u [m], t [s].
+for the penetration z >= 0, with R0 the penetration if Q_n were 0 (a rail top
+that is not straight, r_n [m] its elevation at rest under the wheel, positive
+upward, `params.RailGeometry`, adds r_n to R0: the compression is w + r - u).
+For R0 <= 0 the wheel is off the rail and Q_n = 0; for R0 > 0 the left side is
+increasing and convex in z, so Newton's method from an upper bound converges
+monotonically. Re-contact is the same step with R0 > 0 again.
+SI units: Q [N], w, u [m], t [s].
 """
 
 from __future__ import annotations
@@ -79,8 +82,21 @@ class MarchResult:
     states: np.ndarray | None = None
 
 
-def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0, chunk=None, on_chunk=None):
+def _rail(r, shape) -> np.ndarray:
+    """The rail top under the wheel(s) per step [m] (None: the straight rail)."""
+    if r is None:
+        return np.zeros(shape)
+    r = np.ascontiguousarray(r, dtype=float)
+    if r.shape != shape:
+        raise ValueError(f"r has shape {r.shape}, expected {shape}")
+    return r
+
+
+def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0, chunk=None, on_chunk=None, r=None):
     """Solve Eq. (23) step by step for the contact force (compiled kernel).
+
+    r (nt,) [m]: the rail top's elevation under the wheel per step (None: the
+    straight rail); u0 is then the wheel's start on the rail at r[0].
 
     With `on_chunk`, the march runs in blocks of `chunk` steps and calls
     on_chunk(n0, n1, state) after each (steps n0 .. n1 - 1 are final in the
@@ -97,7 +113,7 @@ def march(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0, chunk=None, on_chunk=None):
         newton_iterations=0,
     )
     st.Q[0], st.w[0], st.u[0], st.u_dot[0] = Q0, w_ic[0], u0, u0_dot
-    args = (C, w_ic, float(dt), float(M), float(Q0), float(C_H))
+    args = (C, w_ic, _rail(r, (nt,)), float(dt), float(M), float(Q0), float(C_H))
     state = (st.Q, st.w, st.u, st.u_dot)
     return _chunked(march_steps, args, state, st, chunk, on_chunk)
 
@@ -119,12 +135,13 @@ def _chunked(kernel, args, state, st, chunk, on_chunk):
     return st
 
 
-def march_sprung(C, w_ic, dt, susp, Q0, C_H, u0, chunk=None, on_chunk=None):
+def march_sprung(C, w_ic, dt, susp, Q0, C_H, u0, chunk=None, on_chunk=None, r=None):
     """`march` for a sprung vehicle (`suspension.Suspension` susp, whose wheel is
     DOF 0): the vehicle's linear equations advance by their exact step
     (`Suspension.step`) and the Hertz law is solved per step as in `march`, with
     the wheel's compliance within the step in place of dt^2/(6 M). All DOFs start
-    at the wheel's u0 at rest (the steady state on the homogeneous start)."""
+    at the wheel's u0 at rest (the steady state on the homogeneous start); r as
+    in `march`."""
     Phi, g0, g1 = susp.step(dt)
     if not g1[0] > 0.0:  # the monotone Newton solve needs it
         raise ValueError(f"the wheel's step compliance {g1[0]!r} is not positive")
@@ -143,7 +160,7 @@ def march_sprung(C, w_ic, dt, susp, Q0, C_H, u0, chunk=None, on_chunk=None):
     )
     st.Q[0], st.w[0] = Q0, w_ic[0]
     steps = tuple(np.ascontiguousarray(a) for a in (Phi, g0, g1))
-    args = (C, w_ic, *steps, float(Q0), float(C_H))
+    args = (C, w_ic, _rail(r, (nt,)), *steps, float(Q0), float(C_H))
     return _chunked(march_sprung_steps, args, (st.Q, st.w, X), st, chunk, on_chunk)
 
 
@@ -162,11 +179,12 @@ class WheelsMarch:
     sweeps_max: int
 
 
-def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0):
+def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0, r=None):
     """`march_sprung` for a vehicle on several wheels (`suspension.Suspension`
     with its `contacts`): Cs (pairs, nt, M + 2) the weights of `pairs` ((obs,
     src) each), w_ic (wheels, nt) [m] every wheel's initial-condition response
-    to all the dead loads Q0 (wheels,) [N], u0 (wheels,) [m] each wheel's start.
+    to all the dead loads Q0 (wheels,) [N], u0 (wheels,) [m] each wheel's start,
+    r (wheels, nt) [m] the rail top under each wheel (None: straight).
     The vehicle starts at rest in its static state (each DOF as its wheels)."""
     Phi, G0, G1 = susp.step(dt)
     J = len(susp.contacts)
@@ -192,6 +210,7 @@ def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0):
         np.ascontiguousarray(pairs[:, 1]),
         pidx,
         w_ic,
+        _rail(r, (J, nt)),
         np.ascontiguousarray(Phi),
         np.ascontiguousarray(G0),
         np.ascontiguousarray(G1),
@@ -232,12 +251,13 @@ def static_state(susp, u0) -> np.ndarray:
     return y
 
 
-def march_python(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:
+def march_python(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0, r=None) -> MarchResult:
     """Solve Eq. (23) step by step for the contact force (see module docstring).
 
     Plain-Python twin of `march`, kept as its test oracle.
     """
     nt, M2 = C.shape
+    r = _rail(r, (nt,))
     Q = np.zeros(nt)
     w = np.zeros(nt)
     u = np.zeros(nt)
@@ -257,7 +277,7 @@ def march_python(C, w_ic, dt, M, Q0, C_H, u0, u0_dot=0.0) -> MarchResult:
         hist = float(np.dot(C[n, 1 : mm + 1], rev[start : start + mm]))
         w_pred = w_ic[n] - hist
         u_pred = u[n - 1] + dt * ud[n - 1] + dt * dt / M * (Q[n - 1] / 3.0 - Q0 / 2.0)
-        R0 = w_pred - u_pred
+        R0 = w_pred - u_pred + r[n]
         beta = C[n, 0] + kmass
         q = 0.0
         if R0 > 0.0:

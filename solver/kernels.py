@@ -260,16 +260,18 @@ def hertz_force(R0, beta, C_H, rtol, maxiter):
 # and not numba's start-up. The arguments are what `contact.march` passes.
 _F1 = "float64[::1]"
 MARCH_SIGNATURE = (
-    f"int64(float64[:, ::1], {_F1}, float64, float64, float64, float64, "
+    f"int64(float64[:, ::1], {_F1}, {_F1}, float64, float64, float64, float64, "
     f"{_F1}, {_F1}, {_F1}, {_F1}, int64, int64, float64, int64)"
 )
 
 
 @numba.njit(MARCH_SIGNATURE, cache=True, nogil=True)
-def march_steps(C, w_ic, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
+def march_steps(C, w_ic, r, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
     """Steps n0 .. n1 - 1 (n0 >= 1) of the Hertz solve of `contact.march`, in place
-    on the state arrays Q, w, u, ud (filled up to n0 - 1); returns the number of
-    Newton iterations. Same arithmetic as `contact.march_python`."""
+    on the state arrays Q, w, u, ud (filled up to n0 - 1); r [m] the rail top's
+    elevation under the wheel per step (zeros: the straight rail, bit for bit);
+    returns the number of Newton iterations. Same arithmetic as
+    `contact.march_python`."""
     M2 = C.shape[1]
     kmass = dt * dt / (6.0 * M)
     its = 0
@@ -280,7 +282,7 @@ def march_steps(C, w_ic, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
             hist += C[n, m] * Q[n - m]
         w_pred = w_ic[n] - hist
         u_pred = u[n - 1] + dt * ud[n - 1] + dt * dt / M * (Q[n - 1] / 3.0 - Q0 / 2.0)
-        q, k = hertz_force(w_pred - u_pred, C[n, 0] + kmass, C_H, rtol, maxiter)
+        q, k = hertz_force(w_pred - u_pred + r[n], C[n, 0] + kmass, C_H, rtol, maxiter)
         its += k
         Q[n] = q
         w[n] = w_pred - C[n, 0] * q
@@ -290,9 +292,12 @@ def march_steps(C, w_ic, dt, M, Q0, C_H, Q, w, u, ud, n0, n1, rtol, maxiter):
 
 
 @numba.njit(cache=True, nogil=True)
-def march_sprung_steps(C, w_ic, Phi, g0, g1, Q0, C_H, Q, w, X, n0, n1, rtol, maxiter):
+def march_sprung_steps(
+    C, w_ic, r, Phi, g0, g1, Q0, C_H, Q, w, X, n0, n1, rtol, maxiter
+):
     """Steps n0 .. n1 - 1 (n0 >= 1) of `contact.march_sprung`, in place on Q, w
-    and the vehicle's states X (nt, 2 n_dof), filled up to n0 - 1; returns the
+    and the vehicle's states X (nt, 2 n_dof), filled up to n0 - 1 (r as in
+    `march_steps`); returns the
     number of Newton iterations. The wheel is X[:, 0]; per step the vehicle
     moves as X[n] = Phi X[n-1] + g0 (Q[n-1] - Q0) + g1 (Q[n] - Q0)
     (`suspension.Suspension.step`), and the Hertz solve is `march_steps`' with
@@ -314,7 +319,7 @@ def march_sprung_steps(C, w_ic, Phi, g0, g1, Q0, C_H, Q, w, X, n0, n1, rtol, max
             for j in range(ns):
                 acc += Phi[i, j] * X[n - 1, j]
             xs[i] = acc
-        q, k = hertz_force(w_pred - xs[0], C[n, 0] + kwheel, C_H, rtol, maxiter)
+        q, k = hertz_force(w_pred - xs[0] + r[n], C[n, 0] + kwheel, C_H, rtol, maxiter)
         its += k
         Q[n] = q
         w[n] = w_pred - C[n, 0] * q
@@ -330,6 +335,7 @@ def march_wheels_steps(
     src,
     pidx,
     w_ic,
+    rail,
     Phi,
     G0,
     G1,
@@ -346,7 +352,8 @@ def march_wheels_steps(
     max_sweeps,
 ):
     """Steps n0 .. n1 - 1 (n0 >= 1) of `contact.march_wheels`, in place on Q, w
-    (wheels, nt) and X (nt, 2 n_dof); returns (Newton iterations, largest number
+    (wheels, nt) and X (nt, 2 n_dof); rail (wheels, nt) [m] the rail top under
+    each wheel (as in `march_steps`); returns (Newton iterations, largest number
     of sweeps). Cs (pairs, nt, M + 2): the weights of pair p, wheel obs[p]
     under wheel src[p]'s force; pidx[i, j] its index (-1: not coupled). Per
     step the wheels' Hertz laws are coupled only through the in-step weights
@@ -384,7 +391,7 @@ def march_wheels_steps(
                 acc += G0[i, j] * (Q[j, n - 1] - Q0[j]) - G1[i, j] * Q0[j]
             xs[i] = acc
         for i in range(J):
-            R0[i] = w_ic[i, n] - hist[i] - xs[contacts[i]]
+            R0[i] = w_ic[i, n] - hist[i] - xs[contacts[i]] + rail[i, n]
             q[i] = 0.0
         sweeps = 0
         for _ in range(max_sweeps):

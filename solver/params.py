@@ -251,6 +251,112 @@ class Vehicle:
         return out
 
 
+RAIL_MAX = 0.1  # m: the largest |r| a rail geometry may have
+RAIL_MAX_POINTS = 1_000_000  # samples of a measured rail profile
+
+
+@dataclass(frozen=True)
+class RailGeometry:
+    """The rail top's unevenness at rest, r(s) [m], positive upward (the paper's
+    sign convention: a settlement dip has r < 0). It enters only the Hertz law:
+    the compression under the wheel is w + r - u, so the track's response (the
+    Green's function) does not depend on it.
+
+    s [m] is the position relative to the transition centre x_tc (negative:
+    before it; for a user stiffness profile, relative to its first sample).
+
+    dip_depth [m]: depth of a (1 - cos) dip, r(s) = -dip_depth (1 - cos(2 pi
+    (s - dip_at + dip_length/2) / dip_length)) / 2 over |s - dip_at| <=
+    dip_length / 2 and 0 elsewhere; > 0 a trough (settlement), < 0 a hump, 0
+    none. dip_length [m] its length, dip_at [m] its centre.
+    rail_profile: optional measured profile (s [m], r [m]) samples, piecewise
+    linear in between and constant beyond the first and last samples; added
+    to the dip. The default (no dip, no profile) is the paper's straight rail.
+    """
+
+    dip_depth: float = 0.0
+    dip_length: float = 5.0
+    dip_at: float = 0.0
+    rail_profile: tuple | None = None
+
+    def __post_init__(self):
+        _check("dip_depth", self.dip_depth, -RAIL_MAX, RAIL_MAX, "m")
+        _check("dip_length", self.dip_length, 0.1, 1000.0, "m")
+        _check("dip_at", self.dip_at, -1000.0, 1000.0, "m")
+        if self.rail_profile is None:
+            return
+        try:
+            ss, rs = (np.asarray(a, dtype=float) for a in self.rail_profile)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                "`rail_profile` must be a pair (s [m], r [m]) of equal-length arrays.",
+                "rail_profile",
+            ) from None
+        if ss.ndim != 1 or ss.shape != rs.shape or not 2 <= ss.size <= RAIL_MAX_POINTS:
+            raise ParameterError(
+                "`rail_profile` must be two 1-D arrays (s, r) of equal length in "
+                f"[2, {RAIL_MAX_POINTS}].",
+                "rail_profile",
+            )
+        if not (np.all(np.isfinite(ss)) and np.all(np.diff(ss) > 0)):
+            raise ParameterError(
+                "`rail_profile` s samples must be finite and increasing.",
+                "rail_profile",
+            )
+        if not (np.all(np.isfinite(rs)) and np.all(np.abs(rs) <= RAIL_MAX)):
+            raise ParameterError(
+                f"`rail_profile` r samples must be finite and within +-{RAIL_MAX:g} m.",
+                "rail_profile",
+            )
+        if np.abs(ss).max() > 1e4:
+            raise ParameterError(
+                "`rail_profile` s samples must lie within +-1e4 m of the transition.",
+                "rail_profile",
+            )
+        object.__setattr__(self, "rail_profile", (tuple(ss), tuple(rs)))
+
+    @property
+    def straight(self) -> bool:
+        """True for the paper's straight rail (no dip, no profile)."""
+        return self.dip_depth == 0 and self.rail_profile is None
+
+    def r(self, s):
+        """The rail top's elevation [m] (positive upward) at s [m] from x_tc."""
+        s = np.asarray(s, dtype=float)
+        out = np.zeros_like(s)
+        if self.dip_depth != 0:
+            phase = (s - self.dip_at) / self.dip_length
+            inside = np.abs(phase) < 0.5
+            dip = -0.5 * self.dip_depth * (1.0 + np.cos(2.0 * np.pi * phase))
+            out = np.where(inside, dip, out)
+        if self.rail_profile is not None:
+            out = out + np.interp(s, *self.rail_profile)
+        return out
+
+    def extent(self) -> tuple[float, float] | None:
+        """(s0, s1) [m] outside which r is constant; None for the straight rail."""
+        parts = []
+        if self.dip_depth != 0:
+            half = self.dip_length / 2
+            parts.append((self.dip_at - half, self.dip_at + half))
+        if self.rail_profile is not None:
+            ss = self.rail_profile[0]
+            parts.append((ss[0], ss[-1]))
+        if not parts:
+            return None
+        return float(min(a for a, _ in parts)), float(max(b for _, b in parts))
+
+    def canonical(self) -> dict:
+        # no dip: its length and place do not matter (one key for all)
+        out = _canonical(self)
+        if self.dip_depth == 0:
+            for name in ("dip_depth", "dip_length", "dip_at"):
+                del out[name]
+        if self.rail_profile is None:
+            del out["rail_profile"]
+        return out
+
+
 @dataclass(frozen=True)
 class Numerics:
     """Discretisation and tolerances.

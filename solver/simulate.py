@@ -26,12 +26,21 @@ from .energy import (
     power_input,
     spectrum,
 )
-from .params import Numerics, ParameterError, Track, Transition, Vehicle
+from .params import (
+    Numerics,
+    ParameterError,
+    RailGeometry,
+    Track,
+    Transition,
+    Vehicle,
+)
 from .green import reuse_tables
 from .response import TrackResponse, boundary_margin, track_response
 from .suspension import natural_frequencies, suspension
 
 SOLVER_VERSION = "0.3.2"  # + sprung vehicles: the summary's "vehicle" entry
+# (a rail geometry adds the summary's "rail" entry, the straight rail leaves the
+# results and keys as they were)
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
@@ -143,6 +152,10 @@ class Result:
     # acceleration [m/s^2]) histories, from the wheel up ('bogie', 'body');
     # empty for the one-mass oscillator
     sprung: dict = field(default_factory=dict, repr=False, compare=False)
+    # the rail top's elevation under the wheel [m] (positive upward) when the
+    # rail is not straight (`params.RailGeometry`), else None
+    r: np.ndarray | None = field(default=None, repr=False, compare=False)
+    _rail: RailGeometry | None = field(default=None, repr=False, compare=False)
 
     def track_response(self) -> TrackResponse:
         """The vehicle-independent stage of this run (loaded on demand if cached)."""
@@ -176,7 +189,8 @@ class Result:
     def columns(self, load: str = "oscillator") -> dict:
         """The CSV columns t, x, Q, w, u, w_dot, u_dot, P, P_const; for a sprung
         vehicle then u_<dof>, a_<dof> [m, m/s^2] of each DOF above the wheel
-        ('bogie', 'body')."""
+        ('bogie', 'body'); for a rail that is not straight then r [m], the rail
+        top's elevation under the wheel (the compression is w + r - u)."""
         if load == "constant":
             q = np.full_like(self.t, self.summary["Q0"])
             nan = np.full_like(self.t, np.nan)
@@ -198,6 +212,8 @@ class Result:
             if load == "constant":
                 y, a = np.full_like(self.t, np.nan), np.full_like(self.t, np.nan)
             cols[f"u_{name}"], cols[f"a_{name}"] = y, a
+        if self.r is not None:
+            cols["r"] = np.full_like(self.t, np.nan) if load == "constant" else self.r
         return cols
 
 
@@ -347,6 +363,7 @@ def simulate(
     provider=None,
     stream=None,
     domain: Domain | None = None,
+    rail: RailGeometry | None = None,
 ) -> Result:
     """Run the case and return a Result (never raises for a physical failure: the
     status says 'ok', 'unsettled', 'unstable', 'unresolved' or 'diverged').
@@ -363,6 +380,12 @@ def simulate(
     progress) -> TrackResponse replaces the computation of the vehicle-independent
     stage (the cached service passes one). Invalid parameters raise ParameterError
     when the objects are built.
+
+    rail: the rail top's geometry (`RailGeometry`; None or a straight one: the
+    paper's straight rail). It changes only the march, except where it extends
+    beyond the track's own domain: an automatic x_tc moves so that it starts at
+    or after x = 0 (a given one must leave room for it), and the run continues
+    behind its end as behind the transition's (`rail_placement`).
     """
     track = Track() if track is None else track
     transition = Transition() if transition is None else transition
@@ -373,6 +396,7 @@ def simulate(
         (transition, Transition),
         (vehicle, Vehicle),
         (numerics, Numerics),
+        (RailGeometry() if rail is None else rail, RailGeometry),
     ):
         if not isinstance(obj, cls):
             raise ParameterError(f"expected a {cls.__name__}, got {type(obj).__name__}")
@@ -389,6 +413,8 @@ def simulate(
         x_end = float(transition.profile[0][-1])
     else:
         x_end = x_tc + transition.lt / 2
+    rail = None if rail is None or rail.straight else rail
+    x_tc, x_end = rail_placement(rail, x_tc, x_end, auto_x)
     auto_l = numerics.length is None
     margin = boundary_margin(track, k_right)
     first_tail = max(TAIL_MIN, v * TAIL_TIME) + margin
@@ -396,6 +422,7 @@ def simulate(
     if length <= x_end + margin:
         raise ParameterError(
             f"`length` = {length:g} m must exceed the end of the transition "
+            f"{'or of the rail geometry ' if rail else ''}"
             f"({x_end:g} m) by more than {margin:.3g} m (the run stops that far "
             "before L, where the boundary's closure error has decayed).",
             "length",
@@ -437,7 +464,7 @@ def simulate(
                     )
                     resp_length = length
                 if final:
-                    res = vehicle_run(resp, wheel, progress, stream)
+                    res = vehicle_run(resp, wheel, progress, stream, rail=rail)
                 else:
                     res = vehicle_run(resp, wheel)
                 tries += 1
@@ -466,6 +493,42 @@ def simulate(
     res.summary["length_auto"] = auto_l
     res.domain = decided
     return res
+
+
+def rail_extent(rail: RailGeometry | None, x_tc: float):
+    """(x0, x1, field) [m]: where the rail geometry is not constant, in the
+    run's coordinates, and the field that places its start; None if straight."""
+    if rail is None or rail.straight:
+        return None
+    s0, s1 = rail.extent()
+    dip = rail.dip_depth != 0
+    by_dip = dip and (
+        rail.rail_profile is None or rail.dip_at - rail.dip_length / 2 <= s0
+    )
+    return x_tc + s0, x_tc + s1, "dip_at" if by_dip else "rail_profile"
+
+
+def rail_placement(rail, x_tc: float, x_end: float, auto_x: bool):
+    """(x_tc, x_last) [m] of a track with a rail geometry: the geometry must start
+    at or after x = 0, where the run starts from the steady state on a straight
+    rail (an automatic x_tc moves up so that it does; a given one raises
+    ParameterError naming the geometry's field), and the run continues behind
+    x_last, the end of the transition or of the geometry, whichever is later."""
+    ext = rail_extent(rail, x_tc)
+    if ext is None:
+        return x_tc, x_end
+    x0, x1, name = ext
+    if x0 < 0.0:
+        if not auto_x:
+            raise ParameterError(
+                f"the rail geometry starts at x = {x0:g} m, before the start of the "
+                f"run (x = 0, {x_tc:g} m before the transition centre): move "
+                f"`{name}` by at least {-x0:g} m towards the transition, or let "
+                "`x_tc` be placed automatically to make room for it.",
+                name,
+            )
+        x_end, x1, x_tc = x_end - x0, x1 - x0, x_tc - x0
+    return x_tc, max(x_end, x1)
 
 
 def _no_decay(res: Result, numerics: Numerics) -> None:
@@ -554,9 +617,16 @@ STREAM_MIN_STEPS = 8
 
 
 def vehicle_run(
-    resp: TrackResponse, vehicle: Vehicle, progress=None, stream=None
+    resp: TrackResponse,
+    vehicle: Vehicle,
+    progress=None,
+    stream=None,
+    rail: RailGeometry | None = None,
 ) -> Result:
     """The march for one wheel on a computed track response (cheap).
+
+    rail: the rail top's geometry (None or straight: the straight rail, the
+    results bit for bit as without it); its s is measured from resp.x_tc.
 
     stream(n0, cols), if given, receives the time histories block by block while
     the march runs: cols maps the HISTORY names (t, x, Q, w, u, w_dot, u_dot,
@@ -577,6 +647,12 @@ def vehicle_run(
     w_c = (w_ic - Q0 * c1)[N0:]
     w_dot_c = (w_ic_t - Q0 * ct1)[N0:]
     u0 = -((Q0 / C_H) ** (2.0 / 3.0)) + Q0 * resp.we1
+    rail = None if rail is None or rail.straight else rail
+    r_all = None
+    if rail is not None:
+        # the wheel's position at every step of the march, the run-in included
+        r_all = rail.r(resp.v * (resp.t - resp.t[N0]) - resp.x_tc)
+        u0 += float(r_all[0])  # the static state on the rail where it starts
     P_c = power_input(Q0, w_dot_c)
     on_chunk = None
     if stream is not None or progress is not None:
@@ -604,10 +680,12 @@ def vehicle_run(
     chunk = max((resp.n_steps + 1) // STREAM_CHUNKS + 1, STREAM_MIN_STEPS)
     susp = suspension(vehicle) if vehicle.sprung else None
     if susp is None:
-        mr = march(C, w_ic, dt, M_w, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk)
+        mr = march(
+            C, w_ic, dt, M_w, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk, r=r_all
+        )
     else:
         mr = march_sprung(
-            C, w_ic, dt, susp, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk
+            C, w_ic, dt, susp, Q0, C_H, u0, chunk=chunk, on_chunk=on_chunk, r=r_all
         )
     w_dot = (w_ic_t - convolve(Ct, mr.Q))[N0:]
     t_march = time.perf_counter() - t0
@@ -677,6 +755,7 @@ def vehicle_run(
         "contact_loss_duration": float(sum(b - a for a, b in loss)),
         "energy_difference": e_diff,
         "vehicle": vehicle_summary,
+        **({} if rail is None else {"rail": _rail_summary(rail, r_all[N0:])}),
         "status": status,
         "message": message,
         "resolution_level": resolution_level(Q, Q0, num.f_max, dt),
@@ -705,7 +784,26 @@ def vehicle_run(
         _vehicle=vehicle,
         _q_run_in=mr.Q[:N0].copy(),
         sprung=sprung,
+        r=None if rail is None else r_all[N0:],
+        _rail=rail,
     )
+
+
+def _rail_summary(rail: RailGeometry, r) -> dict:
+    """The summary's 'rail' entry: the geometry's fields (a profile as its number
+    of samples and extent) and the lowest and highest rail top met [m]."""
+    out = {
+        "dip_depth": rail.dip_depth,
+        "dip_length": rail.dip_length,
+        "dip_at": rail.dip_at,
+        "profile_points": 0,
+    }
+    if rail.rail_profile is not None:
+        ss = rail.rail_profile[0]
+        out.update(profile_points=len(ss), profile_from=ss[0], profile_to=ss[-1])
+    s0, s1 = rail.extent()
+    out.update(extent=[s0, s1], r_min=float(np.min(r)), r_max=float(np.max(r)))
+    return out
 
 
 def _sprung_histories(susp, mr, Q, Q0, N0, dt, P_const):
@@ -751,8 +849,11 @@ def _sprung_histories(susp, mr, Q, Q0, N0, dt, P_const):
 
 
 def with_mass(result: Result, M: float) -> Result:
-    """Re-run only the march for another wheel mass M [kg] on the same track."""
-    return vehicle_run(result.track_response(), replace(result._vehicle, M=M))
+    """Re-run only the march for another wheel mass M [kg] on the same track
+    (and the same rail geometry)."""
+    return vehicle_run(
+        result.track_response(), replace(result._vehicle, M=M), rail=result._rail
+    )
 
 
 __all__ = [

@@ -222,6 +222,7 @@ def wheels_response(
     J = len(offsets)
     meta = {
         **side_meta(track, kl, kr),
+        "x_tc": float(x_tc),
         "n_lags": M,
         "lag_s": M * dt,
         "n_freq_green": ggrid.n,
@@ -276,10 +277,13 @@ class WheelsResult:
     summary: dict
 
 
-def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float) -> WheelsResult:
+def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsResult:
     """The march of the vehicle `susp` (`suspension.Suspension`, its wheels at
     resp.offsets) with static wheel loads Q0 (one per wheel) [N] and the Hertz
-    constant C_H [N/m^1.5] on the computed track response (cheap)."""
+    constant C_H [N/m^1.5] on the computed track response (cheap); rail: the
+    rail top's geometry (`params.RailGeometry`, s from the transition centre
+    x_tc; None:
+    straight), met by each wheel at its own position."""
     from .contact import march_wheels
     from .energy import contact_loss_intervals
 
@@ -298,8 +302,13 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float) -> WheelsResult:
         [sum(Q0[j] * _field_at(resp, i, j) for j in range(J)) for i in range(J)]
     )
     u0 = field - (Q0 / C_H) ** (2.0 / 3.0)
-    mr = march_wheels(Cs, pairs, w_ic, resp.dt, susp, Q0, C_H, u0)
     N0 = resp.n0
+    r = None
+    if rail is not None and not rail.straight:
+        x_lead = resp.v * (resp.t - resp.t[N0])
+        r = np.stack([rail.r(x_lead - d - resp.meta["x_tc"]) for d in resp.offsets])
+        u0 = u0 + r[:, 0]
+    mr = march_wheels(Cs, pairs, w_ic, resp.dt, susp, Q0, C_H, u0, r=r)
     n = susp.n
     X = mr.states[N0:]
     y, yd = X[:, :n], X[:, n:]

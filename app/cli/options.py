@@ -72,6 +72,10 @@ FIELD_FLAGS = {
     "length": "--length",
     "f_max": "--f-max",
     "dx": "--dx",
+    "dip_depth": "--dip-depth",
+    "dip_length": "--dip-length",
+    "dip_at": "--dip-at",
+    "rail_profile": "--rail",
 }
 
 
@@ -153,6 +157,39 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
         help="centre of the transition [m], or 'auto' to place it where the "
         "initial eigenfield has decayed",
     )
+    r = p.add_argument_group(
+        "rail geometry (the rail top's unevenness at rest; default: straight)"
+    )
+    r.add_argument(
+        "--dip-depth",
+        type=number,
+        default=0.0,
+        metavar="M",
+        help="depth of a (1 - cos) dip of the rail top [m] (> 0: the rail is "
+        "lower, a settlement trough; < 0: a hump; 0.005 is 5 mm), in [-0.1, 0.1]",
+    )
+    r.add_argument(
+        "--dip-length",
+        type=number,
+        default=5.0,
+        metavar="M",
+        help="length of the dip [m], in [0.1, 1000]",
+    )
+    r.add_argument(
+        "--dip-at",
+        type=number,
+        default=0.0,
+        metavar="M",
+        help="centre of the dip from the transition centre [m] (negative: before it)",
+    )
+    r.add_argument(
+        "--rail",
+        default=None,
+        metavar="FILE.csv",
+        help="a measured rail profile: a CSV file with columns s (from the "
+        "transition centre) [m] and r (elevation, positive upward) [m], added "
+        "to the dip",
+    )
     n = p.add_argument_group("numerics")
     n.add_argument(
         "--length",
@@ -180,13 +217,16 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
 
 def case_from_args(args: argparse.Namespace):
     """cache.service.Case from the case flags (raises ParameterError, or a
-    ValueError naming the vehicle file)."""
+    ValueError naming the vehicle or rail profile file)."""
     from dataclasses import replace
 
+    from app.profiles import load_rail_profile
     from app.vehicles import load_vehicle
     from cache.service import Case
-    from solver.params import Numerics, Track, Transition, Vehicle
+    from solver.params import Numerics, RailGeometry, Track, Transition, Vehicle
 
+    rail_file = getattr(args, "rail", None)
+    profile = None if rail_file is None else load_rail_profile(rail_file)
     spec = getattr(args, "vehicle", None)
     vehicle = Vehicle() if spec is None else load_vehicle(spec)[0]
     given = {"M": args.mass, "Q0": args.q0}
@@ -202,6 +242,12 @@ def case_from_args(args: argparse.Namespace):
         ),
         vehicle=vehicle,
         numerics=Numerics(dx=args.dx, f_max=args.f_max, length=args.length),
+        rail=RailGeometry(
+            dip_depth=getattr(args, "dip_depth", 0.0),
+            dip_length=getattr(args, "dip_length", 5.0),
+            dip_at=getattr(args, "dip_at", 0.0),
+            rail_profile=profile,
+        ),
     )
 
 

@@ -57,6 +57,9 @@ CSV columns (header row, comma-separated, SI units; w and u positive upward):
   displacement u_<dof> [m] (less its suspension's static compression: the
   wheel's u in the static state) and acceleration a_<dof>
   [m/s^2]: u_bogie, a_bogie, u_body, a_body (a_body: the ride comfort).
+  A rail that is not straight (--dip-depth, --rail) adds r [m], the rail top's
+  elevation under the wheel (positive upward; the Hertz compression is
+  w + r - u; nan with --load constant).
 
 Vehicles (--vehicle NAME|FILE.json), each one wheel's share on one rail:
 {VEHICLES}
@@ -70,7 +73,12 @@ objects used) and "load", and "vehicle": its "dofs" (wheel, bogie, body), the
 sprung masses' "natural_frequencies" with the wheel held [Hz], their
 "acceleration_max" [m/s^2], the energy their dashpots "dissipated" [J] and
 "energy_tail" [J], how much energy_difference may still change while they ring
-after the end of the run. Non-finite numbers are written to JSON as null.
+after the end of the run. A rail geometry adds "rail": its dip's fields, the
+profile's number of samples ("profile_points") and range, its "extent" from
+the transition centre [m], and the lowest and highest rail top under the wheel
+("r_min", "r_max" [m]); "inputs" then holds "rail" too. A geometry that starts
+before x = 0 moves an automatic transition (--x-tc auto) so that it starts
+there. Non-finite numbers are written to JSON as null.
 
 {EXIT_CODES_HELP}"""
 
@@ -177,6 +185,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         "vehicle": asdict(case.vehicle),
         "numerics": asdict(case.numerics),
     }
+    if not case.rail.straight:
+        rail = asdict(case.rail)
+        rail["rail_profile"] = args.rail  # the file, not its samples
+        document["inputs"]["rail"] = rail
     try:
         write_csv(args.out, result.columns(args.load))
         if args.json is not None:

@@ -1,0 +1,122 @@
+"""Profiles a user gives as CSV files: the rail top's measured unevenness.
+
+A rail profile file has a header row naming its columns and one sample per row:
+
+    # a settlement trough before the abutment (lines starting with # are comments)
+    s,r
+    -12.0,0.0
+    -8.0,-0.004
+    -4.0,0.0
+
+s [m] the position from the transition centre (negative: before it), strictly
+increasing; r [m] the rail top's elevation at rest, positive upward (a settlement
+is negative), |r| <= 0.1 m. Linear between the samples, constant beyond the first
+and last. Further columns are ignored. Every error names the file, and where it
+applies the row (counted as a text editor counts lines) and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from solver.params import RAIL_MAX, RAIL_MAX_POINTS, ParameterError, RailGeometry
+
+from .userfiles import UserFileError, read_text
+
+MAX_FILE_BYTES = 50_000_000
+
+
+class ProfileFileError(UserFileError):
+    """A profile file that cannot be used; the message names the file (and row)."""
+
+
+def read_columns(path, names: tuple[str, ...], what: str) -> dict:
+    """{name: float array} of the columns `names` of a CSV file with a header row
+    (names matched without regard to case or surrounding spaces; '#' lines are
+    comments). ProfileFileError naming `what`, the file, the row and the column
+    for a missing file or column, a non-number or a non-finite value."""
+    path = Path(path)
+    where = f"{what} file {str(path)!r}"
+    try:
+        text = read_text(
+            path, where, MAX_FILE_BYTES, "a profile file", encoding="utf-8-sig"
+        )
+    except UserFileError as exc:
+        raise ProfileFileError(str(exc)) from None
+    rows = [
+        (i, row)
+        for i, row in enumerate(csv.reader(text.splitlines()), start=1)
+        if row and not row[0].lstrip().startswith("#") and any(c.strip() for c in row)
+    ]
+    if not rows:
+        raise ProfileFileError(
+            f"{where} is empty: it needs a header row {','.join(names)}"
+        )
+    line, header = rows[0]
+    found = [c.strip().lower() for c in header]
+    index = {}
+    for name in names:
+        if name not in found:
+            raise ProfileFileError(
+                f"{where}, row {line}: no column {name!r} in the header "
+                f"{','.join(c.strip() for c in header)!r}; the columns are "
+                f"{', '.join(names)}"
+            )
+        index[name] = found.index(name)
+    data = rows[1:]
+    if len(data) > RAIL_MAX_POINTS:
+        raise ProfileFileError(
+            f"{where} has {len(data)} rows; at most {RAIL_MAX_POINTS}"
+        )
+    out = {name: np.empty(len(data)) for name in names}
+    for k, (line, row) in enumerate(data):
+        for name, col in index.items():
+            cell = row[col].strip() if col < len(row) else ""
+            try:
+                val = float(cell)
+            except ValueError:
+                raise ProfileFileError(
+                    f"{where}, row {line}, column {name!r}: expected a number, "
+                    f"got {cell!r}"
+                ) from None
+            if not math.isfinite(val):
+                raise ProfileFileError(
+                    f"{where}, row {line}, column {name!r}: {cell!r} is not finite"
+                )
+            out[name][k] = val
+    out["_lines"] = np.array([line for line, _ in data])
+    return out
+
+
+def load_rail_profile(path) -> tuple:
+    """(s, r) samples [m] of a rail profile file, checked (module docstring):
+    at least 2 rows, s strictly increasing, |r| <= RAIL_MAX; ProfileFileError
+    naming the file, the row and the column otherwise."""
+    cols = read_columns(path, ("s", "r"), "rail profile")
+    where = f"rail profile file {str(path)!r}"
+    s, r, lines = cols["s"], cols["r"], cols["_lines"]
+    if s.size < 2:
+        raise ProfileFileError(f"{where} has {s.size} data rows; it needs at least 2")
+    bad = np.flatnonzero(np.diff(s) <= 0)
+    if bad.size:
+        k = bad[0] + 1
+        raise ProfileFileError(
+            f"{where}, row {lines[k]}, column 's': {s[k]:g} m does not increase on "
+            f"the row before ({s[k - 1]:g} m); s must be strictly increasing"
+        )
+    big = np.flatnonzero(np.abs(r) > RAIL_MAX)
+    if big.size:
+        k = big[0]
+        raise ProfileFileError(
+            f"{where}, row {lines[k]}, column 'r': {r[k]:g} m is outside "
+            f"[-{RAIL_MAX:g}, {RAIL_MAX:g}] m (r is in metres: 5 mm is 0.005)"
+        )
+    try:
+        RailGeometry(rail_profile=(s, r))
+    except ParameterError as exc:
+        raise ProfileFileError(f"{where}: {exc}") from None
+    return tuple(s), tuple(r)
