@@ -55,6 +55,15 @@ alone by 0.9e-4 to 2.1e-4 Q0 (high-frequency waves, which Newmark's average
 acceleration hardly damps: 1.0e-5 Q0 at h/2, dt/2), the leading wheel by 1e-7 to
 7e-6 Q0 (tests/test_fe_peer.py).
 
+Extension, rail-top geometry (unevenness; `fe_run` and `fe_run_vehicle`, argument
+`rail`): r(x) [m], the rail top's elevation at rest at the absolute position x
+(positive upward: a settlement dip has r < 0), a numpy-vectorised callable. It
+enters only the Hertz law, whose compression at wheel j becomes d_j = w(x_j) +
+r(x_j) - u_j; the beam's equations do not change. The wheels start in static
+equilibrium on the rail top, u_j = w(x_j) + r(x_j) - (Q0_j/C_H)^(2/3), and the
+vehicle in its static state on them. rail = None: the straight rail, the
+original code path bit for bit (r = 0 gives the same numbers too).
+
 Method (nothing here is taken from solver/; only the input objects of solver.params
 are used):
 
@@ -493,10 +502,11 @@ def vehicle_energy(y, y_dot, masses, springs, dashpots):
 def contact_force(R0, beta, C_H, Q_guess=0.0):
     """Q [N] >= 0 with (Q/C_H)^(2/3) = (R0 - beta Q) H(R0 - beta Q).
 
-    R0 [m] is the penetration w - u if Q were 0, beta [m/N] the compliance of beam plus
-    wheel for this step. f(Q) = Q - C_H (R0 - beta Q)^(3/2) is increasing and concave
-    on [0, R0/beta), so Newton from any Q with f(Q) <= 0 rises monotonically to the
-    root and never leaves the interval. R0 <= 0: contact lost, Q = 0.
+    R0 [m] is the penetration w + r - u (r the rail geometry, 0 for a straight rail)
+    if Q were 0, beta [m/N] the compliance of beam plus wheel for this step. f(Q) =
+    Q - C_H (R0 - beta Q)^(3/2) is increasing and concave on [0, R0/beta), so
+    Newton from any Q with f(Q) <= 0 rises monotonically to the root and never
+    leaves the interval. R0 <= 0: contact lost, Q = 0.
     """
     if R0 <= 0.0:
         return 0.0, 0
@@ -512,6 +522,23 @@ def contact_force(R0, beta, C_H, Q_guess=0.0):
         if abs(step) <= NEWTON_RTOL * max(Q, 1.0):
             return Q, it
     raise RuntimeError(f"contact Newton did not converge (R0={R0}, beta={beta})")
+
+
+def rail_elevation(rail, x):
+    """r(x) [m] of the rail geometry `rail` (a callable, see fe_run) at the positions
+    x [m], an array of x's shape; raises ValueError naming `rail` otherwise."""
+    x = np.asarray(x, dtype=float)
+    if not callable(rail):
+        raise ValueError(f"`rail` must be None or a callable r(x) [m], not {rail!r}.")
+    try:
+        r = np.broadcast_to(np.asarray(rail(x), dtype=float), x.shape)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"`rail`(x) must return elevations [m] of x's shape {x.shape}: {exc}"
+        ) from None
+    if not np.all(np.isfinite(r)):
+        raise ValueError("`rail`(x) must return finite elevations [m].")
+    return np.array(r)
 
 
 def initial_state(track, vehicle, mesh, v, x0, system, k_left):
@@ -537,11 +564,13 @@ def initial_state(track, vehicle, mesh, v, x0, system, k_left):
     return d, d_dot, a
 
 
-def march(mesh, system, state, wheel, vehicle, x0, v, dt, n_steps):
+def march(mesh, system, state, wheel, vehicle, x0, v, dt, n_steps, rail_r=None):
     """Newmark average acceleration for beam and vehicle, n_steps from x0 [m].
 
     state: nodal (d, d_dot, d_ddot) at x0; wheel: the vehicle's stepper at x0
-    (`OneMass` or `SprungChain`, which carries the vehicle's state). Returns
+    (`OneMass` or `SprungChain`, which carries the vehicle's state); rail_r
+    (n_steps + 1,) [m] the rail geometry at the wheel, x0 + v n dt, or None (a
+    straight rail: the original expressions). Returns
     ((n_steps + 1, 2 + 3 n) rows Q [N], w [m], then the vehicle's `row()`: its n
     displacements [m] (the wheel u first), velocities [m/s] and accelerations
     [m/s^2]; largest Newton count).
@@ -567,7 +596,11 @@ def march(mesh, system, state, wheel, vehicle, x0, v, dt, n_steps):
         # wheel: u_pred + beta_v Q
         w_free, G = float(b @ sol[dofs, 0]), float(b @ sol[dofs, 1])
         u_pred, beta_v = wheel.predict()
-        Q, it = contact_force(w_free - u_pred, G + beta_v, C_H, Q)
+        if rail_r is None:
+            R0 = w_free - u_pred
+        else:
+            R0 = w_free + rail_r[n] - u_pred
+        Q, it = contact_force(R0, G + beta_v, C_H, Q)
         newton_max = max(newton_max, it)
 
         d_new = sol[:, 0] - Q * sol[:, 1]
@@ -588,6 +621,7 @@ def fe_run(
     x_end: float | None = None,
     pad: float = 30.0,
     x_report=(0.0, None),
+    rail=None,
 ) -> dict:
     """Run the moving vehicle over the transition with the FE peer.
 
@@ -599,7 +633,11 @@ def fe_run(
     for PAD_MARGIN, then the absorbing ramp), x_report (x0, x1) [m] wheel positions
     to return (x1 None: x_end). The wheel starts in the steady state at x_start = x0
     - RUN_IN (the sprung masses at the wheel's displacement, all at rest); time is
-    t = x/v (t = 0 at x = 0, as in transzone).
+    t = x/v (t = 0 at x = 0, as in transzone). rail: None (a straight rail) or a
+    numpy-vectorised callable r(x) [m], the rail top's elevation at rest at the
+    absolute position x [m] (positive upward: a dip has r < 0); the Hertz
+    compression is then w + r - u, and the wheel starts at u = w + r(x_start) -
+    (Q0/C_H)^(2/3).
 
     Returns a dict of arrays over the reported steps: t [s], x = v t [m], Q [N]
     (>= 0 pushes the beam down), w [m] beam under the wheel and u [m] wheel (both
@@ -612,7 +650,8 @@ def fe_run(
     its dashpots, P_in = (Q - Q0) u_dot [W] delivered by the contact, and W_in,
     W_damp [J] the work of (Q - Q0) and of the dashpots from x_start, summed step
     by step with Newmark's own quadrature (du (f_n + f_n+1)/2, dt c v_mid^2), for
-    which E_kin + E_spring - (W_in - W_damp) is constant to round-off. Also
+    which E_kin + E_spring - (W_in - W_damp) is constant to round-off; with a
+    rail, r [m] its elevation under the wheel (Q = C_H (w + r - u)^(3/2)). Also
     elapsed_s [s] (mesh, matrices and march) and the parameters used (h, dt, v,
     x_start, x_end, pad, x_mesh, n_dof, n_steps, newton_max, n_vehicle_dof,
     vehicle_masses, initial_condition).
@@ -641,10 +680,16 @@ def fe_run(
         x_end + PAD_MARGIN,
         pad - PAD_MARGIN,
     )
+    n_steps = int(np.floor((x_end - x_start) / (v * dt) + 1e-9))
+    # the wheel's positions as `march` computes them (x0 + v n dt)
+    rail_r = None
+    if rail is not None:
+        rail_r = rail_elevation(rail, x_start + v * np.arange(n_steps + 1) * dt)
     state = initial_state(track, vehicle, mesh, v, x_start, system, k_left)
     dofs, b = mesh.load_vector(x_start)
     w_start = float(b @ state[0][dofs])
-    u_start = w_start - (vehicle.Q0 / vehicle.C_H) ** (2.0 / 3.0)
+    top = w_start if rail_r is None else w_start + float(rail_r[0])  # rail top
+    u_start = top - (vehicle.Q0 / vehicle.C_H) ** (2.0 / 3.0)
     n_v = len(masses)
     if n_v == 1:
         wheel = OneMass(u_start, 0.0, 0.0, vehicle.M, vehicle.Q0, dt)
@@ -653,9 +698,8 @@ def fe_run(
         wheel = SprungChain(
             np.full(n_v, u_start), zero, zero, masses, springs, dashpots, vehicle.Q0, dt
         )
-    n_steps = int(np.floor((x_end - x_start) / (v * dt) + 1e-9))
     hist, newton_max = march(
-        mesh, system, state, wheel, vehicle, x_start, v, dt, n_steps
+        mesh, system, state, wheel, vehicle, x_start, v, dt, n_steps, rail_r
     )
     x = x_start + v * dt * np.arange(n_steps + 1)
     keep = (x >= x0 - 1e-9) & (x <= x1 + 1e-9)
@@ -705,9 +749,12 @@ def fe_run(
             "vehicle_masses": tuple(masses),
             "initial_condition": f"left-side eigenfield at x = {x_start:g} m, run-in "
             f"{RUN_IN:g} m"
-            + ("" if n_v == 1 else "; the sprung masses at rest at the wheel's u"),
+            + ("" if n_v == 1 else "; the sprung masses at rest at the wheel's u")
+            + ("" if rail_r is None else "; the wheel on the rail top r(x_start)"),
         }
     )
+    if rail_r is not None:
+        out["r"] = rail_r[keep]
     return out
 
 
@@ -1103,7 +1150,7 @@ def contact_forces(R0, S, C_H, z_guess=None):
 
         F(z) = z + S phi(z) - R0 = 0,
 
-    with R0 (J,) [m] the penetrations w - u if no wheel pushed (beam and vehicle
+    with R0 (J,) [m] the penetrations w + r - u if no wheel pushed (beam and vehicle
     predicted with Q = 0) and S = G + beta (J x J) [m/N] the compliance of beam
     plus vehicle within the step, symmetric positive definite (G_ij = b_i . A^-1
     b_j, beta the vehicle's condensed Newmark compliance).
@@ -1192,17 +1239,22 @@ def initial_state_loads(track, mesh, v, positions, loads, system, k_left):
     return d, d_dot, a
 
 
-def march_vehicle(mesh, system, state, stepper, model, x_start, v, dt, n_steps):
+def march_vehicle(
+    mesh, system, state, stepper, model, x_start, v, dt, n_steps, rail_r=None
+):
     """Newmark average acceleration for the beam and a `LinearVehicle` on J wheels,
-    the leading wheel from x_start [m], wheel j at x_start - d_j + v n dt.
+    the leading wheel from x_start [m], wheel j at x_start - d_j + v n dt; rail_r
+    (n_steps + 1, J) [m] the rail geometry under the wheels there, or None (a
+    straight rail: the original expressions).
 
     Per step: one banded solve with J + 1 right-hand sides (the beam with no
     contact force and the J unit loads b_j), so w_i = w_free_i - sum_j G_ij Q_j with
     G_ij = b_i . A^-1 b_j; the vehicle's u = u_pred + beta Q; the coupled Hertz
-    contacts by `contact_forces`. Returns (history (n_steps + 1, 3 J + 3 n): Q, w
-    under each wheel, z the solved penetrations, then y, y_dot, y_ddot; the
-    final nodal beam state d; stats dict newton_max, newton_damped,
-    coupling_max = max over steps of |S_ij| / sqrt(S_ii S_jj), i != j).
+    contacts by `contact_forces` (R0 = w_free + r - u_pred). Returns (history
+    (n_steps + 1, 3 J + 3 n): Q, w under each wheel, z the solved penetrations
+    (w + r - u), then y, y_dot, y_ddot; the final nodal beam state d; stats dict
+    newton_max, newton_damped, coupling_max = max over steps of |S_ij| /
+    sqrt(S_ii S_jj), i != j).
     """
     M_mat, C_mat, K_mat = system
     A = K_mat + (2.0 / dt) * C_mat + (4.0 / dt**2) * M_mat
@@ -1219,7 +1271,8 @@ def march_vehicle(mesh, system, state, stepper, model, x_start, v, dt, n_steps):
     hist = np.empty((n_steps + 1, 3 * J + 3 * n_v))
     vec = loads(x_start)
     w0 = under(vec, d)
-    z = w0 - model.contact.T @ stepper.y
+    top = w0 if rail_r is None else w0 + rail_r[0]  # the rail top under the wheels
+    z = top - model.contact.T @ stepper.y
     hist[0] = (*model.Q0, *w0, *z, *stepper.y, *stepper.y_dot, *stepper.y_ddot)
     stats = dict(newton_max=0, newton_damped=0, coupling_max=0.0)
     rhs = np.zeros((mesh.n_dof, 1 + J), order="F")
@@ -1235,7 +1288,11 @@ def march_vehicle(mesh, system, state, stepper, model, x_start, v, dt, n_steps):
         G = np.array([[b @ sol[dofs, 1 + j] for j in range(J)] for dofs, b in vec])
         u_pred, beta = stepper.predict()
         S = 0.5 * (G + G.T) + beta
-        z, Q, it, damped = contact_forces(w_free - u_pred, S, C_H, z)
+        if rail_r is None:
+            R0 = w_free - u_pred
+        else:
+            R0 = w_free + rail_r[n] - u_pred
+        z, Q, it, damped = contact_forces(R0, S, C_H, z)
         stats["newton_max"] = max(stats["newton_max"], it)
         stats["newton_damped"] += damped
         if J > 1:
@@ -1269,20 +1326,25 @@ def fe_run_vehicle(
     pad: float = 30.0,
     x_report=(0.0, None),
     run_in: float = RUN_IN_VEHICLE,
+    rail=None,
 ) -> dict:
     """Run a vehicle on J wheels (a `VehicleModel`) over the transition.
 
     The FE track, the pads and Newmark are those of `fe_run`; `fe_run` itself (the
     `Vehicle` path, one contact) is unchanged. Positions: x [m] is the leading
     wheel's, x = v t (t = 0 at x = 0), wheel j at x - d_j. run_in [m]: see below
-    (RUN_IN_VEHICLE; RUN_IN = 5 m starts the wheels where `fe_run` does).
+    (RUN_IN_VEHICLE; RUN_IN = 5 m starts the wheels where `fe_run` does). rail:
+    None (a straight rail) or a numpy-vectorised callable r(x) [m], the rail top's
+    elevation at rest at the absolute position x [m] (positive upward), the same
+    for every wheel: wheel j's Hertz compression is w(x_j) + r(x_j) - u_j.
 
     Stretch: x_report (x0, x1) and x_end [m] are the stretch that *every* wheel
     covers. The leading wheel starts at x_start = x0 - run_in (wheel j run_in + d_j
     before x0, all on the homogeneous left side, in the superposed steady state of
     all the dead loads Q0_j at their positions and each wheel in its static
-    equilibrium on it: u_j = w(x_j) - (Q0_j/C_H)^(2/3), the vehicle at rest in its
-    unstrained static state `VehicleModel.static_state`), and runs until the
+    equilibrium on it: u_j = w(x_j) + r(x_j) - (Q0_j/C_H)^(2/3) (r = 0 without a
+    rail), the vehicle at rest in its unstrained static state
+    `VehicleModel.static_state` through these heights), and runs until the
     trailing wheel reaches x_end (None: x_tc + lt/2 + DEFAULT_TAIL), i.e. to x_end +
     d_max. The reported rows are those with x in [x0, x1 + d_max] (x1 None: x_end),
     so wheel j's rows cover [x0 - d_j, x1 + d_max - d_j], which contains [x0, x1];
@@ -1293,7 +1355,8 @@ def fe_run_vehicle(
     wheel), x_wheels (n_t, J) [m]; per wheel (n_t, J): Q [N] (>= 0 pushes the beam
     down), w [m] the beam under it, u [m] the wheel at the contact (B^T y), u_dot
     [m/s], z [m] the solved penetration of the coupled Hertz solve (Q = C_H z^1.5
-    where z > 0, Q = 0 exactly where z <= 0; z = w - u to round-off); vehicle_y,
+    where z > 0, Q = 0 exactly where z <= 0; z = w + r - u to round-off); with a
+    rail, r (n_t, J) [m] its elevation under each wheel (at x_wheels); vehicle_y,
     vehicle_y_dot, vehicle_y_ddot (n_t, n) [m, rad, /s, /s^2] all the DOFs
     (Newmark's accelerations); a_body [m/s^2] the body's bounce acceleration
     (model.body_dof); energy: E_kin = y'.M y'/2 and E_spring = y.K y/2 [J], P_damp =
@@ -1337,16 +1400,21 @@ def fe_run_vehicle(
         pad - PAD_MARGIN,
     )
     positions = x_start - model.offsets
+    n_steps = int(np.floor((x_end + d_max - x_start) / (v * dt) + 1e-9))
+    rail_r = None
+    if rail is not None:  # the wheels' positions as `march_vehicle` computes them
+        x_lead = x_start + v * np.arange(n_steps + 1) * dt
+        rail_r = rail_elevation(rail, x_lead[:, None] - model.offsets[None, :])
     state = initial_state_loads(track, mesh, v, positions, model.Q0, system, k_left)
     w_start = np.array(
         [b @ state[0][dofs] for dofs, b in map(mesh.load_vector, positions)]
     )
-    u_start = w_start - (model.Q0 / model.C_H) ** (2.0 / 3.0)
+    top = w_start if rail_r is None else w_start + rail_r[0]  # the rail top
+    u_start = top - (model.Q0 / model.C_H) ** (2.0 / 3.0)
     zero = np.zeros(n_v)
     stepper = LinearVehicle(model, model.static_state(u_start), zero, zero, dt)
-    n_steps = int(np.floor((x_end + d_max - x_start) / (v * dt) + 1e-9))
     hist, d_end, stats = march_vehicle(
-        mesh, system, state, stepper, model, x_start, v, dt, n_steps
+        mesh, system, state, stepper, model, x_start, v, dt, n_steps, rail_r
     )
     x = x_start + v * dt * np.arange(n_steps + 1)
     keep = (x >= x0 - 1e-9) & (x <= x1 + d_max + 1e-9)
@@ -1364,7 +1432,7 @@ def fe_run_vehicle(
     w_in = np.sum(np.diff(u, axis=0) * 0.5 * (f[:-1] + f[1:]), axis=1)
     v_mid = 0.5 * (y_dot[:-1] + y_dot[1:])
     w_damp = dt * np.einsum("ti,ij,tj->t", v_mid, Cv, v_mid)
-    return {
+    out = {
         "t": x[keep] / v,
         "x": x[keep],
         "x_wheels": x[keep, None] - model.offsets[None, :],
@@ -1411,8 +1479,12 @@ def fe_run_vehicle(
             f"superposed left-side eigenfields of the {J} dead loads, leading wheel "
             f"at x = {x_start:g} m, run-in {run_in:g} m (+ d_j); the vehicle at rest "
             "in its unstrained static state"
+            + ("" if rail_r is None else "; the wheels on the rail top r(x_j)")
         ),
     }
+    if rail_r is not None:
+        out["r"] = rail_r[keep]
+    return out
 
 
 def wheel_rows(res, j, x0=0.0, x1=None):

@@ -1,6 +1,8 @@
 """Shared cases. Table 1 parameters; reduced resolution keeps the default run fast."""
 
+import importlib.util
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +11,18 @@ from solver.params import Numerics, Track, Transition, Vehicle
 from solver.simulate import simulate
 
 TRACK = Track()
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def load_benchmark(name: str):
+    """A module of benchmarks/ (not a package: loaded by its path), e.g. the FE
+    peer 'fe_peer' or the linear reference 'receptance'."""
+    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 EI = TRACK.EI
 RHO = TRACK.rho / EI
 K_SOFT = TRACK.k_soft / EI

@@ -3,21 +3,19 @@
 Low resolution throughout (h = 0.1 m, dt = 0.25 ms unless stated), so that the file
 runs in seconds. Sign convention: w and u positive upward, Q >= 0 pushes down.
 The sprung vehicle (wheel, bogie, body) is checked against its steady state, its
-rigid and light-mass limits (one-mass runs) and its energy balance.
+rigid and light-mass limits (one-mass runs) and its energy balance; the rail
+geometry against the straight rail and the quasi-static limit of a long dip.
 """
 
-import importlib.util
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import SPRUNG
+from conftest import SPRUNG, load_benchmark
 
 from solver.params import Numerics, Track, Transition, Vehicle
 from solver.simulate import simulate
 
-PEER_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "fe_peer.py"
 TRACK, VEHICLE = Track(), Vehicle()
 FIG6 = Transition(p=5.0, lt=0.1, direction="soft-to-stiff", x_tc=19.0)
 SEPARATION = Transition(p=10.0, lt=0.1, direction="soft-to-stiff", x_tc=19.0)
@@ -26,15 +24,7 @@ H, DT = LOW.dx, LOW.dt  # the FE peer at the matching resolution
 X_END = 30.0
 
 
-def load_peer():
-    """benchmarks/ is not a package: load the peer by path."""
-    spec = importlib.util.spec_from_file_location("fe_peer", PEER_PATH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-fe = load_peer()
+fe = load_benchmark("fe_peer")
 
 
 def fourier_steady_state(xi, EI, rho, k, c, v, Q0):
@@ -810,3 +800,158 @@ def test_numerical_coupling_of_far_wheels_falls_with_resolution():
         err.append(np.max(np.abs(res["Q"][:n, 1] - single["Q"])) / Q0_ROSE)
     assert err[0] < 3e-4
     assert err[1] < err[0] / 5.0
+
+
+# --- rail-top geometry (unevenness) -----------------------------------------------
+
+LOW_SPEED = 0.1  # v_ratio of the quasi-static checks: v = 41.5 m/s
+
+
+def cosine_dip(x_a, lam, a):
+    """(r, r'') of a (1 - cos) dip of depth a [m] on [x_a, x_a + lam] [m]: r =
+    -(a/2)(1 - cos(2 pi s)), s = (x - x_a)/lam; r'' [1/m] jumps at both ends."""
+    k = 2.0 * np.pi / lam
+
+    def r(x):
+        s = (x - x_a) / lam
+        return np.where((s >= 0) & (s <= 1), -0.5 * a * (1 - np.cos(2 * np.pi * s)), 0)
+
+    def r2(x):
+        s = (x - x_a) / lam
+        return np.where((s >= 0) & (s <= 1), -0.5 * a * k**2 * np.cos(2 * np.pi * s), 0)
+
+    return r, r2
+
+
+def smooth_dip(x_a, lam, a):
+    """(r, r'') of a sin^4 dip of depth a [m] on [x_a, x_a + lam] [m]: r = -a
+    sin^4(pi s) = -a (3/8 - cos(2 pi s)/2 + cos(4 pi s)/8), so r'' = -(a k^2/2)
+    (cos(2 pi s) - cos(4 pi s)), k = 2 pi/lam; r to r''' continuous everywhere."""
+    k = 2.0 * np.pi / lam
+
+    def r(x):
+        s = (x - x_a) / lam
+        return np.where((s >= 0) & (s <= 1), -a * np.sin(np.pi * s) ** 4, 0.0)
+
+    def r2(x):
+        s = (x - x_a) / lam
+        c = np.cos(2 * np.pi * s) - np.cos(4 * np.pi * s)
+        return np.where((s >= 0) & (s <= 1), -0.5 * a * k**2 * c, 0.0)
+
+    return r, r2
+
+
+def test_zero_rail_is_the_straight_rail(separation_fe, separation_sprung):
+    """r = 0 gives the rail = None histories bit for bit (one mass and sprung, p =
+    10 with contact loss), and returns r; rail = None returns none."""
+    cases = ((VEHICLE, separation_fe), (Vehicle(**SPRUNG), separation_sprung))
+    for vehicle, ref in cases:
+        res = fe.fe_run(
+            TRACK, SEPARATION, vehicle, H, DT, x_end=X_END, rail=lambda x: 0.0 * x
+        )
+        assert "r" not in ref and np.array_equal(res["r"], np.zeros(ref["x"].size))
+        for name, value in ref.items():
+            if isinstance(value, np.ndarray):
+                assert np.array_equal(res[name], value), name
+    with pytest.raises(ValueError, match="`rail`"):
+        fe.fe_run(TRACK, SEPARATION, VEHICLE, H, DT, x_end=X_END, rail=-2e-3)
+
+
+def test_constant_rail_shifts_the_wheel_only(separation_fe):
+    """r = -2 mm everywhere: the wheel runs 2 mm lower, the contact force and the beam
+    are those of the straight rail (p = 10, through contact loss). Measured max
+    |dQ| 2.8e-13 Q0, |du + 2 mm| 2.2e-17 m, |dw| 1.7e-17 m (round-off)."""
+    ref = separation_fe
+    res = fe.fe_run(
+        TRACK,
+        SEPARATION,
+        VEHICLE,
+        H,
+        DT,
+        x_end=X_END,
+        rail=lambda x: np.full_like(x, -2e-3),
+    )
+    assert np.any(ref["Q"] == 0.0)  # the wheel flies
+    assert np.max(np.abs(res["Q"] - ref["Q"])) < 1e-9 * VEHICLE.Q0
+    np.testing.assert_array_equal(res["Q"] == 0.0, ref["Q"] == 0.0)
+    np.testing.assert_allclose(res["u"], ref["u"] - 2e-3, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(res["w"], ref["w"], rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(res["r"], -2e-3)
+
+
+def test_wheel_follows_a_long_dip_quasi_statically():
+    """Low speed (v = 41.5 m/s) over a 20 m, 20 mm (1 - cos) dip on a homogeneous
+    track: the wheel follows the rail, u = r + (w - d), and M u'' = Q - Q0 gives
+
+        Q - Q0 = M v^2 r'' / (1 - (omega/omega_n)^2) + ...,
+
+    omega = 2 pi v/lam (2.1 Hz), omega_n^2 = 1/(M (alpha + kappa)) the wheel on the
+    beam's static compliance alpha = 1/(8 EI beta^3) and the linearised Hertz
+    compliance kappa = (2/3) (Q0/C_H)^(2/3)/Q0 (62 Hz): a relative correction
+    (omega/omega_n)^2 = 1.1e-3. The jump of r'' at the dip's ends (the cosine dip
+    is only C^1) starts a free oscillation at omega_n as large as the jump, which
+    decays (below 5e-3 of max |M v^2 r''| 6 m on); so the comparison runs over
+    [x_a + 6 m, x_a + lam]. The node-crossing ripple (7e-4 Q0, 4 % of max |M v^2
+    r''| = 1.6e-2 Q0) is removed by subtracting the straight-rail run on the same
+    mesh. Measured: residual 2.2e-3 of max |M v^2 r''|, proportional to M v^2 r''
+    with the slope 1.116e-3 against (omega/omega_n)^2 = 1.109e-3."""
+    x_a, lam, a = 5.0, 20.0, 20e-3
+    r, r2 = cosine_dip(x_a, lam, a)
+    vehicle = Vehicle(v_ratio=LOW_SPEED)
+    ref = fe.fe_run(TRACK, HOMOGENEOUS, vehicle, H, DT, x_end=x_a + lam)
+    res = fe.fe_run(TRACK, HOMOGENEOUS, vehicle, H, DT, x_end=x_a + lam, rail=r)
+    np.testing.assert_allclose(res["r"], r(res["x"]), rtol=0, atol=1e-15)
+    v, x = res["v"], res["x"]
+    quasi_static = vehicle.M * v**2 * r2(x)
+    scale = np.abs(quasi_static).max()
+    assert scale > 10 * np.abs(ref["Q"] / vehicle.Q0 - 1).max() * vehicle.Q0
+    sel = (x >= x_a + 6.0) & (x <= x_a + lam)
+    residual = (res["Q"] - ref["Q"] - quasi_static)[sel]
+    assert np.abs(residual).max() < 1e-2 * scale
+    # the residual is the derived correction (omega/omega_n)^2 M v^2 r''
+    beta = (TRACK.k_soft / (4.0 * TRACK.EI)) ** 0.25
+    alpha = 1.0 / (8.0 * TRACK.EI * beta**3)
+    kappa = (2.0 / 3.0) * (vehicle.Q0 / vehicle.C_H) ** (2.0 / 3.0) / vehicle.Q0
+    ratio = (2.0 * np.pi * v / lam) ** 2 * vehicle.M * (alpha + kappa)
+    slope = np.polyfit(quasi_static[sel], residual, 1)[0]
+    assert slope == pytest.approx(ratio, rel=0.1)
+
+
+def test_rigid_bogie_follows_a_long_dip_quasi_statically():
+    """The several-wheel path: the rigid bogie (ROSE's, 18 500 kg, pitch inertia
+    4842.5 kg m^2, wheels 2.5 m apart) at v = 41.5 m/s over a 30 m, 30 mm sin^4 dip
+    (C^3, so no free oscillation is started). Its wheels follow the rail at their
+    own positions x_j: z = (r_0 + r_1)/2, th = (r_0 - r_1)/(2a), and M y'' = B (Q -
+    Q0) gives the bounce and pitch balances
+
+        dQ_0 + dQ_1 = m v^2 (r_0'' + r_1'')/2,
+        dQ_0 - dQ_1 = (I/a) v^2 (r_0'' - r_1'')/(2a),
+
+    up to relative corrections (omega/omega_mode)^2 (bounce about 18 Hz, pitch 44
+    Hz, the dip's harmonics 1.4 and 2.8 Hz: up to 2.3 % and 0.4 %). The straight-
+    rail run is subtracted (node-crossing ripple 8.8e-4 Q0, start transient).
+    Measured: the sum within 1.7 % of its max (0.42 Q0), the difference within 0.5 %
+    of its max (0.027 Q0; zero for two independent wheels). With the sign of r
+    flipped both are off by 200 %, with every wheel on the leading wheel's r by 39 %
+    and 100 %, with the offsets' sign flipped by 68 % and 179 %."""
+    x_a, lam, a = 2.0, 30.0, 30e-3
+    r, r2 = smooth_dip(x_a, lam, a)
+    m = 2 * ROSE["m_w"] + ROSE["m_b"] + ROSE["m_c"] / 2
+    inertia, half = ROSE["I_b"] + 2 * ROSE["m_w"] * ROSE["a"] ** 2, ROSE["a"]
+    bogie = fe.rigid_bogie_model(
+        m=m, inertia=inertia, a=half, Q0=Q0_ROSE, v_ratio=LOW_SPEED
+    )
+    kw = dict(x_end=x_a + lam, run_in=fe.RUN_IN)
+    ref = fe.fe_run_vehicle(TRACK, HOMOGENEOUS, bogie, H, DT, **kw)
+    res = fe.fe_run_vehicle(TRACK, HOMOGENEOUS, bogie, H, DT, rail=r, **kw)
+    assert res["r"].shape == res["Q"].shape == (res["x"].size, 2)
+    np.testing.assert_allclose(res["r"], r(res["x_wheels"]), rtol=0, atol=1e-15)
+    v, dQ = res["v"], res["Q"] - ref["Q"]
+    r2_0, r2_1 = r2(res["x_wheels"][:, 0]), r2(res["x_wheels"][:, 1])
+    bounce = m * v**2 * (r2_0 + r2_1) / 2
+    pitch = inertia / half * v**2 * (r2_0 - r2_1) / (2 * half)
+    assert np.abs(pitch).max() > 0.02 * Q0_ROSE  # the pitch matters
+    bounce_err = np.abs(dQ.sum(axis=1) - bounce).max() / np.abs(bounce).max()
+    pitch_err = np.abs(dQ[:, 0] - dQ[:, 1] - pitch).max() / np.abs(pitch).max()
+    assert bounce_err < 4e-2
+    assert pitch_err < 2e-2
