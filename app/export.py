@@ -284,13 +284,15 @@ def export_paper_figure(
     return done
 
 
-def _case_figures(sprung: bool = False) -> tuple[str, ...]:
+def _case_figures(sprung: bool = False, rail: bool = False) -> tuple[str, ...]:
     """The dashboard's figures of one run that a case export draws (app.figures.run;
-    not the deflection animation, whose frames a static export does not fill, and
-    the sprung masses' accelerations only for a sprung vehicle)."""
+    not the deflection animation, whose frames a static export does not fill, the
+    sprung masses' accelerations only for a sprung vehicle and the rail top only
+    where it is not straight)."""
     from app.figures.run import FIGURES
 
     skip = {"fig_deflection"} | (set() if sprung else {"fig_vehicle"})
+    skip |= set() if rail else {"fig_rail"}
     return tuple(name for name in FIGURES if name not in skip)
 
 
@@ -362,6 +364,8 @@ def export_case(
         part: asdict(getattr(case, part))
         for part in ("track", "transition", "vehicle", "numerics")
     }
+    if not case.rail.straight:
+        document["inputs"]["rail"] = asdict(case.rail)
     write_json(base / "case.json", document)
     f, amp = result.power_spectrum()
     write_table(base / "case_spectrum.csv", {"f": f, "amp": amp})
@@ -379,7 +383,8 @@ def export_case(
         figs = build_figures(
             result, case, sizing_mode="fixed", width=width, height=height
         )
-        figs = {name: figs[name] for name in _case_figures(bool(result.sprung))}
+        names = _case_figures(bool(result.sprung), result.r is not None)
+        figs = {name: figs[name] for name in names}
         figs["fig_field"] = case_field_figure(x, t_used, W, v, width, height)
         for name, fig in figs.items():
             path = base / f"case_{name[4:]}.png"

@@ -939,3 +939,36 @@ def test_vehicle_selector_solves_the_preset_and_shows_its_body(tmp_path):
     assert dash.case.vehicle == Vehicle(v_ratio=dash.case.vehicle.v_ratio)
     assert not dash.figures["fig_vehicle"].visible
     assert np.isnan(dash.sources["src_history"].data["a_body"]).all()
+
+
+def test_rail_dip_is_solved_on_the_known_track_and_drawn(tmp_path):
+    """A dip typed into the advanced card: only the march runs (the track comes
+    from the cache), the rail figure appears with r(x) of the dip over [0, L],
+    the displacement figure's rail line and the CSV download carry the rail top
+    under the wheel; depth 0 is the straight rail again (figure hidden)."""
+    from solver.params import RailGeometry
+
+    service = SolverService(directory=tmp_path)
+    dash = Dashboard(
+        controls=CaseControls(**{**state.defaults(), **SMALL}), service=service
+    )
+    dash.wait()
+    assert not dash.figures["fig_rail"].visible
+    dash._inputs["dip_at"].value = -2.0
+    dash._inputs["dip_depth"].value = 1e-3
+    dash.wait()
+    assert dash.case.rail == RailGeometry(dip_depth=1e-3, dip_at=-2.0)
+    assert dash.result.summary["cache_layer"] == "response"
+    assert dash.figures["fig_rail"].visible
+    rail = dash.sources["src_rail"].data
+    x_tc = dash.result.summary["x_tc"]
+    assert min(rail["r_mm"]) == pytest.approx(-1.0, abs=1e-3)  # the dip's bottom
+    assert rail["x"][int(np.argmin(rail["r_mm"]))] == pytest.approx(x_tc - 2, abs=0.02)
+    hist = dash.sources["src_history"].data
+    assert np.array_equal(hist["r_mm"], dash.result.r * 1e3)
+    assert dash._csv().readline().strip().split(",")[-1] == "r"
+    dash._inputs["dip_depth"].value = 0.0
+    dash.wait()
+    assert dash.case.rail.straight and not dash.figures["fig_rail"].visible
+    assert np.isnan(dash.sources["src_history"].data["r_mm"]).all()
+    assert len(dash.sources["src_rail"].data["x"]) == 0

@@ -41,6 +41,8 @@ SOURCES: dict[str, tuple[str, ...]] = {
         # a sprung vehicle's accelerations [m/s^2] (NaN for the one-mass
         # oscillator and while the march streams)
         *(f"a_{dof}" for dof in SPRUNG_DOFS),
+        # the rail top at rest under the wheel [mm] (NaN for the straight rail)
+        "r_mm",
     ),
     "src_contact_loss": ("t0", "t1", "x0", "x1"),
     "src_spectrum": ("f", "amp"),
@@ -48,6 +50,8 @@ SOURCES: dict[str, tuple[str, ...]] = {
     "src_stiffness": ("x", "t", "k", "k_MN"),
     "src_transition": ("x0", "x1", "x_tc", "t0", "t1", "t_tc"),
     "src_wheel": ("x", "t", "k_MN"),
+    # the rail top's geometry at rest over [0, L] (empty for the straight rail)
+    "src_rail": ("x", "t", "r_mm"),
     # the w(x, t) animation: every frame's deflection [mm] as columns w0, w1, ...
     # of src_frames, the frames' times and wheel data in src_frame_times, and the
     # frame on show in src_frame / src_frame_wheel
@@ -67,10 +71,11 @@ FIGURES = (
     "fig_stiffness",
     "fig_deflection",
     "fig_vehicle",
+    "fig_rail",
 )
 HISTORY_FIGURES = FIGURES[:4]
 # figures whose abscissa is the wheel's position x or, toggled, the time t
-ABSCISSA_FIGURES = (*HISTORY_FIGURES, "fig_stiffness", "fig_vehicle")
+ABSCISSA_FIGURES = (*HISTORY_FIGURES, "fig_stiffness", "fig_vehicle", "fig_rail")
 # column of a position -> column of the same instant as a time (t = x / v)
 TIME_COLUMNS = {"x": "t", "x0": "t0", "x1": "t1", "x_tc": "t_tc"}
 ABSCISSA_LABELS = {"x": "wheel position x = v t [m]", "t": "time t = x / v [s]"}
@@ -88,6 +93,7 @@ COLORS = {
     "loss": "#ff7f0e",
     "transition": "#2ca02c",
     "power": "#9467bd",
+    "rail": "#8c564b",
 }
 
 
@@ -104,21 +110,22 @@ HISTORY_SI = HISTORY  # t, x, Q, ... as the Result (and a stream block) holds th
 
 def history_data(result) -> dict:
     """The contact-point histories: the Result's SI arrays plus display columns,
-    and a sprung vehicle's accelerations."""
+    a sprung vehicle's accelerations and the rail top under the wheel."""
     cols = {name: getattr(result, name) for name in HISTORY_SI}
     for dof, (_, acc) in result.sprung.items():
         cols[f"a_{dof}"] = acc
+    if result.r is not None:
+        cols["r"] = result.r
     return history_columns(cols, float(result.summary["Q0"]))
 
 
 def history_columns(cols: dict, q0: float) -> dict:
     """src_history's columns from the SI arrays of HISTORY_SI (a whole run or a
-    streamed chunk of it) and, if given, a_bogie and a_body [m/s^2] (NaN if
-    not); q0 [N] is the dead load."""
-    acc = {
-        f"a_{d}": np.asarray(cols.get(f"a_{d}", np.full(len(cols["t"]), np.nan)))
-        for d in SPRUNG_DOFS
-    }
+    streamed chunk of it) and, if given, a_bogie and a_body [m/s^2] and the
+    rail top r [m] (NaN if not); q0 [N] is the dead load."""
+    nan = np.full(len(cols["t"]), np.nan)
+    acc = {f"a_{d}": np.asarray(cols.get(f"a_{d}", nan)) for d in SPRUNG_DOFS}
+    acc["r_mm"] = np.asarray(cols.get("r", nan), dtype=float) * 1e3
     cols = {name: np.asarray(cols[name], dtype=float) for name in HISTORY_SI}
     cols.update(acc)
     cols.update(
@@ -186,6 +193,20 @@ def transition_data(case, summary: dict) -> dict:
         "t1": [x1 / v],
         "t_tc": [x_tc / v],
     }
+
+
+def rail_data(case, summary: dict) -> dict:
+    """The rail top at rest r(x) [mm] over [0, L] (positive upward; empty for the
+    straight rail): the dip and the profile's samples drawn sharp."""
+    rail = getattr(case, "rail", None)
+    if rail is None or rail.straight:
+        return {c: [] for c in SOURCES["src_rail"]}
+    x_tc, length = float(summary["x_tc"]), float(summary["length"])
+    x = np.linspace(0.0, length, STIFFNESS_SAMPLES)
+    if rail.rail_profile is not None:
+        x = np.concatenate((x, x_tc + np.asarray(rail.rail_profile[0])))
+    x = np.unique(x[(x >= 0.0) & (x <= length)])
+    return {"x": x, "t": x / float(summary["v"]), "r_mm": rail.r(x - x_tc) * 1e3}
 
 
 def wheel_data(case, summary: dict, x: float) -> dict:
@@ -373,6 +394,7 @@ def figure_data(result, case, wheel_x: float | None = None) -> dict[str, dict]:
         "src_stiffness": stiffness_data(case, s),
         "src_transition": transition_data(case, s),
         "src_wheel": wheel_data(case, s, wheel_x),
+        "src_rail": rail_data(case, s),
     }
 
 
@@ -559,6 +581,15 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
             ("w (constant load)", "@w_const_mm{0.0000} mm"),
         ],
     )
+    disp.line(  # drawn only where the rail is not straight (NaN otherwise)
+        "x",
+        "r_mm",
+        source=sources["src_history"],
+        line_color=COLORS["rail"],
+        line_dash="dashed",
+        line_width=1.2,
+        legend_label="rail top at rest r",
+    )
     _legend(disp)
     vel = _history_figure(
         "fig_velocity",
@@ -694,6 +725,25 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         )
     )
     _legend(veh)
+
+    rail = _figure(
+        "fig_rail",
+        "Rail top at rest r(x) (positive upward; a settlement is negative)",
+        "rail top r [mm]",
+        x_range,
+        **dict(kw),
+    )
+    _context(rail, sources)
+    r = rail.line(
+        "x",
+        "r_mm",
+        source=sources["src_rail"],
+        line_color=COLORS["rail"],
+        line_width=2,
+        legend_label="rail top r(x)",
+    )
+    rail.add_tools(_hover(r, [("x", "@x{0.000} m"), ("r", "@r_mm{0.000} mm")]))
+    _legend(rail)
     return {
         "fig_force": force,
         "fig_displacement": disp,
@@ -703,6 +753,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         "fig_stiffness": stiff,
         "fig_deflection": defl,
         "fig_vehicle": veh,
+        "fig_rail": rail,
     }
 
 

@@ -120,6 +120,9 @@ ADVANCED_LABELS = {
     "m_body": "car body share m_body [kg]",
     "k_secondary": "secondary stiffness k_s [N/m]",
     "c_secondary": "secondary damping c_s [N s/m]",
+    "dip_depth": "rail dip depth [m] (> 0: settlement; 0: straight)",
+    "dip_length": "rail dip length [m]",
+    "dip_at": "rail dip centre from x_tc [m] (< 0: before)",
     "f_max": "truncation frequency f_max [Hz]",
     "dx": "grid step dx [m]",
     "x_tc": "transition centre x_tc [m] (empty: auto)",
@@ -569,12 +572,15 @@ class Dashboard(pn.viewable.Viewer):
             ),
             panes["fig_spectrum"],
             panes["fig_vehicle"],
+            panes["fig_rail"],
             ncols=2,
             sizing_mode="stretch_width",
             visible=False,
         )
-        # shown for a sprung vehicle (the pane follows its figure's `visible`)
+        # shown for a sprung vehicle, and for a rail that is not straight (the
+        # pane follows its figure's `visible`)
         self.figures["fig_vehicle"].visible = False
+        self.figures["fig_rail"].visible = False
         # what the figures show while a request is on its way or was refused
         self._notice = pn.pane.Markdown("", css_classes=["tz-notice"])
         main = pn.Column(
@@ -953,6 +959,7 @@ class Dashboard(pn.viewable.Viewer):
         self._stream.close(gen)  # the full result replaces the streamed histories
         update_sources(self.sources, data)
         self.figures["fig_vehicle"].visible = bool(result.sprung)
+        self.figures["fig_rail"].visible = result.r is not None
         fit_abscissa(self.figures, self.sources)
         self.figures["fig_deflection"].x_range.update(start=0.0, end=float(s["length"]))
         self._show_figures(self.figures)

@@ -22,7 +22,7 @@ import param
 from app.quantities import SLIDER_RANGES
 from cache.service import Case
 from solver.params import DIRECTIONS, Numerics, ParameterError, Track, Transition
-from solver.params import SPRUNG_FIELDS, Vehicle
+from solver.params import SPRUNG_FIELDS, RailGeometry, Vehicle
 from solver.presets import PRESETS as VEHICLES
 
 AUTO = "auto"  # URL and input spelling of "placed automatically" (None)
@@ -52,6 +52,9 @@ CASE_FIELDS: dict[str, tuple[str, str]] = {
     "Q0": ("vehicle", "Q0"),
     "C_H": ("vehicle", "C_H"),
     **{name: ("vehicle", name) for name in SPRUNG_FIELDS},
+    "dip_depth": ("rail", "dip_depth"),
+    "dip_length": ("rail", "dip_length"),
+    "dip_at": ("rail", "dip_at"),
     "dx": ("numerics", "dx"),
     "f_max": ("numerics", "f_max"),
     "length": ("numerics", "length"),
@@ -64,7 +67,12 @@ CUSTOM_VEHICLE = "custom"
 ADVANCED_PARAMETERS = tuple(p for p in CASE_PARAMETERS if p not in MAIN_PARAMETERS)
 URL_PARAMETERS = (*CASE_PARAMETERS, "load")
 
-_PARTS = {"track": Track, "transition": Transition, "vehicle": Vehicle}
+_PARTS = {
+    "track": Track,
+    "transition": Transition,
+    "vehicle": Vehicle,
+    "rail": RailGeometry,
+}
 
 
 class OptionalLength(param.Number):
@@ -134,6 +142,15 @@ class CaseControls(param.Parameterized):
     m_body = param.Number(0.0, doc="Car body share over the wheel m_body [kg].")
     k_secondary = param.Number(0.0, doc="Secondary suspension stiffness k_s [N/m].")
     c_secondary = param.Number(0.0, doc="Secondary suspension damping c_s [N s/m].")
+    dip_depth = param.Number(
+        0.0,
+        doc="Depth of a (1 - cos) dip of the rail top [m] (> 0: a settlement "
+        "trough, < 0: a hump); 0: the paper's straight rail.",
+    )
+    dip_length = param.Number(5.0, doc="Length of the rail's dip [m].")
+    dip_at = param.Number(
+        0.0, doc="Centre of the dip from the transition centre [m] (< 0: before)."
+    )
     # -- the vehicle preset the fields above hold ('custom' when edited); not in
     # the URL: the fields are
     vehicle = param.Selector(
