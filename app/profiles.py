@@ -1,4 +1,10 @@
-"""Profiles a user gives as CSV files: the rail top's measured unevenness.
+"""Profiles a user gives as CSV files: the foundation's stiffness k(x) and the
+rail top's unevenness r(s).
+
+A stiffness profile file has the columns x [m] (any chainage, strictly
+increasing) and k [N/m^2] (> 0): the foundation stiffness, piecewise linear
+between the samples and constant beyond the first and last (the homogeneous
+sides). The run places it with the start of its first change at x_tc.
 
 A rail profile file has a header row naming its columns and one sample per row:
 
@@ -23,7 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from solver.params import RAIL_MAX, RAIL_MAX_POINTS, ParameterError, RailGeometry
+from solver.params import (
+    RAIL_MAX,
+    RAIL_MAX_POINTS,
+    ParameterError,
+    RailGeometry,
+    Transition,
+)
 
 from .userfiles import UserFileError, read_text
 
@@ -99,15 +111,7 @@ def load_rail_profile(path) -> tuple:
     cols = read_columns(path, ("s", "r"), "rail profile")
     where = f"rail profile file {str(path)!r}"
     s, r, lines = cols["s"], cols["r"], cols["_lines"]
-    if s.size < 2:
-        raise ProfileFileError(f"{where} has {s.size} data rows; it needs at least 2")
-    bad = np.flatnonzero(np.diff(s) <= 0)
-    if bad.size:
-        k = bad[0] + 1
-        raise ProfileFileError(
-            f"{where}, row {lines[k]}, column 's': {s[k]:g} m does not increase on "
-            f"the row before ({s[k - 1]:g} m); s must be strictly increasing"
-        )
+    _check_samples(where, s, lines, "s")
     big = np.flatnonzero(np.abs(r) > RAIL_MAX)
     if big.size:
         k = big[0]
@@ -120,3 +124,38 @@ def load_rail_profile(path) -> tuple:
     except ParameterError as exc:
         raise ProfileFileError(f"{where}: {exc}") from None
     return tuple(s), tuple(r)
+
+
+def load_stiffness_profile(path) -> tuple:
+    """(x [m], k [N/m^2]) samples of a stiffness profile file, checked: at least
+    2 rows, x strictly increasing, k > 0; ProfileFileError naming the file, the
+    row and the column otherwise."""
+    cols = read_columns(path, ("x", "k"), "stiffness profile")
+    where = f"stiffness profile file {str(path)!r}"
+    x, k, lines = cols["x"], cols["k"], cols["_lines"]
+    _check_samples(where, x, lines, "x")
+    bad = np.flatnonzero(k <= 0)
+    if bad.size:
+        i = bad[0]
+        raise ProfileFileError(
+            f"{where}, row {lines[i]}, column 'k': {k[i]:g} N/m^2 must be > 0 "
+            "(a foundation stiffness)"
+        )
+    try:
+        Transition(profile=(x, k))
+    except ParameterError as exc:
+        raise ProfileFileError(f"{where}: {exc}") from None
+    return tuple(x), tuple(k)
+
+
+def _check_samples(where, x, lines, name) -> None:
+    """At least 2 data rows and `name` strictly increasing (the row named)."""
+    if x.size < 2:
+        raise ProfileFileError(f"{where} has {x.size} data rows; it needs at least 2")
+    bad = np.flatnonzero(np.diff(x) <= 0)
+    if bad.size:
+        i = bad[0] + 1
+        raise ProfileFileError(
+            f"{where}, row {lines[i]}, column {name!r}: {x[i]:g} m does not increase "
+            f"on the row before ({x[i - 1]:g} m); {name} must be strictly increasing"
+        )

@@ -82,6 +82,7 @@ from solver.params import (
     DIRECTIONS,
     Numerics,
     ParameterError,
+    SHAPES,
     RailGeometry,
     Track,
     Transition,
@@ -104,6 +105,10 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "p": ("1", "stiffness ratio stiff/soft"),
     "lt": ("m", "length of the transition"),
     "direction": ("", "direction of travel across the transition"),
+    "shape": ("", "form of each change of stiffness"),
+    "structure_length": ("m", "length of the structure (bridge, culvert)"),
+    "slab_length": ("m", "length of the approach slab"),
+    "slab_p": ("1", "stiffness ratio slab/soft"),
     "x_tc": ("m", "centre of the transition"),
     "v_ratio": ("1", "speed / c_ph,min of the soft side"),
     "M": ("kg", "wheel mass"),
@@ -135,6 +140,8 @@ for _cls in (Track, Transition, Vehicle, Numerics, RailGeometry):
         if _f.name not in ("profile", "rail_profile"):
             AXIS_INFO.setdefault(_f.name, ("", _f.name))
 AXIS_NAMES = tuple(AXIS_INFO)
+# Axes of names, not numbers, and their choices
+TEXT_AXES = {"direction": DIRECTIONS, "shape": SHAPES}
 # User-facing aliases (besides '-' for '_' and any letter case): CLI spellings.
 AXIS_ALIASES = {"mass": "M", "wheel_mass": "M"}
 # Fields that do not change the track response (only the march depends on them;
@@ -213,12 +220,13 @@ def _axis_values(name: str, values) -> np.ndarray:
     arr = np.asarray(list(values) if not isinstance(values, np.ndarray) else values)
     if arr.ndim != 1 or arr.size == 0:
         raise SweepError(f"axis {name!r} must be a non-empty 1-D list of values")
-    if name == "direction":
+    if name in TEXT_AXES:
         out = np.array([str(v) for v in arr], dtype=object)
-        bad = [v for v in out if v not in DIRECTIONS]
+        choices = TEXT_AXES[name]
+        bad = [v for v in out if v not in choices]
         if bad:
             raise SweepError(
-                f"axis 'direction': {bad[0]!r} is not one of {', '.join(DIRECTIONS)}"
+                f"axis {name!r}: {bad[0]!r} is not one of {', '.join(choices)}"
             )
     else:
         try:
@@ -269,7 +277,7 @@ def normalize_metrics(metrics) -> tuple[str, ...]:
 
 def _scalar(name, value):
     """A plain Python value for the Case field `name`."""
-    if name == "direction":
+    if name in TEXT_AXES:
         return str(value)
     if name == "substeps":
         return int(value)
@@ -889,7 +897,7 @@ def sweep(
         attrs = {"long_name": long_name}
         if units:
             attrs["units"] = units
-        vals = values.astype(str) if name == "direction" else values
+        vals = values.astype(str) if name in TEXT_AXES else values
         coords[name] = xr.Variable((name,), vals, attrs)
     variables = {}
     for m in metrics:

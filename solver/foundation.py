@@ -17,29 +17,43 @@ _GAUSS_POINTS = 6  # per smooth sub-interval of a cell; exact for the jump case
 
 @dataclass(frozen=True)
 class Foundation:
-    """k(x) [N/m^2] everywhere, with the homogeneous side values and breakpoints."""
+    """k(x) [N/m^2] everywhere, with the homogeneous side values and breakpoints:
+    a user profile (_xs, _ks), or the changes of stiffness of `changes`, each
+    (centre [m], k before, k after) over its length _lt in the form _shape."""
 
     k_left: float
     k_right: float
     breakpoints: tuple  # x [m] where k(x) or a derivative jumps
     _xs: tuple
     _ks: tuple
-    _x_tc: float
+    _changes: tuple
     _lt: float
-    _sine: bool
+    _shape: str
 
     def k(self, x):
-        """Stiffness [N/m^2] at x [m] (Eq. 35, or the user profile)."""
+        """Stiffness [N/m^2] at x [m] (Eq. 35 and the other shapes, or the user
+        profile)."""
         x = np.asarray(x, dtype=float)
-        if not self._sine:
+        if self._xs:
             return np.interp(x, self._xs, self._ks)
-        kl, kr = self.k_left, self.k_right
-        if self._lt == 0.0:
-            return np.where(x < self._x_tc, kl, kr)
-        arg = ((x - self._x_tc) / self._lt + 0.5) * (np.pi / 2.0)
-        inside = kl + (kr - kl) * np.sin(arg) ** 2
-        lo, hi = self._x_tc - self._lt / 2, self._x_tc + self._lt / 2
-        return np.where(x < lo, kl, np.where(x > hi, kr, inside))
+        out = np.full_like(x, self.k_left)
+        for centre, kb, ka in self._changes:  # in order along x, not overlapping
+            if self._lt == 0.0:
+                out = np.where(x < centre, out, ka)
+                continue
+            if self._shape == "linear":
+                inside = kb + (ka - kb) * ((x - centre) / self._lt + 0.5)
+            else:  # Eq. (35)
+                arg = ((x - centre) / self._lt + 0.5) * (np.pi / 2.0)
+                inside = kb + (ka - kb) * np.sin(arg) ** 2
+            lo, hi = centre - self._lt / 2, centre + self._lt / 2
+            out = np.where(x < lo, out, np.where(x > hi, ka, inside))
+        return out
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """(x0, x1) [m]: k is k_left before x0 and k_right after x1."""
+        return float(self.breakpoints[0]), float(self.breakpoints[-1])
 
     def cell_average(self, func, x_nodes, dx):
         """Average of func(x) over each cell [x_n - dx/2, x_n + dx/2].
@@ -62,25 +76,60 @@ class Foundation:
         return out
 
 
+def profile_start(ks) -> int:
+    """Index of the last sample of a profile's leading run of equal stiffness:
+    where its first change starts (the sample placed at x_tc)."""
+    ks = np.asarray(ks, dtype=float)
+    differ = np.flatnonzero(ks != ks[0])
+    return int(differ[0] - 1) if differ.size else 0
+
+
+def changes(track: Track, transition: Transition, x_tc: float) -> tuple:
+    """The changes of stiffness of a transition's shape along +x, each (centre
+    [m], k before, k after) [N/m^2], the first at x_tc (`Transition`'s levels:
+    soft, [slab,] stiff[, slab, soft] for soft-to-stiff; soft and stiff swapped
+    for stiff-to-soft)."""
+    soft, stiff = track.k_soft, track.k_soft * transition.p
+    kl, kr = (soft, stiff) if transition.direction == "soft-to-stiff" else (stiff, soft)
+    levels = [kl, kr]
+    gaps = []
+    if transition.slab_length > 0:
+        levels.insert(1, track.k_soft * transition.k_slab_ratio)
+        gaps.append(transition.slab_length)
+    if transition.structure_length > 0:
+        back = levels[-2::-1]  # the same levels in reverse, down to kl
+        gaps = gaps + [transition.structure_length] + gaps[::-1]
+        levels = levels + back
+    centres = x_tc + np.concatenate(([0.0], np.cumsum(gaps)))
+    return tuple(
+        (float(c), float(kb), float(ka))
+        for c, kb, ka in zip(centres, levels[:-1], levels[1:], strict=True)
+    )
+
+
 def make_foundation(track: Track, transition: Transition, x_tc: float) -> Foundation:
-    """Foundation of the case; x_tc [m] is the (maybe automatic) transition centre."""
+    """Foundation of the case; x_tc [m] is the (maybe automatic) centre of the
+    first change of stiffness (for a profile: where its first change starts)."""
     if transition.profile is not None:
-        xs, ks = transition.profile
+        xs, ks = (np.asarray(a, dtype=float) for a in transition.profile)
+        xs = float(x_tc) + (xs - xs[profile_start(ks)])
         return Foundation(
             k_left=float(ks[0]),
             k_right=float(ks[-1]),
             breakpoints=tuple(xs),
             _xs=tuple(xs),
             _ks=tuple(ks),
-            _x_tc=float("nan"),
+            _changes=(),
             _lt=float("nan"),
-            _sine=False,
+            _shape="profile",
         )
-    soft, stiff = track.k_soft, track.k_soft * transition.p
-    kl, kr = (soft, stiff) if transition.direction == "soft-to-stiff" else (stiff, soft)
     lt = float(transition.lt)
-    bps = (x_tc,) if lt == 0 else (x_tc - lt / 2, x_tc + lt / 2)
-    return Foundation(kl, kr, bps, (), (), float(x_tc), lt, True)
+    steps = changes(track, transition, x_tc)
+    bps = []
+    for centre, _, _ in steps:
+        bps += [centre] if lt == 0 else [centre - lt / 2, centre + lt / 2]
+    kl, kr = steps[0][1], steps[-1][2]
+    return Foundation(kl, kr, tuple(bps), (), (), steps, lt, transition.shape)
 
 
 def grid_foundation(track: Track, found: Foundation, x_nodes, dx):

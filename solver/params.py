@@ -14,6 +14,8 @@ from dataclasses import asdict, dataclass, fields, replace
 import numpy as np
 
 DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
+# the form of each change of stiffness over its length lt (`Transition.shape`)
+SHAPES = ("sine-squared", "linear")
 
 
 class ParameterError(ValueError):
@@ -101,9 +103,26 @@ class Transition:
     of the transition, None to place it automatically where the initial eigenfield has
     decayed (see Numerics.eigenfield_tol).
 
+    shape [-]: the form of every change of stiffness over its length lt,
+    'sine-squared' (Eq. 35) or 'linear' (a straight ramp).
+    structure_length [m]: 0 for the paper's single transition; > 0 a structure
+    (a bridge, a culvert): the stiffness changes back to the first side's
+    structure_length after the first change (the centres of the two changes
+    that far apart; >= lt). With direction 'stiff-to-soft' the structure is the
+    soft stretch (a soft spot between stiff sides).
+    slab_length [m]: 0 for none; > 0 an approach slab, an intermediate level of
+    stiffness slab_p * k_soft (default sqrt(p): half way in logarithm) that
+    long between the soft side and the stiff one (>= lt); with a structure, one
+    at each end. The levels along +x, soft-to-stiff, with both: k_soft, slab,
+    stiff (the structure), slab, k_soft; x_tc is the centre of the first change
+    (`foundation.changes` lists them).
+
     profile: optional user-given stiffness profile as (x [m], k [N/m^2]) samples,
     piecewise linear in between and constant beyond the first and last samples. It
-    replaces Eq. (35) (p, lt and direction are then derived from it and ignored).
+    replaces Eq. (35) (p, lt, direction and the shape's fields are then ignored;
+    the sides are its first and last values). It is placed with the start of its
+    first change (the last sample of its leading run of equal k) at x_tc: its x
+    may be any chainage.
     """
 
     p: float = 5.0
@@ -111,6 +130,10 @@ class Transition:
     direction: str = "soft-to-stiff"
     x_tc: float | None = None
     profile: tuple | None = None
+    shape: str = "sine-squared"
+    structure_length: float = 0.0
+    slab_length: float = 0.0
+    slab_p: float | None = None
 
     def __post_init__(self):
         if self.profile is None:
@@ -121,6 +144,22 @@ class Transition:
                     f"`direction` = {self.direction!r} must be one of {DIRECTIONS}.",
                     "direction",
                 )
+            if self.shape not in SHAPES:
+                raise ParameterError(
+                    f"`shape` = {self.shape!r} must be one of {SHAPES}.", "shape"
+                )
+            for name in ("structure_length", "slab_length"):
+                _check(name, getattr(self, name), 0.0, 1000.0, "m")
+                length = getattr(self, name)
+                if 0 < length < self.lt:
+                    raise ParameterError(
+                        f"`{name}` = {length!r} m must be 0 or at least `lt` = "
+                        f"{self.lt!r} m (the changes of stiffness at its ends must "
+                        "not overlap).",
+                        name,
+                    )
+            if self.slab_p is not None:
+                _check("slab_p", self.slab_p, 1.0, self.p, "")
         else:
             try:
                 xs, ks = (np.asarray(a, dtype=float) for a in self.profile)
@@ -145,8 +184,11 @@ class Transition:
                     "`profile` k samples must be finite and > 0 N/m^2.",
                     "profile",
                 )
-            if xs[0] < 0:
-                raise ParameterError("`profile` x samples must be >= 0 m.", "profile")
+            if xs.size > 1_000_000 or xs[-1] - xs[0] > 1e4:
+                raise ParameterError(
+                    "`profile` must hold at most 1e6 samples over at most 1e4 m.",
+                    "profile",
+                )
             object.__setattr__(self, "profile", (tuple(xs), tuple(ks)))
         if self.x_tc is not None:
             _check("x_tc", self.x_tc, 0.0, 1e4, "m", lo_open=True)
@@ -157,8 +199,25 @@ class Transition:
                     "x_tc",
                 )
 
+    @property
+    def k_slab_ratio(self) -> float:
+        """The approach slab's stiffness / k_soft [-] (slab_p, or sqrt(p))."""
+        return math.sqrt(self.p) if self.slab_p is None else float(self.slab_p)
+
     def canonical(self) -> dict:
-        return _canonical(self)
+        # the paper's single sine-squared transition keeps the key it had
+        # before the shapes; a profile makes the shape's fields irrelevant
+        out = _canonical(self)
+        if self.shape == "sine-squared" or self.profile is not None:
+            del out["shape"]
+        for name in ("structure_length", "slab_length"):
+            if getattr(self, name) == 0 or self.profile is not None:
+                del out[name]
+        if self.slab_length == 0 or self.profile is not None:
+            del out["slab_p"]
+        elif out["slab_p"] is None:
+            out["slab_p"] = self.k_slab_ratio
+        return out
 
 
 # The sprung stages above the wheel (`Vehicle`): their fields, units and ranges.

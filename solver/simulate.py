@@ -20,6 +20,7 @@ from scipy import signal
 
 from .contact import convolve, convolve_rows, march, march_sprung
 from .dispersion import c_ph_min, eigenfield
+from .foundation import make_foundation
 from .energy import (
     contact_loss_intervals,
     energy_difference,
@@ -233,11 +234,12 @@ def speed(track: Track, transition: Transition, vehicle: Vehicle) -> float:
 
 
 def _side_stiffness(track, transition):
-    if transition.profile is not None:
-        ks = transition.profile[1]
-        return float(ks[0]), float(ks[-1])
-    soft, stiff = track.k_soft, track.k_soft * transition.p
-    return (soft, stiff) if transition.direction == "soft-to-stiff" else (stiff, soft)
+    """(k_left, k_right) [N/m^2]: the foundation before the first change of
+    stiffness and after the last (a structure's far side is its near side)."""
+    found = make_foundation(
+        track, transition, 0.0 if transition.x_tc is None else transition.x_tc
+    )
+    return found.k_left, found.k_right
 
 
 def eigenfield_length(track, k_left, v, Q0, tol) -> float:
@@ -403,16 +405,13 @@ def simulate(
     t_start = time.perf_counter()
     v = speed(track, transition, vehicle)
     k_left, k_right = _side_stiffness(track, transition)
-    auto_x = transition.profile is None and transition.x_tc is None
+    auto_x = transition.x_tc is None
     x_tc = transition.x_tc
     if auto_x:
+        # the first change of stiffness starts where the eigenfield has decayed
         x_start = eigenfield_length(track, k_left, v, 1.0, numerics.eigenfield_tol)
-        x_tc = x_start + transition.lt / 2
-    if transition.profile is not None:
-        x_tc = float(transition.profile[0][0])
-        x_end = float(transition.profile[0][-1])
-    else:
-        x_end = x_tc + transition.lt / 2
+        x_tc = x_start + (transition.lt / 2 if transition.profile is None else 0.0)
+    x_end = make_foundation(track, transition, x_tc).extent[1]  # the last change
     rail = None if rail is None or rail.straight else rail
     x_tc, x_end = rail_placement(rail, x_tc, x_end, auto_x)
     auto_l = numerics.length is None

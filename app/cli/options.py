@@ -76,6 +76,11 @@ FIELD_FLAGS = {
     "dip_length": "--dip-length",
     "dip_at": "--dip-at",
     "rail_profile": "--rail",
+    "shape": "--shape",
+    "structure_length": "--structure-length",
+    "slab_length": "--slab-length",
+    "slab_p": "--slab-p",
+    "profile": "--profile",
 }
 
 
@@ -124,6 +129,53 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
         default=0.1,
         metavar="M",
         help="length of the sine-squared transition [m], 0 for a jump",
+    )
+    g.add_argument(
+        "--track",
+        choices=("transition", "bridge"),
+        default="transition",
+        help="the paper's single change of stiffness, or a structure (a bridge, "
+        "a culvert: the stiffness changes back after --structure-length)",
+    )
+    g.add_argument(
+        "--structure-length",
+        type=number,
+        default=None,
+        metavar="M",
+        help="with --track bridge: the distance between the centres of its two "
+        "changes of stiffness [m], at least --lt (default: 20)",
+    )
+    g.add_argument(
+        "--shape",
+        choices=("sine-squared", "linear"),
+        default="sine-squared",
+        help="the form of every change of stiffness over --lt: the paper's Eq. "
+        "(35), or a linear ramp",
+    )
+    g.add_argument(
+        "--slab-length",
+        type=number,
+        default=0.0,
+        metavar="M",
+        help="an approach slab before the stiff side (one at each end of a "
+        "bridge): an intermediate stiffness that long [m] (0: none)",
+    )
+    g.add_argument(
+        "--slab-p",
+        type=number,
+        default=None,
+        metavar="P",
+        help="the slab's stiffness / the soft side's [-], in [1, --p] "
+        "(default: sqrt(p))",
+    )
+    g.add_argument(
+        "--profile",
+        default=None,
+        metavar="FILE.csv",
+        help="a measured stiffness profile k(x): a CSV file with columns x [m] "
+        "and k [N/m^2] (piecewise linear, constant beyond its ends); it replaces "
+        "--p, --lt, --direction and the shape, and is placed with the start of "
+        "its first change at --x-tc",
     )
     g.add_argument(
         "--vehicle",
@@ -220,11 +272,16 @@ def case_from_args(args: argparse.Namespace):
     ValueError naming the vehicle or rail profile file)."""
     from dataclasses import replace
 
-    from app.profiles import load_rail_profile
+    from app.profiles import load_rail_profile, load_stiffness_profile
     from app.vehicles import load_vehicle
     from cache.service import Case
     from solver.params import Numerics, RailGeometry, Track, Transition, Vehicle
 
+    structure = _structure_length(args)
+    stiffness_file = getattr(args, "profile", None)
+    stiffness = (
+        None if stiffness_file is None else load_stiffness_profile(stiffness_file)
+    )
     rail_file = getattr(args, "rail", None)
     profile = None if rail_file is None else load_rail_profile(rail_file)
     spec = getattr(args, "vehicle", None)
@@ -238,7 +295,15 @@ def case_from_args(args: argparse.Namespace):
     return Case(
         track=Track(),
         transition=Transition(
-            p=args.p, lt=args.lt, direction=args.direction, x_tc=args.x_tc
+            p=args.p,
+            lt=args.lt,
+            direction=args.direction,
+            x_tc=args.x_tc,
+            shape=getattr(args, "shape", "sine-squared"),
+            structure_length=structure,
+            slab_length=getattr(args, "slab_length", 0.0),
+            slab_p=getattr(args, "slab_p", None),
+            profile=stiffness,
         ),
         vehicle=vehicle,
         numerics=Numerics(dx=args.dx, f_max=args.f_max, length=args.length),
@@ -249,6 +314,24 @@ def case_from_args(args: argparse.Namespace):
             rail_profile=profile,
         ),
     )
+
+
+DEFAULT_STRUCTURE_LENGTH = 20.0  # m: --track bridge without --structure-length
+
+
+def _structure_length(args) -> float:
+    """--structure-length for --track bridge (ValueError naming both flags if it
+    comes without it)."""
+    track = getattr(args, "track", "transition")
+    given = getattr(args, "structure_length", None)
+    if track != "bridge":
+        if given is not None:
+            raise ValueError(
+                f"`--structure-length` = {given:g} m needs `--track bridge` (the "
+                "paper's single transition has no structure)"
+            )
+        return 0.0
+    return DEFAULT_STRUCTURE_LENGTH if given is None else given
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:

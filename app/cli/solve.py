@@ -185,6 +185,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         "vehicle": asdict(case.vehicle),
         "numerics": asdict(case.numerics),
     }
+    if case.transition.profile is not None:  # the file, not its samples
+        document["inputs"]["transition"]["profile"] = args.profile
     if not case.rail.straight:
         rail = asdict(case.rail)
         rail["rail_profile"] = args.rail  # the file, not its samples

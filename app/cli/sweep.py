@@ -177,7 +177,7 @@ def _parse_range(flag: str, name: str, raw: str, spec: str) -> list[float]:
 
 def _parse_axis(flag: str, text: str):
     """(Case field name, values) of an axis option; ValueError naming the axis."""
-    from cache.sweep import axis_name
+    from cache.sweep import TEXT_AXES, axis_name
 
     if "=" not in text:
         raise ValueError(
@@ -188,11 +188,11 @@ def _parse_axis(flag: str, text: str):
     name = axis_name(raw)  # SweepError (a ValueError) listing the valid names
     if not spec:
         raise ValueError(f"axis {name!r} ({flag} {text!r}): no values given")
-    if name == "direction":
+    if name in TEXT_AXES:
         if flag != "--axis":
             raise ValueError(
-                f"axis 'direction' ({flag}): use --axis direction=soft-to-stiff,"
-                "stiff-to-soft"
+                f"axis {name!r} ({flag}): use --axis {name}="
+                + ",".join(TEXT_AXES[name])
             )
         return name, [v.strip() for v in spec.split(",")]
     if flag != "--axis" or (":" in spec and "," not in spec):

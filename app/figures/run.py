@@ -181,18 +181,19 @@ def stiffness_data(case, summary: dict) -> dict:
 
 
 def transition_data(case, summary: dict) -> dict:
-    """The transition zone [x_tc - lt/2, x_tc + lt/2] [m] (and when the wheel
-    passes it [s])."""
-    x_tc, lt, v = float(summary["x_tc"]), float(case.transition.lt), summary["v"]
-    x0, x1 = x_tc - lt / 2, x_tc + lt / 2
-    return {
-        "x0": [x0],
-        "x1": [x1],
-        "x_tc": [x_tc],
-        "t0": [x0 / v],
-        "t1": [x1 / v],
-        "t_tc": [x_tc / v],
-    }
+    """The changes of stiffness, one row each: [centre - lt/2, centre + lt/2]
+    [m] and the centre (a profile: its whole extent and x_tc), and when the
+    wheel passes them [s]."""
+    found = make_foundation(case.track, case.transition, summary["x_tc"])
+    v, lt = float(summary["v"]), float(case.transition.lt)
+    if case.transition.profile is not None:
+        x0, x1 = found.extent
+        rows = [(x0, x1, float(summary["x_tc"]))]
+    else:
+        rows = [(c - lt / 2, c + lt / 2, c) for c, _, _ in found._changes]
+    x0, x1, xc = (np.array(col, dtype=float) for col in zip(*rows, strict=True))
+    cols = {"x0": x0, "x1": x1, "x_tc": xc, "t0": x0 / v, "t1": x1 / v, "t_tc": xc / v}
+    return {name: col.tolist() for name, col in cols.items()}
 
 
 def rail_data(case, summary: dict) -> dict:

@@ -107,7 +107,12 @@ SLIDERS = {  # name -> (label, start, end, step, format)
     "lt": ("transition length l_t [m] (0: jump)", 0.0, 10.0, 0.1, "0.00"),
     "M": ("wheel mass M [kg]", 100.0, 2000.0, 10.0, "0"),
 }
+PLACEHOLDERS = {"x_tc": "auto", "length": "auto", "slab_p": "sqrt(p)"}
 ADVANCED_LABELS = {
+    "shape": "form of each change of stiffness",
+    "structure_length": "structure (bridge) length [m] (0: none)",
+    "slab_length": "approach slab length [m] (0: none)",
+    "slab_p": "slab stiffness / soft [-] (empty: sqrt(p))",
     "EI": "rail bending stiffness EI [N m^2]",
     "rho": "rail mass rho [kg/m]",
     "k_soft": "soft foundation stiffness k [N/m^2]",
@@ -420,8 +425,13 @@ class Dashboard(pn.viewable.Viewer):
         self._field_errors = {}
         advanced = []
         for name in ADVANCED_PARAMETERS:
-            kw = {"placeholder": "auto"} if name in ("x_tc", "length") else {}
-            w = pn.widgets.FloatInput.from_param(
+            kw = {"placeholder": PLACEHOLDERS[name]} if name in PLACEHOLDERS else {}
+            kind = (
+                pn.widgets.Select
+                if isinstance(c.param[name], param.Selector)
+                else pn.widgets.FloatInput
+            )
+            w = kind.from_param(
                 c.param[name],
                 label=ADVANCED_LABELS[name],
                 sizing_mode="stretch_width",

@@ -21,7 +21,8 @@ import param
 
 from app.quantities import SLIDER_RANGES
 from cache.service import Case
-from solver.params import DIRECTIONS, Numerics, ParameterError, Track, Transition
+from solver.params import DIRECTIONS, SHAPES, Numerics, ParameterError, Track
+from solver.params import Transition
 from solver.params import SPRUNG_FIELDS, RailGeometry, Vehicle
 from solver.presets import PRESETS as VEHICLES
 
@@ -47,6 +48,10 @@ CASE_FIELDS: dict[str, tuple[str, str]] = {
     "lt": ("transition", "lt"),
     "direction": ("transition", "direction"),
     "x_tc": ("transition", "x_tc"),
+    "shape": ("transition", "shape"),
+    "structure_length": ("transition", "structure_length"),
+    "slab_length": ("transition", "slab_length"),
+    "slab_p": ("transition", "slab_p"),
     "v_ratio": ("vehicle", "v_ratio"),
     "M": ("vehicle", "M"),
     "Q0": ("vehicle", "Q0"),
@@ -126,6 +131,24 @@ class CaseControls(param.Parameterized):
         doc="Direction of travel; the wheel always moves in +x.",
     )
     # -- advanced: no bounds here, the solver validates (Table 1 defaults)
+    shape = param.Selector(
+        default="sine-squared",
+        objects=list(SHAPES),
+        doc="Form of each change of stiffness: Eq. (35) or a linear ramp.",
+    )
+    structure_length = param.Number(
+        0.0,
+        doc="Length of a structure (bridge, culvert) between the centres of its "
+        "two changes of stiffness [m]; 0: the paper's single transition.",
+    )
+    slab_length = param.Number(
+        0.0, doc="Length of an approach slab (an intermediate stiffness) [m]; 0: none."
+    )
+    slab_p = OptionalLength(
+        None,
+        allow_None=True,
+        doc="Stiffness ratio slab/soft [-]; None: sqrt(p).",
+    )
     EI = param.Number(6.42e6, doc="Bending stiffness of the rail EI [N m^2].")
     rho = param.Number(268.33, doc="Mass of the rail per unit length rho [kg/m].")
     k_soft = param.Number(
