@@ -46,19 +46,39 @@ class ProfileFileError(UserFileError):
     """A profile file that cannot be used; the message names the file (and row)."""
 
 
-def read_columns(path, names: tuple[str, ...], what: str) -> dict:
-    """{name: float array} of the columns `names` of a CSV file with a header row
-    (names matched without regard to case or surrounding spaces; '#' lines are
-    comments). ProfileFileError naming `what`, the file, the row and the column
-    for a missing file or column, a non-number or a non-finite value."""
+def file_text(path, what: str) -> str:
+    """The text of a profile file (ProfileFileError naming it if unreadable,
+    too large or not UTF-8)."""
     path = Path(path)
     where = f"{what} file {str(path)!r}"
     try:
-        text = read_text(
+        return read_text(
             path, where, MAX_FILE_BYTES, "a profile file", encoding="utf-8-sig"
         )
     except UserFileError as exc:
         raise ProfileFileError(str(exc)) from None
+
+
+def upload_text(data: bytes, name: str, what: str) -> str:
+    """The text of an uploaded profile (the dashboard's), checked as a file is."""
+    where = f"{what} file {name!r}"
+    if len(data) > MAX_FILE_BYTES:
+        raise ProfileFileError(
+            f"{where} is {len(data)} bytes; a profile file is at most "
+            f"{MAX_FILE_BYTES} bytes"
+        )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ProfileFileError(f"cannot read {where}: {exc}") from None
+
+
+def read_columns(text: str, names: tuple[str, ...], where: str) -> dict:
+    """{name: float array} of the columns `names` of CSV text with a header row
+    (names matched without regard to case or surrounding spaces; '#' lines are
+    comments), and '_lines' the rows' line numbers. ProfileFileError naming
+    `where` (the file), the row and the column for a missing column, a
+    non-number or a non-finite value."""
     rows = [
         (i, row)
         for i, row in enumerate(csv.reader(text.splitlines()), start=1)
@@ -104,12 +124,21 @@ def read_columns(path, names: tuple[str, ...], what: str) -> dict:
     return out
 
 
+RAIL = "rail profile"
+STIFFNESS = "stiffness profile"
+
+
 def load_rail_profile(path) -> tuple:
     """(s, r) samples [m] of a rail profile file, checked (module docstring):
     at least 2 rows, s strictly increasing, |r| <= RAIL_MAX; ProfileFileError
     naming the file, the row and the column otherwise."""
-    cols = read_columns(path, ("s", "r"), "rail profile")
-    where = f"rail profile file {str(path)!r}"
+    return parse_rail_profile(file_text(path, RAIL), str(path))
+
+
+def parse_rail_profile(text: str, name: str) -> tuple:
+    """`load_rail_profile` of the text of a file called `name`."""
+    where = f"{RAIL} file {name!r}"
+    cols = read_columns(text, ("s", "r"), where)
     s, r, lines = cols["s"], cols["r"], cols["_lines"]
     _check_samples(where, s, lines, "s")
     big = np.flatnonzero(np.abs(r) > RAIL_MAX)
@@ -130,8 +159,13 @@ def load_stiffness_profile(path) -> tuple:
     """(x [m], k [N/m^2]) samples of a stiffness profile file, checked: at least
     2 rows, x strictly increasing, k > 0; ProfileFileError naming the file, the
     row and the column otherwise."""
-    cols = read_columns(path, ("x", "k"), "stiffness profile")
-    where = f"stiffness profile file {str(path)!r}"
+    return parse_stiffness_profile(file_text(path, STIFFNESS), str(path))
+
+
+def parse_stiffness_profile(text: str, name: str) -> tuple:
+    """`load_stiffness_profile` of the text of a file called `name`."""
+    where = f"{STIFFNESS} file {name!r}"
+    cols = read_columns(text, ("x", "k"), where)
     x, k, lines = cols["x"], cols["k"], cols["_lines"]
     _check_samples(where, x, lines, "x")
     bad = np.flatnonzero(k <= 0)

@@ -5,7 +5,7 @@
 The model is the paper's (paper.md, Eqs. 1-3 and 35-36): an infinite Euler-Bernoulli
 beam (EI [N m^2], rho [kg/m]) on a Kelvin foundation k(x) [N/m^2], c(x) = 2 zeta
 sqrt(rho k(x)) [N s/m^2], with a loaded one-mass oscillator (M [kg], dead load Q0 [N])
-moving in +x at v = v_ratio c_ph,min(soft side), c_ph,min = (4 EI k / rho^2)^(1/4), in
+moving in +x at v = v_ratio c_ph,min(k_soft), c_ph,min = (4 EI k / rho^2)^(1/4), in
 Hertzian contact Q = C_H (w - u)^(3/2) when w > u and Q = 0 otherwise. Sign
 convention: w (beam) and u (wheel) positive upward; Q >= 0 pushes the beam down:
 
@@ -63,6 +63,23 @@ r(x_j) - u_j; the beam's equations do not change. The wheels start in static
 equilibrium on the rail top, u_j = w(x_j) + r(x_j) - (Q0_j/C_H)^(2/3), and the
 vehicle in its static state on them. rail = None: the straight rail, the
 original code path bit for bit (r = 0 gives the same numbers too).
+
+Extension, track shapes (`fe_run` and `fe_run_vehicle`; the fields are read with
+getattr, absent ones as the paper's single change): Transition.shape
+'sine-squared' (Eq. 35) or 'linear', each change of stiffness centred at c acting
+over [c - lt/2, c + lt/2] (lt = 0: a jump at c); structure_length Ls [m] > 0 a
+structure (bridge, culvert) whose two changes are Ls apart; slab_length Lb [m] > 0
+an approach slab at k_b = slab_p k_soft (slab_p None: sqrt(p)) between the soft and
+the stiff level, Lb between the centres of its changes. Along +x, soft-to-stiff
+(stiff-to-soft swaps k_s = k_soft and k_t = p k_s; k_b stays):
+[k_s] @x_tc [k_b] @x_tc + Lb [k_t] @x_tc + Lb + Ls [k_b] @x_tc + 2 Lb + Ls [k_s],
+without the k_b levels when Lb = 0 and without the last two changes when Ls = 0
+(`stiffness_changes`). A user profile (Transition.profile = (xs, ks), linear in
+between, constant beyond its ends) is placed with the last sample of its leading
+constant run at x_tc; the speed reference is then min(ks[0], ks[-1]) and the left
+side (the initial eigenfield) ks[0]. The elements are cut at every kink (every c
++- lt/2, every sample), and the pads' critical damping is that of the two far
+sides. The paper's single change computes what it did before, bit for bit.
 
 Method (nothing here is taken from solver/; only the input objects of solver.params
 are used):
@@ -123,9 +140,10 @@ GAUSS_POINTS = 5  # per smooth piece: exact for N^T N times a quadratic (pads)
 PAD_DAMPING_RATIO = 5.0  # damping ratio added at the far end of each pad [-]
 PAD_MARGIN = 8.0  # inner part of each pad [m] left undamped: the wheel's near field
 RUN_IN = 5.0  # the wheel starts RUN_IN [m] before x_report[0]: start transient decays
-DEFAULT_TAIL = 10.0  # x_end - (x_tc + lt/2) when x_end is None [m]
+DEFAULT_TAIL = 10.0  # x_end - (the last change's end) when x_end is None [m]
 NEWTON_RTOL = 1e-13  # relative step at which the contact Newton iteration stops
 NEWTON_MAXITER = 60
+SHAPES = ("sine-squared", "linear")  # Transition.shape: a change of stiffness
 
 
 # --- the model --------------------------------------------------------------------
@@ -140,23 +158,151 @@ def c_ph_min(EI, rho, k):
     return (4.0 * EI * k / rho**2) ** 0.25
 
 
-def side_stiffness(track: Track, transition: Transition):
-    """(k_left, k_right) [N/m^2] of the homogeneous sides."""
+def reference_stiffness(track: Track, transition: Transition):
+    """k [N/m^2] of the speed reference c_ph,min: Track.k_soft, or for a user
+    profile the softer of its two ends."""
+    if transition.profile is not None:
+        ks = profile_samples(transition)[1]
+        return float(min(ks[0], ks[-1]))
+    return track.k_soft
+
+
+def profile_samples(transition: Transition):
+    """(x [m], k [N/m^2]) of the user profile at their absolute positions.
+
+    The last sample of the leading constant run (the largest i with ks[0] = ... =
+    ks[i]) lies at x_tc: x = x_tc + xs - xs[i]. Raises ValueError naming `profile`
+    for samples that are not a profile.
+    """
+    try:
+        xs, ks = (np.asarray(a, dtype=float) for a in transition.profile)
+    except (TypeError, ValueError):
+        raise ValueError("`profile` must be a pair (x [m], k [N/m^2]).") from None
+    ok = xs.ndim == 1 and xs.shape == ks.shape and xs.size >= 2
+    if not (ok and np.all(np.diff(xs) > 0) and np.all(ks > 0)):
+        raise ValueError(
+            "`profile` must be two 1-D arrays of >= 2 samples, x [m] increasing and "
+            "k [N/m^2] > 0."
+        )
+    changed = np.flatnonzero(ks != ks[0])
+    i0 = int(changed[0]) - 1 if changed.size else ks.size - 1
+    return transition.x_tc + (xs - xs[i0]), ks
+
+
+def stiffness_changes(track: Track, transition: Transition):
+    """(levels [N/m^2], centres [m]) of a track shape: its n + 1 constant levels
+    along +x and the centres of the n changes of stiffness between them.
+
+    k_s = k_soft, k_t = p k_s, k_b = slab_p k_s (slab_p None: sqrt(p)); "@c" a
+    change centred at c, Lb = slab_length, Ls = structure_length (0: none):
+
+        neither:   [k_s] @x_tc [k_t]
+        slab:      [k_s] @x_tc [k_b] @x_tc + Lb [k_t]
+        structure: [k_s] @x_tc [k_t] @x_tc + Ls [k_s]
+        both:      [k_s] @x_tc [k_b] @x_tc + Lb [k_t] @x_tc + Lb + Ls [k_b]
+                   @x_tc + 2 Lb + Ls [k_s]
+
+    for 'soft-to-stiff'; 'stiff-to-soft' swaps k_s and k_t (k_b stays). The new
+    fields are read with getattr (absent: the paper's single change); raises
+    ValueError naming a field outside its range.
+    """
+    shape = getattr(transition, "shape", "sine-squared")
+    if shape not in SHAPES:
+        raise ValueError(f"`shape` = {shape!r} must be one of {SHAPES}.")
+    lt = transition.lt
+    lengths = {}
+    for name in ("slab_length", "structure_length"):
+        value = float(getattr(transition, name, 0.0))
+        if not (np.isfinite(value) and (value == 0.0 or value >= lt)):
+            raise ValueError(
+                f"`{name}` = {value!r} m must be 0 or >= `lt` = {lt!r} m (the "
+                "changes of stiffness must not overlap)."
+            )
+        lengths[name] = value
+    Lb, Ls = lengths["slab_length"], lengths["structure_length"]
     soft, stiff = track.k_soft, track.k_soft * transition.p
-    if transition.direction == "soft-to-stiff":
-        return soft, stiff
-    return stiff, soft
+    slab_p = getattr(transition, "slab_p", None)
+    slab_p = np.sqrt(transition.p) if slab_p is None else float(slab_p)
+    if not (np.isfinite(slab_p) and slab_p > 0.0):
+        raise ValueError(f"`slab_p` = {slab_p!r} must be > 0.")
+    slab = soft * slab_p
+    near, far = (soft, stiff)
+    if transition.direction != "soft-to-stiff":
+        near, far = far, near
+    levels, centres, c = [near], [], transition.x_tc
+    if Lb > 0.0:
+        levels.append(slab)
+        centres.append(c)
+        c = c + Lb
+    levels.append(far)
+    centres.append(c)
+    if Ls > 0.0:
+        c = c + Ls
+        if Lb > 0.0:
+            levels.append(slab)
+            centres.append(c)
+            c = c + Lb
+        levels.append(near)
+        centres.append(c)
+    return levels, centres
+
+
+def side_stiffness(track: Track, transition: Transition):
+    """(k_left, k_right) [N/m^2]: the foundation before the first change of
+    stiffness and after the last (a structure's far side is its near side; a
+    profile's first and last samples)."""
+    if transition.profile is not None:
+        ks = profile_samples(transition)[1]
+        return float(ks[0]), float(ks[-1])
+    levels = stiffness_changes(track, transition)[0]
+    return levels[0], levels[-1]
 
 
 def foundation_stiffness(x, track: Track, transition: Transition):
-    """k(x) [N/m^2], the sine-squared transition of Eq. (35); lt = 0 is a jump."""
+    """k(x) [N/m^2] at x [m] (an array).
+
+    A track shape: its levels (`stiffness_changes`) joined by changes over [c -
+    lt/2, c + lt/2], sine-squared k_before + (k_after - k_before) sin^2(pi/2 s)
+    (Eq. 35) or linear k_before + (k_after - k_before) s, s = (x - c)/lt + 1/2;
+    lt = 0 a jump at c. A user profile: its samples (`profile_samples`), linear in
+    between and constant beyond its ends (it replaces the shape: p, lt, direction
+    and the shape's fields are then ignored).
+    """
     x = np.asarray(x, dtype=float)
-    kl, kr = side_stiffness(track, transition)
-    x_tc, lt = transition.x_tc, transition.lt
-    if lt == 0.0:
-        return np.where(x < x_tc, kl, kr)
-    s = np.clip((x - x_tc) / lt + 0.5, 0.0, 1.0)
-    return kl + (kr - kl) * np.sin(0.5 * np.pi * s) ** 2
+    if transition.profile is not None:
+        xs, ks = profile_samples(transition)
+        return np.interp(x, xs, ks)
+    levels, centres = stiffness_changes(track, transition)
+    lt = transition.lt
+    sine = getattr(transition, "shape", "sine-squared") == "sine-squared"
+    k = np.full(x.shape, levels[0])
+    for c, k_before, k_after in zip(centres, levels[:-1], levels[1:], strict=True):
+        if lt == 0.0:
+            k = np.where(x < c, k, k_after)
+            continue
+        # for the paper's single change, the expressions of Eq. (35) as before
+        # (k_before + (k_after - k_before) sin^2(0) = k_before), bit for bit
+        s_raw = (x - c) / lt + 0.5
+        s = np.clip(s_raw, 0.0, 1.0)
+        ramp = np.sin(0.5 * np.pi * s) ** 2 if sine else s
+        k = np.where(s_raw > 0.0, k_before + (k_after - k_before) * ramp, k)
+    return k
+
+
+def foundation_breaks(track: Track, transition: Transition):
+    """x [m] of the kinks and jumps of k(x), increasing: every c +- lt/2 of the
+    changes (c twice for a jump), or every sample of a profile."""
+    if transition.profile is not None:
+        return [float(x) for x in profile_samples(transition)[0]]
+    lt = transition.lt
+    centres = stiffness_changes(track, transition)[1]
+    return [b for c in centres for b in (c - lt / 2, c + lt / 2)]
+
+
+def foundation_end(track: Track, transition: Transition):
+    """x [m] where the last change of stiffness ends (c_last + lt/2, or the
+    profile's last sample)."""
+    return foundation_breaks(track, transition)[-1]
 
 
 def foundation_damping(k, track: Track):
@@ -246,7 +392,8 @@ def bending_matrix(EI, h):
 def element_quadrature(x0, h, breaks):
     """Gauss points (local xi) and weights [m] on [x0, x0 + h], cut at `breaks`."""
     g, wg = np.polynomial.legendre.leggauss(GAUSS_POINTS)
-    inner = [b for b in breaks if x0 < b < x0 + h]
+    breaks = np.asarray(breaks, dtype=float)
+    inner = np.sort(breaks[(breaks > x0) & (breaks < x0 + h)])
     cuts = np.array([x0, *inner, x0 + h])
     xs, ws = [], []
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
@@ -336,8 +483,9 @@ def build_system(track, transition, mesh, x_lo, x_hi, ramp):
     def rho_of(x):
         return np.full_like(x, track.rho)
 
-    lt, x_tc = transition.lt, transition.x_tc
-    breaks = [x_tc - lt / 2, x_tc + lt / 2, x_lo, x_hi]
+    # sorted, so that an element's cuts are in order (as they were for the
+    # paper's single change: its two kinks lie between x_lo and x_hi)
+    breaks = sorted([*foundation_breaks(track, transition), x_lo, x_hi])
     m_e, k_e, c_e = winkler_matrices(mesh.x, mesh.h, (rho_of, k_of, c_of), breaks)
     k_e = k_e + bending_matrix(track.EI, mesh.h)[None, :, :]
     return assemble(m_e), assemble(c_e), assemble(k_e)
@@ -625,17 +773,19 @@ def fe_run(
 ) -> dict:
     """Run the moving vehicle over the transition with the FE peer.
 
-    vehicle: a `Vehicle`, or any object with its attributes v_ratio, M, Q0, C_H and,
-    for a sprung vehicle, m_bogie, k_primary, c_primary, m_body, k_secondary,
-    c_secondary (absent ones read as 0; see `vehicle_chain`). h [m] element length,
-    dt [s] time step, x_end [m] last wheel position (None: x_tc + lt/2 +
-    DEFAULT_TAIL), pad [m] mesh beyond the travelled stretch at each end (undamped
-    for PAD_MARGIN, then the absorbing ramp), x_report (x0, x1) [m] wheel positions
-    to return (x1 None: x_end). The wheel starts in the steady state at x_start = x0
-    - RUN_IN (the sprung masses at the wheel's displacement, all at rest); time is
-    t = x/v (t = 0 at x = 0, as in transzone). rail: None (a straight rail) or a
-    numpy-vectorised callable r(x) [m], the rail top's elevation at rest at the
-    absolute position x [m] (positive upward: a dip has r < 0); the Hertz
+    transition: a `Transition` with an explicit x_tc (any track shape or a user
+    profile, see `foundation_stiffness`); vehicle: a `Vehicle`, or any object with
+    its attributes v_ratio, M, Q0, C_H and, for a sprung vehicle, m_bogie,
+    k_primary, c_primary, m_body, k_secondary, c_secondary (absent ones read as 0;
+    see `vehicle_chain`). h [m] element length, dt [s] time step, x_end [m] last
+    wheel position (None: DEFAULT_TAIL behind the end of the last change of
+    stiffness, `foundation_end`), pad [m] mesh beyond the travelled stretch at each
+    end (undamped for PAD_MARGIN, then the absorbing ramp), x_report (x0, x1) [m]
+    wheel positions to return (x1 None: x_end). The wheel starts in the steady state
+    at x_start = x0 - RUN_IN (the sprung masses at the wheel's displacement, all at
+    rest); time is t = x/v (t = 0 at x = 0, as in transzone). rail: None (a straight
+    rail) or a numpy-vectorised callable r(x) [m], the rail top's elevation at rest
+    at the absolute position x [m] (positive upward: a dip has r < 0); the Hertz
     compression is then w + r - u, and the wheel starts at u = w + r(x_start) -
     (Q0/C_H)^(2/3).
 
@@ -656,8 +806,8 @@ def fe_run(
     x_start, x_end, pad, x_mesh, n_dof, n_steps, newton_max, n_vehicle_dof,
     vehicle_masses, initial_condition).
     """
-    if transition.profile is not None or transition.x_tc is None:
-        raise ValueError("fe_run needs an Eq. (35) transition with an explicit `x_tc`.")
+    if transition.x_tc is None:
+        raise ValueError("fe_run needs a transition with an explicit `x_tc`.")
     if h <= 0 or dt <= 0:
         raise ValueError("`h` and `dt` must be positive.")
     if pad <= PAD_MARGIN:
@@ -665,9 +815,10 @@ def fe_run(
     masses, springs, dashpots = vehicle_chain(vehicle)
     t_start = time.perf_counter()
     k_left, _ = side_stiffness(track, transition)
-    v = vehicle.v_ratio * c_ph_min(track.EI, track.rho, track.k_soft)
+    k_ref = reference_stiffness(track, transition)
+    v = vehicle.v_ratio * c_ph_min(track.EI, track.rho, k_ref)
     if x_end is None:
-        x_end = transition.x_tc + transition.lt / 2 + DEFAULT_TAIL
+        x_end = foundation_end(track, transition) + DEFAULT_TAIL
     x0, x1 = x_report
     x1 = float(x_end) if x1 is None else x1
     x_start, x_end = x0 - RUN_IN, float(x_end)
@@ -1344,8 +1495,8 @@ def fe_run_vehicle(
     all the dead loads Q0_j at their positions and each wheel in its static
     equilibrium on it: u_j = w(x_j) + r(x_j) - (Q0_j/C_H)^(2/3) (r = 0 without a
     rail), the vehicle at rest in its unstrained static state
-    `VehicleModel.static_state` through these heights), and runs until the
-    trailing wheel reaches x_end (None: x_tc + lt/2 + DEFAULT_TAIL), i.e. to x_end +
+    `VehicleModel.static_state` through these heights), and runs until the trailing
+    wheel reaches x_end (None: `foundation_end` + DEFAULT_TAIL), i.e. to x_end +
     d_max. The reported rows are those with x in [x0, x1 + d_max] (x1 None: x_end),
     so wheel j's rows cover [x0 - d_j, x1 + d_max - d_j], which contains [x0, x1];
     `wheel_rows(res, j, x0, x1)` selects wheel j's part. The mesh spans [x_start -
@@ -1370,10 +1521,8 @@ def fe_run_vehicle(
     off-diagonal of S = G + beta over the run), offsets, Q0, C_H, n_wheels,
     n_vehicle_dof, dof_names, contact_dofs, model (its name), initial_condition.
     """
-    if transition.profile is not None or transition.x_tc is None:
-        raise ValueError(
-            "fe_run_vehicle needs an Eq. (35) transition with an explicit `x_tc`."
-        )
+    if transition.x_tc is None:
+        raise ValueError("fe_run_vehicle needs a transition with an explicit `x_tc`.")
     if h <= 0 or dt <= 0:
         raise ValueError("`h` and `dt` must be positive.")
     if pad <= PAD_MARGIN:
@@ -1382,9 +1531,10 @@ def fe_run_vehicle(
     J, n_v = model.n_wheels, model.n_dof
     d_max = float(model.offsets[-1])
     k_left, _ = side_stiffness(track, transition)
-    v = model.v_ratio * c_ph_min(track.EI, track.rho, track.k_soft)
+    k_ref = reference_stiffness(track, transition)
+    v = model.v_ratio * c_ph_min(track.EI, track.rho, k_ref)
     if x_end is None:
-        x_end = transition.x_tc + transition.lt / 2 + DEFAULT_TAIL
+        x_end = foundation_end(track, transition) + DEFAULT_TAIL
     x0, x1 = x_report
     x1 = float(x_end) if x1 is None else x1
     if not run_in >= 0.0:

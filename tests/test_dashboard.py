@@ -972,3 +972,68 @@ def test_rail_dip_is_solved_on_the_known_track_and_drawn(tmp_path):
     assert dash.case.rail.straight and not dash.figures["fig_rail"].visible
     assert np.isnan(dash.sources["src_history"].data["r_mm"]).all()
     assert len(dash.sources["src_rail"].data["x"]) == 0
+
+
+def test_track_picker_bridge_and_uploaded_profiles(tmp_path):
+    """The track picker: a bridge gets its structure (20 m) and both changes of
+    stiffness drawn; a measured profile is refused until one is uploaded, a bad
+    upload is named by row and column and not solved, a good one is solved and
+    drawn as k(x); an uploaded rail profile is added to the rail, and cleared."""
+    from solver.params import Transition
+
+    service = SolverService(directory=tmp_path)
+    small = {**SMALL, "length": 60.0}
+    dash = Dashboard(
+        controls=CaseControls(**{**state.defaults(), **small}), service=service
+    )
+    dash.wait()
+    assert not dash._structure.visible and not dash._profile_upload.visible
+    dash._track_select.value = "bridge"
+    dash.wait()
+    assert dash.case.transition.structure_length == 20.0 and dash._structure.visible
+    bands = dash.sources["src_transition"].data
+    assert bands["x_tc"] == pytest.approx([8.0, 28.0], abs=1e-12)
+    k = dash.sources["src_stiffness"].data
+    k_mid = np.interp([4.0, 18.0, 40.0], k["x"], k["k"])
+    assert k_mid == pytest.approx([83.33e6, 5 * 83.33e6, 83.33e6], rel=1e-12)
+    dash._track_select.value = "profile"
+    dash.wait()
+    assert dash._profile_upload.visible
+    assert "upload a stiffness profile" in dash._error.object
+    dash._profile_upload.filename = "bad.csv"
+    dash._profile_upload.value = b"x,k\n0,8e7\n1,-3\n"
+    assert "row 3, column 'k'" in dash._profile_status.object
+    assert dash._profile_status.alert_type == "danger"
+    assert dash.controls.profile is None
+    text = b"# culvert\nx,k\n700,8.333e7\n701,3e8\n705,3e8\n706,8.333e7\n"
+    dash._profile_upload.filename = "culvert.csv"
+    dash._profile_upload.value = text
+    dash.wait()
+    assert "culvert.csv: 4 samples" in dash._profile_status.object
+    assert dash.case.transition.profile == (
+        (700.0, 701.0, 705.0, 706.0),
+        (8.333e7, 3e8, 3e8, 8.333e7),
+    )
+    k = dash.sources["src_stiffness"].data
+    assert np.interp(8.0 + 3.0, k["x"], k["k"]) == pytest.approx(3e8, rel=1e-12)
+    direct = simulate_case(dash.case)
+    assert np.array_equal(dash.result.Q, direct.Q)
+    dash._rail_upload.filename = "trough.csv"
+    dash._rail_upload.value = b"s,r\n-4,0\n-2,-0.001\n0,0\n"
+    dash.wait()
+    assert dash.case.rail.rail_profile == ((-4.0, -2.0, 0.0), (0.0, -0.001, 0.0))
+    assert dash.figures["fig_rail"].visible
+    dash._rail_clear.clicks += 1
+    dash.wait()
+    assert dash.case.rail.straight and not dash.figures["fig_rail"].visible
+    dash._track_select.value = "transition"
+    dash.wait()
+    assert dash.case.transition == Transition(x_tc=8.0)
+
+
+def simulate_case(case):
+    from solver.simulate import simulate
+
+    return simulate(
+        case.track, case.transition, case.vehicle, case.numerics, rail=case.rail
+    )

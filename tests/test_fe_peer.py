@@ -4,7 +4,10 @@ Low resolution throughout (h = 0.1 m, dt = 0.25 ms unless stated), so that the f
 runs in seconds. Sign convention: w and u positive upward, Q >= 0 pushes down.
 The sprung vehicle (wheel, bogie, body) is checked against its steady state, its
 rigid and light-mass limits (one-mass runs) and its energy balance; the rail
-geometry against the straight rail and the quasi-static limit of a long dip.
+geometry against the straight rail and the quasi-static limit of a long dip; the
+track shapes (linear changes, approach slabs, structures) and user profiles against
+hand-computed foundations, the paper's transition (bit for bit), a densely sampled
+sine-squared change, two single transitions (a long bridge) and the jump (lt -> 0).
 """
 
 from types import SimpleNamespace
@@ -955,3 +958,241 @@ def test_rigid_bogie_follows_a_long_dip_quasi_statically():
     pitch_err = np.abs(dQ[:, 0] - dQ[:, 1] - pitch).max() / np.abs(pitch).max()
     assert bounce_err < 4e-2
     assert pitch_err < 2e-2
+
+
+# --- track shapes and user profiles -----------------------------------------------
+
+K_S = 1e8  # the soft level of the hand-computed foundations [N/m^2]
+S2, C2 = (2 - np.sqrt(2)) / 4, (2 + np.sqrt(2)) / 4  # sin^2(pi/8), sin^2(3 pi/8)
+
+
+def shaped(**fields):
+    """A transition with the track-shape fields (the peer reads them with getattr,
+    so this works whether or not solver.params.Transition has them yet)."""
+    base = dict(
+        p=5.0,
+        lt=0.1,
+        direction="soft-to-stiff",
+        x_tc=19.0,
+        profile=None,
+        shape="sine-squared",
+        structure_length=0.0,
+        slab_length=0.0,
+        slab_p=None,
+    )
+    return SimpleNamespace(**{**base, **fields})
+
+
+# (fields, x [m], k(x) / K_S) written out from the specification with k_s = 1e8,
+# p = 4 (k_t = 4e8, k_b = sqrt(p) k_s = 2e8), lt = 2 m, x_tc = 10 m: a change at c
+# from k0 to k1 is k0 + (k1 - k0) sin^2(pi/2 s) or k0 + (k1 - k0) s, s = (x - c)/lt
+# + 1/2, so x = c -+ lt/4 gives sin^2(pi/8), sin^2(3 pi/8) or 1/4, 3/4
+HAND = {
+    "paper, sine-squared": (
+        dict(),
+        [8.9, 9.5, 10.0, 10.5, 11.0, 30.0],
+        [1.0, 1 + 3 * S2, 2.5, 1 + 3 * C2, 4.0, 4.0],
+    ),
+    "paper, linear, stiff-to-soft": (
+        dict(shape="linear", direction="stiff-to-soft"),
+        [9.0, 9.5, 10.0, 10.5, 11.0],
+        [4.0, 3.25, 2.5, 1.75, 1.0],
+    ),
+    "paper, jump": (dict(lt=0.0), [9.99, 10.01], [1.0, 4.0]),
+    "slab": (
+        dict(slab_length=4.0),  # [1] @10 [2] @14 [4]
+        [9.0, 10.0, 12.0, 13.5, 14.0, 16.0],
+        [1.0, 1.5, 2.0, 2 + 2 * S2, 3.0, 4.0],
+    ),
+    "slab, linear, slab_p = 3": (
+        dict(slab_length=4.0, slab_p=3.0, shape="linear"),  # [1] @10 [3] @14 [4]
+        [10.5, 12.0, 14.5, 20.0],
+        [2.5, 3.0, 3.75, 4.0],
+    ),
+    "structure, linear, stiff-to-soft": (
+        dict(structure_length=20.0, shape="linear", direction="stiff-to-soft"),
+        [9.0, 10.0, 20.0, 29.5, 31.0, 50.0],  # [4] @10 [1] @30 [4]
+        [4.0, 2.5, 1.0, 1.75, 4.0, 4.0],
+    ),
+    "structure and slabs": (
+        dict(structure_length=20.0, slab_length=4.0),  # [1] @10 [2] @14 [4] @34
+        [12.0, 14.0, 24.0, 33.5, 34.0, 36.0, 38.0, 38.5, 39.0, 60.0],  # [2] @38 [1]
+        [2.0, 3.0, 4.0, 4 - 2 * S2, 3.0, 2.0, 1.5, 2 - C2, 1.0, 1.0],
+    ),
+    "structure and slabs, jumps, stiff-to-soft": (
+        dict(structure_length=20.0, slab_length=4.0, lt=0.0, direction="stiff-to-soft"),
+        [9.9, 10.1, 13.9, 14.1, 33.9, 34.1, 37.9, 38.1],  # [4] @10 [2] @14 [1] @34
+        [4.0, 2.0, 2.0, 1.0, 1.0, 2.0, 2.0, 4.0],  # [2] @38 [4]
+    ),
+    "profile": (  # the leading run ends at xs = 2: placed at 8, 9, 10, 11, 13 m
+        dict(profile=((0.0, 1.0, 2.0, 3.0, 5.0), (1e8, 1e8, 1e8, 3e8, 2e8))),
+        [0.0, 10.0, 10.5, 12.0, 20.0],
+        [1.0, 1.0, 2.0, 2.5, 2.0],
+    ),
+    "profile without a leading run": (  # placed at 10, 11 m
+        dict(profile=((1.0, 2.0), (3e8, 1e8))),
+        [9.0, 10.25, 12.0],
+        [3.0, 2.5, 1.0],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(HAND))
+def test_track_shape_at_hand_computed_points(case):
+    fields, x, k = HAND[case]
+    transition = shaped(**{"p": 4.0, "lt": 2.0, "x_tc": 10.0, **fields})
+    got = fe.foundation_stiffness(np.array(x), Track(k_soft=K_S), transition)
+    # round-off only: the hand values are exact up to the sine's last bits
+    np.testing.assert_allclose(got / K_S, k, rtol=1e-14, atol=0)
+
+
+def test_track_shape_kinks_sides_and_end():
+    """Breaks (every c +- lt/2, every profile sample), the far sides (the pads, the
+    initial eigenfield), the end of the last change (DEFAULT_TAIL is counted from
+    it) and the speed reference, against the hand-placed shapes of HAND."""
+    track = Track(k_soft=K_S)
+    cases = {  # case: (breaks, (k_left, k_right) / K_S, end, k_ref / K_S)
+        "paper, jump": ([10.0, 10.0], (1.0, 4.0), 10.0, 1.0),
+        "structure, linear, stiff-to-soft": ([9.0, 11.0, 29.0, 31.0], (4, 4), 31, 1),
+        "structure and slabs": ([9, 11, 13, 15, 33, 35, 37, 39], (1, 1), 39, 1),
+        "profile": ([8.0, 9.0, 10.0, 11.0, 13.0], (1.0, 2.0), 13.0, 1.0),
+        "profile without a leading run": ([10.0, 11.0], (3.0, 1.0), 11.0, 1.0),
+    }
+    for case, (breaks, sides, end, k_ref) in cases.items():
+        t = shaped(**{"p": 4.0, "lt": 2.0, "x_tc": 10.0, **HAND[case][0]})
+        np.testing.assert_allclose(fe.foundation_breaks(track, t), breaks, rtol=1e-15)
+        np.testing.assert_allclose(fe.side_stiffness(track, t), np.multiply(sides, K_S))
+        assert fe.foundation_end(track, t) == pytest.approx(end, rel=1e-15)
+        assert fe.reference_stiffness(track, t) == k_ref * K_S
+    for bad, name in (
+        (dict(shape="cosine"), "`shape`"),
+        (dict(structure_length=1.0), "`structure_length`"),  # < lt: overlap
+        (dict(slab_length=-4.0), "`slab_length`"),
+        (dict(slab_p=0.0), "`slab_p`"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            fe.foundation_stiffness(0.0, track, shaped(lt=2.0, **bad))
+    with pytest.raises(ValueError, match="`x_tc`"):
+        fe.fe_run(TRACK, shaped(x_tc=None), VEHICLE, H, DT)
+
+
+def test_absent_shape_fields_are_the_paper_transition():
+    """Without the new fields, with their defaults and with the solver's Transition,
+    k(x) is Eq. (35) evaluated as the peer always did (bit for bit)."""
+    x = np.linspace(-10.0, 40.0, 50_001)
+    cases = ((0.1, "soft-to-stiff"), (2.3, "stiff-to-soft"), (0.0, "stiff-to-soft"))
+    for lt, direction in cases:
+        kw = dict(p=5.0, lt=lt, direction=direction, x_tc=19.0)
+        kl, kr = TRACK.k_soft, 5.0 * TRACK.k_soft
+        if direction == "stiff-to-soft":
+            kl, kr = kr, kl
+        if lt == 0.0:
+            ref = np.where(x < 19.0, kl, kr)
+        else:
+            s = np.clip((x - 19.0) / lt + 0.5, 0.0, 1.0)
+            ref = kl + (kr - kl) * np.sin(0.5 * np.pi * s) ** 2
+        for t in (SimpleNamespace(profile=None, **kw), shaped(**kw), Transition(**kw)):
+            assert np.array_equal(fe.foundation_stiffness(x, TRACK, t), ref)
+
+
+def test_dense_profile_of_the_sine_squared_shape_gives_its_history():
+    """A profile sampling Eq. (35) (p = 5, lt = 2 m centred at 19 m; its first
+    sample, at 18 m, ends the leading constant run) against the shape itself: the
+    linear interpolation's error is O(spacing^2). Measured max |dQ|/Q0 5.3e-6 with
+    501 samples, 3.3e-7 with 2001 (ratio 16.0); the same profile through
+    fe_run_vehicle (the chain as a VehicleModel, x_end by default: the last sample
+    + DEFAULT_TAIL) reproduces fe_run to 2e-13 Q0."""
+    ref = fe.fe_run(TRACK, shaped(lt=2.0), VEHICLE, H, DT, x_end=X_END)
+    k_s, k_t = TRACK.k_soft, 5.0 * TRACK.k_soft
+    err = {}
+    for n in (501, 2001):
+        xs = np.linspace(0.0, 2.0, n)
+        ks = k_s + (k_t - k_s) * np.sin(0.5 * np.pi * xs / 2.0) ** 2
+        profile = shaped(x_tc=18.0, profile=(xs, ks))
+        res = fe.fe_run(TRACK, profile, VEHICLE, H, DT, x_end=X_END)
+        assert res["v"] == ref["v"]  # min(ks[0], ks[-1]) = k_soft
+        np.testing.assert_array_equal(res["x"], ref["x"])
+        err[n] = np.max(np.abs(res["Q"] - ref["Q"])) / VEHICLE.Q0
+    assert err[2001] < 1e-6
+    assert 14.0 < err[501] / err[2001] < 18.0  # second order: 16
+    veh = fe.fe_run_vehicle(
+        TRACK, profile, fe.chain_model(VEHICLE), H, DT, run_in=fe.RUN_IN
+    )
+    assert veh["x_end"] == pytest.approx(20.0 + fe.DEFAULT_TAIL, rel=1e-15)
+    np.testing.assert_allclose(veh["x"], res["x"], rtol=0, atol=1e-9)
+    assert np.max(np.abs(veh["Q"][:, 0] - res["Q"])) < 1e-10 * VEHICLE.Q0
+
+
+def test_bridge_is_two_single_transitions():
+    """A structure 60 m long (p = 5, lt = 0.1 m, x_tc = 19 m: changes at 19 and 79
+    m). dt = h/v puts the wheel at the same places relative to the mesh in every
+    run, so that shifted histories compare step by step.
+
+    Before the second change (up to 69 m) the bridge's Q is the single soft-to-stiff
+    transition's run to the same x_end: measured 8.4e-10 Q0. Over the second
+    change (from 10 m before it) it is a single stiff-to-soft transition's, shifted
+    by 30 m (x_tc = 49 m, a 54 m run-in so that its start transient has decayed):
+    measured 2.1e-6 Q0 (6.6e-5 with x_tc = 19 m and a 24 m run-in: the start
+    transient). The default x_end is DEFAULT_TAIL behind the second change."""
+    v = VEHICLE.v_ratio * fe.c_ph_min(TRACK.EI, TRACK.rho, TRACK.k_soft)
+    dt, Q0 = H / v, VEHICLE.Q0
+    bridge = fe.fe_run(TRACK, shaped(structure_length=60.0), VEHICLE, H, dt)
+    assert bridge["x_end"] == pytest.approx(79.05 + fe.DEFAULT_TAIL, rel=1e-15)
+    first = fe.fe_run(TRACK, shaped(), VEHICLE, H, dt, x_end=bridge["x_end"])
+    np.testing.assert_array_equal(first["x"], bridge["x"])
+    before = bridge["x"] <= 69.0
+    assert np.max(np.abs(bridge["Q"] - first["Q"])[before]) < 1e-8 * Q0
+    assert np.max(bridge["Q"][before]) > 2.5 * Q0  # the first change's peak
+
+    shift = 30.0
+    second = fe.fe_run(
+        TRACK,
+        shaped(x_tc=49.0, direction="stiff-to-soft"),
+        VEHICLE,
+        H,
+        dt,
+        x_end=bridge["x_end"] - shift,
+    )
+    rows = int(round(shift / (v * dt))) + np.arange(second["x"].size)
+    np.testing.assert_allclose(bridge["x"][rows] - shift, second["x"], atol=1e-9)
+    after = second["x"] >= 39.0
+    dQ = np.abs(bridge["Q"][rows] - second["Q"])[after]
+    assert np.max(dQ) < 1e-5 * Q0
+    assert np.ptp(second["Q"][after]) > 0.5 * Q0  # the second change does act
+
+
+def test_linear_ramp_approaches_the_jump():
+    """Q_max of a linear change (Fig. 6's p = 5) as lt -> 0 against the jump's
+    (2.7087 Q0). The stiffness matrices differ from the jump's by O(lt^2) (the
+    ramp is antisymmetric about the centre), the damping by O(lt): c = 2 zeta
+    sqrt(rho k) is concave in k, so its integral over the ramp exceeds the jump's
+    by 2 zeta sqrt(rho) lt [(2/3)(k_t^1.5 - k_s^1.5)/(k_t - k_s) - (sqrt(k_s) +
+    sqrt(k_t))/2], checked on the matrices (the Hermite w-functions sum to 1, so
+    e.C.e is int c dx). Hence first order: measured |dQ_max|/Q0 1.3e-3, 5.3e-4,
+    2.4e-4, 1.1e-4, 5.4e-5 at lt = 25 mm / 2^j, observed order 1.07 over the last
+    three (pre-asymptotic 1.6 to 1.7 at lt = 0.1 to 0.4 m)."""
+    k_s, k_t, Q0 = TRACK.k_soft, 5.0 * TRACK.k_soft, VEHICLE.Q0
+    mesh = fe.Mesh(10.0, 30.0, H)
+    e = np.zeros(mesh.n_dof)
+    e[0::2] = 1.0
+    _, C0, K0 = fe.build_system(TRACK, shaped(lt=0.0), mesh, 0.0, 40.0, 5.0)
+    jump = fe.fe_run(TRACK, shaped(lt=0.0), VEHICLE, H, DT, x_end=X_END)
+    mean = 2 / 3 * (k_t**1.5 - k_s**1.5) / (k_t - k_s)  # of sqrt(k) on the ramp
+    chord = (np.sqrt(k_s) + np.sqrt(k_t)) / 2  # of sqrt(k) across the jump
+    lts = 0.025 / 2.0 ** np.arange(5)
+    err = []
+    for lt in lts:
+        ramp = shaped(lt=lt, shape="linear")
+        _, C, K = fe.build_system(TRACK, ramp, mesh, 0.0, 40.0, 5.0)
+        excess = 2 * TRACK.zeta * np.sqrt(TRACK.rho) * lt * (mean - chord)
+        # measured 2.1e-7 at every lt: the 5-point Gauss rule on sqrt(k) of a ramp
+        # (scale-free; sqrt's branch point lies lt/4 before the ramp at p = 5)
+        assert e @ ((C - C0) @ e) == pytest.approx(excess, rel=1e-6)
+        # int k dx is the jump's to round-off (of int k dx = 5e9 N/m here)
+        assert abs(e @ ((K - K0) @ e)) < 1e-13 * (e @ (K0 @ e))
+        res = fe.fe_run(TRACK, ramp, VEHICLE, H, DT, x_end=X_END)
+        err.append(abs(res["Q"].max() - jump["Q"].max()) / Q0)
+    assert np.all(np.diff(err) < 0)
+    order = np.polyfit(np.log(lts[-3:]), np.log(err[-3:]), 1)[0]
+    assert abs(order - 1.0) < 0.15
+    assert err[-1] < 1e-4

@@ -29,6 +29,14 @@ import panel as pn
 import param
 
 from app.outputs import write_csv
+from app.profiles import (
+    RAIL,
+    STIFFNESS,
+    ProfileFileError,
+    parse_rail_profile,
+    parse_stiffness_profile,
+    upload_text,
+)
 from app.figures.run import (
     FRAME_JS,
     FRAMES,
@@ -57,7 +65,10 @@ from app.web.state import (
     DASHBOARD_F_MAX,
     DRAFT_DX,
     DRAFT_F_MAX,
+    BRIDGE_TRACK,
     PRESETS,
+    PROFILE_TRACK,
+    TRACKS,
     CaseControls,
     error_field,
     sync_location,
@@ -107,6 +118,14 @@ SLIDERS = {  # name -> (label, start, end, step, format)
     "lt": ("transition length l_t [m] (0: jump)", 0.0, 10.0, 0.1, "0.00"),
     "M": ("wheel mass M [kg]", 100.0, 2000.0, 10.0, "0"),
 }
+PROFILE_HINT = (
+    "Upload a CSV file with a header row x,k: positions x [m] (any chainage, "
+    "increasing) and the foundation stiffness k [N/m^2]; it starts at x_tc."
+)
+RAIL_HINT = (
+    "A CSV file with a header row s,r: s [m] from the transition centre, the rail "
+    "top's elevation r [m] (positive upward: a settlement is negative)."
+)
 PLACEHOLDERS = {"x_tc": "auto", "length": "auto", "slab_p": "sqrt(p)"}
 ADVANCED_LABELS = {
     "shape": "form of each change of stiffness",
@@ -354,7 +373,9 @@ class Dashboard(pn.viewable.Viewer):
         self._stream = ChunkBuffer()  # histories streamed while the march runs
         self._march_pct = 0  # the newest request's march, per cent done
         self._build()
-        self.controls.param.watch(self._on_case, list(CASE_PARAMETERS))
+        self.controls.param.watch(
+            self._on_case, [*CASE_PARAMETERS, "track", "profile", "rail_profile"]
+        )
         self.controls.param.watch(self._on_csv_load, ["load"])
         self.controls.param.watch(self._to_sliders, list(SLIDERS))
         # Until the browser has loaded the page, Panel holds model changes and
@@ -405,6 +426,45 @@ class Dashboard(pn.viewable.Viewer):
         self._direction = pn.widgets.RadioButtonGroup.from_param(
             c.param.direction, label="direction", sizing_mode="stretch_width"
         )
+        self._track_select = pn.widgets.Select.from_param(
+            c.param.track,
+            name="track",
+            options={label: key for key, label in TRACKS.items()},
+            sizing_mode="stretch_width",
+            css_classes=["tz-track"],
+        )
+        self._structure = pn.widgets.FloatInput.from_param(
+            c.param.structure_length,
+            label=ADVANCED_LABELS["structure_length"],
+            sizing_mode="stretch_width",
+            visible=c.track == BRIDGE_TRACK,
+        )
+        self._profile_upload = pn.widgets.FileInput(
+            accept=".csv",
+            sizing_mode="stretch_width",
+            visible=c.track == PROFILE_TRACK,
+            css_classes=["tz-profile-upload"],
+        )
+        self._profile_upload.param.watch(self._on_profile_upload, "value")
+        self._profile_status = pn.pane.Alert(
+            PROFILE_HINT,
+            alert_type="info",
+            visible=c.track == PROFILE_TRACK,
+            margin=(0, 5),
+            css_classes=["tz-profile-status"],
+        )
+        c.param.watch(self._show_track, ["track"])
+        self._rail_upload = pn.widgets.FileInput(
+            accept=".csv", sizing_mode="stretch_width", css_classes=["tz-rail-upload"]
+        )
+        self._rail_upload.param.watch(self._on_rail_upload, "value")
+        self._rail_clear = pn.widgets.Button(
+            label="Straight rail (clear the rail profile)", disabled=True
+        )
+        self._rail_clear.on_click(self._clear_rail_profile)
+        self._rail_status = pn.pane.Alert(
+            RAIL_HINT, alert_type="info", margin=(0, 5), css_classes=["tz-rail-status"]
+        )
         self._vehicle = pn.widgets.Select.from_param(
             c.param.vehicle,
             name="vehicle over the wheel",
@@ -451,6 +511,10 @@ class Dashboard(pn.viewable.Viewer):
             self._resolutions[key] = b
         self._advanced = pn.Card(
             *advanced,
+            pn.pane.Markdown("A measured rail profile (added to the dip):"),
+            self._rail_upload,
+            self._rail_status,
+            self._rail_clear,
             pn.Row(*self._resolutions.values(), sizing_mode="stretch_width"),
             self._reset,
             title="Advanced: track, wheel and suspension, numerics",
@@ -536,6 +600,10 @@ class Dashboard(pn.viewable.Viewer):
             pn.FlexBox(*self._presets),
             pn.pane.Markdown("### Case"),
             self._direction,
+            self._track_select,
+            self._structure,
+            self._profile_upload,
+            self._profile_status,
             self._vehicle,
             *(
                 x
@@ -667,6 +735,50 @@ class Dashboard(pn.viewable.Viewer):
 
     def _on_case(self, *events) -> None:
         self.request()
+
+    def _show_track(self, *events) -> None:
+        track = self.controls.track
+        self._structure.visible = track == BRIDGE_TRACK
+        self._profile_upload.visible = track == PROFILE_TRACK
+        self._profile_status.visible = track == PROFILE_TRACK
+
+    def _on_profile_upload(self, event) -> None:
+        """A stiffness profile uploaded: parsed and checked as a file is on the
+        command line (the message names the row and column), then solved."""
+        name = self._profile_upload.filename or "upload.csv"
+        try:
+            text = upload_text(event.new, name, STIFFNESS)
+            profile = parse_stiffness_profile(text, name)
+        except ProfileFileError as exc:
+            self._profile_status.param.update(object=str(exc), alert_type="danger")
+            return
+        self._profile_status.param.update(
+            object=f"{name}: {len(profile[0])} samples, k from "
+            f"{min(profile[1]) / 1e6:.4g} to {max(profile[1]) / 1e6:.4g} MN/m^2 "
+            f"over {profile[0][-1] - profile[0][0]:.4g} m",
+            alert_type="success",
+        )
+        self.controls.param.update(profile=profile, profile_name=name)
+
+    def _on_rail_upload(self, event) -> None:
+        name = self._rail_upload.filename or "upload.csv"
+        try:
+            profile = parse_rail_profile(upload_text(event.new, name, RAIL), name)
+        except ProfileFileError as exc:
+            self._rail_status.param.update(object=str(exc), alert_type="danger")
+            return
+        self._rail_status.param.update(
+            object=f"{name}: {len(profile[0])} samples, r from "
+            f"{min(profile[1]) * 1e3:.4g} to {max(profile[1]) * 1e3:.4g} mm",
+            alert_type="success",
+        )
+        self._rail_clear.disabled = False
+        self.controls.param.update(rail_profile=profile, rail_profile_name=name)
+
+    def _clear_rail_profile(self, _event=None) -> None:
+        self._rail_status.param.update(object=RAIL_HINT, alert_type="info")
+        self._rail_clear.disabled = True
+        self.controls.param.update(rail_profile=None, rail_profile_name="")
 
     def _on_csv_load(self, *events) -> None:
         self._name_download()

@@ -27,6 +27,15 @@ from solver.params import SPRUNG_FIELDS, RailGeometry, Vehicle
 from solver.presets import PRESETS as VEHICLES
 
 AUTO = "auto"  # URL and input spelling of "placed automatically" (None)
+TRANSITION_TRACK, BRIDGE_TRACK, PROFILE_TRACK = "transition", "bridge", "profile"
+TRACKS = {
+    TRANSITION_TRACK: "the paper's transition",
+    BRIDGE_TRACK: "a bridge (two transitions)",
+    PROFILE_TRACK: "a measured stiffness profile (CSV)",
+}
+DEFAULT_STRUCTURE_LENGTH = 20.0  # m: a bridge chosen without a length
+# the paper's track and straight rail, for a reset and the paper's cases
+PAPER_TRACK = {"track": TRANSITION_TRACK, "rail_profile": None, "rail_profile_name": ""}
 
 # Dashboard resolution: the paper's (the solver's defaults, dx 0.05 m, f_max 8 kHz),
 # at which Fig. 6's brief loss of contact is resolved; a new track takes a few
@@ -196,6 +205,23 @@ class CaseControls(param.Parameterized):
         allow_None=True,
         doc="Computational length L [m]; None extends it until the wheel settles.",
     )
+    # -- the track: the paper's transition, a structure (structure_length > 0)
+    # or an uploaded stiffness profile; not in the URL (structure_length is,
+    # and a link cannot carry a file)
+    track = param.Selector(
+        default=TRANSITION_TRACK,
+        objects=list(TRACKS),
+        doc="The track: the paper's single transition, a bridge (a structure), "
+        "or a measured stiffness profile (an uploaded CSV).",
+    )
+    profile = param.Parameter(
+        None, doc="The uploaded stiffness profile (x [m], k [N/m^2]), or None."
+    )
+    profile_name = param.String("", doc="The uploaded stiffness profile's file.")
+    rail_profile = param.Parameter(
+        None, doc="An uploaded measured rail profile (s [m], r [m]), or None."
+    )
+    rail_profile_name = param.String("", doc="The uploaded rail profile's file.")
     # -- output
     load = param.Selector(
         default="oscillator",
@@ -213,6 +239,15 @@ class CaseControls(param.Parameterized):
         for name, (part, field) in CASE_FIELDS.items():
             kwargs[part][field] = _plain(getattr(self, name))
         numerics = Numerics(**kwargs.pop("numerics"))
+        if self.track == PROFILE_TRACK:
+            if self.profile is None:
+                raise ParameterError(
+                    "`profile`: upload a stiffness profile (a CSV file with "
+                    "columns x [m], k [N/m^2]) or choose another track.",
+                    "profile",
+                )
+            kwargs["transition"]["profile"] = self.profile
+        kwargs["rail"]["rail_profile"] = self.rail_profile
         parts = {part: cls(**kwargs[part]) for part, cls in _PARTS.items()}
         return Case(numerics=numerics, **parts)
 
@@ -232,11 +267,27 @@ class CaseControls(param.Parameterized):
 
     def reset(self) -> None:
         """Back to Table 1 and the paper's resolution (the Fig. 6 case)."""
-        self.param.update(**defaults())
+        self.param.update(**defaults(), **PAPER_TRACK)
 
     def apply_preset(self, key: str) -> None:
-        """Load one of PRESETS (every other value back to its default)."""
-        self.param.update(**preset_values(key))
+        """Load one of PRESETS (every other value back to its default, the track
+        the paper's with a straight rail; an uploaded stiffness profile stays
+        loaded for the 'profile' track)."""
+        self.param.update(**preset_values(key), **PAPER_TRACK)
+
+    @param.depends("track", watch=True)
+    def _set_track(self) -> None:
+        # a bridge needs a structure, the paper's transition has none (an
+        # uploaded profile stays loaded for when 'profile' is chosen again)
+        if self.track == BRIDGE_TRACK and self.structure_length == 0:
+            self.structure_length = DEFAULT_STRUCTURE_LENGTH
+        elif self.track == TRANSITION_TRACK and self.structure_length != 0:
+            self.structure_length = 0.0
+
+    @param.depends("structure_length", watch=True)
+    def _name_track(self) -> None:
+        if self.track != PROFILE_TRACK:
+            self.track = BRIDGE_TRACK if self.structure_length > 0 else TRANSITION_TRACK
 
     @param.depends("vehicle", watch=True)
     def _load_vehicle(self) -> None:
