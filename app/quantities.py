@@ -58,6 +58,12 @@ QUANTITIES: dict[str, Quantity] = {
     "lt": Quantity("transition length l_t", "m", legend="l_t = {value:g} m"),
     "M": Quantity("wheel mass M", "kg", legend="M = {value:g} kg", fmt="{0.0}"),
     "Q0": Quantity("dead load Q0", "kN", 1e-3, "Q0 = {value:g} kN", "{0.0}"),
+    "structure_length": Quantity(
+        "structure length L_s", "m", legend="L_s = {value:g} m", fmt="{0.0}"
+    ),
+    "dip_depth": Quantity(
+        "rail dip depth", "m", legend="dip = {value:g} m", fmt="{0.00000}"
+    ),
     "x_tc": Quantity("transition centre x_tc", "m", legend="x_tc = {value:g} m"),
     "zeta": Quantity("damping ratio zeta", "", legend="zeta = {value:g}"),
     "k_soft": Quantity(

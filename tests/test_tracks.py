@@ -19,6 +19,7 @@ from cache.sweep import sweep
 from solver.foundation import make_foundation
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
 from solver.simulate import simulate
+from test_fe_peer import fe
 
 TRACK, VEHICLE = Track(), Vehicle()
 KS, KT = TRACK.k_soft, 5.0 * TRACK.k_soft
@@ -202,6 +203,66 @@ def test_the_domain_follows_the_track():
     prof = Transition(profile=((300.0, 301.0, 316.0, 317.0), (KS, KT, KT, KS)))
     res = simulate(TRACK, prof, veh, LOW)
     assert res.summary["x_tc"] == pytest.approx(single.summary["x_tc"] - 0.5, rel=1e-12)
+
+
+PEER_CASES = {
+    # name: (transition, v_ratio)
+    "bridge 10 m, lt 0.1 m, 0.9 c": (
+        Transition(lt=0.1, x_tc=19.0, structure_length=10.0),
+        0.9,
+    ),
+    "bridge 10 m with 3 m slabs, lt 0.5 m, 0.5 c": (
+        Transition(lt=0.5, x_tc=19.0, structure_length=10.0, slab_length=3.0),
+        0.5,
+    ),
+    "soft spot 6 m in a stiff track, 0.9 c": (
+        Transition(lt=0.1, x_tc=19.0, structure_length=6.0, direction="stiff-to-soft"),
+        0.9,
+    ),
+    "culvert as a profile, 0.7 c": (
+        Transition(profile=((0, 0.5, 4.5, 5.0), (KS, 4 * KS, 4 * KS, KS)), x_tc=19.0),
+        0.7,
+    ),
+}
+
+
+def against_the_peer(name, numerics, h, dt):
+    """(Q_max/Q0 of transzone and of the FE peer, max |dQ|/Q0 over [0, 40] m)."""
+    tr, v_ratio = PEER_CASES[name]
+    veh = Vehicle(v_ratio=v_ratio)
+    tz = simulate(TRACK, tr, veh, numerics)
+    peer = fe.fe_run(TRACK, tr, veh, h, dt, x_end=40.0)
+    sel = tz.x <= 40.0
+    q_fe = np.interp(tz.x[sel], peer["x"], peer["Q"])
+    worst = np.abs(q_fe - tz.Q[sel]).max() / veh.Q0
+    return tz.Q.max() / veh.Q0, peer["Q"].max() / veh.Q0, worst
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["bridge 10 m with 3 m slabs, lt 0.5 m, 0.5 c", "culvert as a profile, 0.7 c"],
+)
+def test_tracks_agree_with_the_fe_peer_at_low_resolution(name):
+    """Two tracks that keep contact, at dx = h = 0.1 m, dt 0.25 ms: Q_max/Q0
+    within 0.5 % (measured 0.22 %, 0.02 %), Q within 3 % of Q0 (measured 2.0 %,
+    1.8 %: both methods' discretisation at this resolution)."""
+    q_tz, q_fe, worst = against_the_peer(
+        name, Numerics(dx=0.1, f_max=2000.0, length=45.0), 0.1, 2.5e-4
+    )
+    assert q_tz == pytest.approx(q_fe, rel=5e-3)
+    assert worst <= 0.03
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(PEER_CASES))
+def test_tracks_at_paper_resolution_match_the_converged_peer(name):
+    """The tracks issue's criteria, transzone at the paper's resolution against
+    the FE peer at h 12.5 mm, dt 31.25 us: Q_max/Q0 within 1 % (measured 0.10 %,
+    0.04 %, 0.05 %, 0.04 %) and Q within 2 % of Q0 pointwise (measured 0.36 %,
+    0.11 %, 0.37 %, 0.12 %), two of them with a brief loss of contact."""
+    q_tz, q_fe, worst = against_the_peer(name, Numerics(length=45.0), 0.0125, 3.125e-5)
+    assert q_tz == pytest.approx(q_fe, rel=0.01)
+    assert worst <= 0.02
 
 
 # ------------------------------------------------------------------ the product

@@ -61,6 +61,14 @@ CSV columns (header row, comma-separated, SI units; w and u positive upward):
   elevation under the wheel (positive upward; the Hertz compression is
   w + r - u; nan with --load constant).
 
+Tracks (docs/tracks.md): --track bridge adds a structure (--structure-length
+between the centres of its two changes of stiffness), --slab-length an approach
+slab of stiffness --slab-p k_soft (default sqrt(p) k_soft) before each stiff
+side, --shape linear a linear ramp over --lt instead of Eq. (35); --profile
+FILE.csv a measured stiffness profile (columns x [m], k [N/m^2]) placed with the
+start of its first change at --x-tc. The rail top: --dip-depth, --dip-length,
+--dip-at (a (1 - cos) dip) and --rail FILE.csv (columns s [m] from x_tc, r [m]).
+
 Vehicles (--vehicle NAME|FILE.json), each one wheel's share on one rail:
 {VEHICLES}
   A JSON file gives the fields of solver.params.Vehicle in SI units (M, Q0,

@@ -32,7 +32,7 @@ import param
 from bokeh.models import ColumnDataSource, Range1d, TapTool
 
 from app.figures import sweeps as sf
-from app.quantities import axis_label, valid_ranges
+from app.quantities import SLIDER_RANGES, axis_label, valid_ranges
 from app.web.session_thread import SessionThread
 from app.web.state import CaseControls
 from app.web.streaming import Coalescer, shared_pool
@@ -51,8 +51,17 @@ AXIS_DEFAULTS = {
     "v_ratio": (0.5, 1.1),
     "lt": (0.1, 10.0),
     "M": (300.0, 1500.0),
+    "structure_length": (5.0, 40.0),
+    "dip_depth": (0.0, 0.002),
 }
 AXES = tuple(AXIS_DEFAULTS)
+# axis -> its valid range in the tab: the sliders' (app.quantities), and for the
+# fields of the advanced card a range a study of transitions needs
+AXIS_BOUNDS = {
+    **{name: CaseControls.param[name].bounds for name in SLIDER_RANGES},
+    "structure_length": (1.0, 200.0),
+    "dip_depth": (-0.01, 0.01),
+}
 # the inputs of each axis (SweepControls parameters)
 INPUTS = {a: (f"{a}_axis", f"{a}_start", f"{a}_end", f"{a}_n") for a in ("x", "y")}
 AXIS_DIGITS = 6  # grid values rounded (clean cache keys, readable CSV)
@@ -185,7 +194,7 @@ class SweepControls(param.Parameterized):
             )
         if not 1 <= n <= MAX_POINTS:
             raise ValueError(f"{a} axis 'points' = {n} is outside [1, {MAX_POINTS}]")
-        lo, hi = CaseControls.param[name].bounds
+        lo, hi = AXIS_BOUNDS[name]
         valid = f"[{lo:g}, {hi:g}] ({axis_label(name)})"
         start, end = getattr(self, f"{a}_start"), getattr(self, f"{a}_end")
         for label, value in (("from", start), ("to", end)):
