@@ -322,7 +322,8 @@ class RailGeometry:
     Green's function) does not depend on it.
 
     s [m] is the position relative to the transition centre x_tc (negative:
-    before it; for a user stiffness profile, relative to its first sample).
+    before it; for a user stiffness profile, from the start of its first
+    change, which is placed at x_tc).
 
     dip_depth [m]: depth of a (1 - cos) dip, r(s) = -dip_depth (1 - cos(2 pi
     (s - dip_at + dip_length/2) / dip_length)) / 2 over |s - dip_at| <=
