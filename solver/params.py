@@ -95,13 +95,14 @@ class Track:
 
 @dataclass(frozen=True)
 class Transition:
-    """Foundation-stiffness transition.
+    """Foundation-stiffness transition (the track's stiffness along x).
 
     p [-] stiffness ratio stiff/soft (stiff side = p * Track.k_soft); lt [m] length of
-    the sine-squared transition of Eq. (35), 0 for an abrupt jump; direction
-    'soft-to-stiff' or 'stiff-to-soft' (the wheel always moves in +x); x_tc [m] centre
-    of the transition, None to place it automatically where the initial eigenfield has
-    decayed (see Numerics.eigenfield_tol).
+    each change of stiffness (the sine-squared transition of Eq. (35)), 0 for an
+    abrupt jump; direction 'soft-to-stiff' or 'stiff-to-soft' (the wheel always
+    moves in +x); x_tc [m] centre of the (first) change, None to place it
+    automatically where the initial eigenfield has decayed (see
+    Numerics.eigenfield_tol).
 
     shape [-]: the form of every change of stiffness over its length lt,
     'sine-squared' (Eq. 35) or 'linear' (a straight ramp).

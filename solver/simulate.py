@@ -39,9 +39,12 @@ from .green import reuse_tables
 from .response import TrackResponse, boundary_margin, track_response
 from .suspension import natural_frequencies, suspension
 
-SOLVER_VERSION = "0.3.2"  # + sprung vehicles: the summary's "vehicle" entry
-# (a rail geometry adds the summary's "rail" entry, the straight rail leaves the
-# results and keys as they were)
+# 0.3.2: + sprung vehicles, the summary's "vehicle" entry; 0.3.3: a user's
+# stiffness profile is placed at x_tc (it was at its own x), the track shapes and
+# the rail geometry (the summary's "rail" entry). The paper's transition on a
+# straight rail gives the same results bit for bit as 0.3.2, but a new version
+# never reads a cache entry of an old one (a profile's entry would be wrong).
+SOLVER_VERSION = "0.3.3"
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
