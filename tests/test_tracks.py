@@ -388,3 +388,57 @@ def test_cli_structure_length_needs_a_bridge(tmp_path, capsys):
     assert (
         "`--structure-length` = 10 m needs `--track bridge`" in capsys.readouterr().err
     )
+
+
+def test_cli_profile_file_of_the_papers_transition_gives_the_papers_run(tmp_path):
+    """Fig. 6's transition written as a profile file (2001 samples, 17 digits)
+    and run through `transzone solve --profile`: the CSV's contact force equals
+    the plain run's to 1e-6 Q0 (measured 8.4e-9 Q0)."""
+    lt = 0.1
+    xs = np.linspace(-lt / 2, lt / 2, 2001)
+    ks = KS + (KT - KS) * sine_step(xs / lt)
+    prof = tmp_path / "fig6.csv"
+    np.savetxt(
+        prof,
+        np.column_stack((xs + 3000.0, ks)),
+        fmt="%.17g",
+        delimiter=",",
+        header="x,k",
+        comments="",
+    )
+    args = [*QUICK, "--length", "40"]
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    rc_a = cli.main(["solve", *args, "--out", str(a)])
+    rc = cli.main(
+        [
+            "solve",
+            *args,
+            "--profile",
+            str(prof),
+            "--x-tc",
+            str(19.0 - lt / 2),
+            "--out",
+            str(b),
+        ]
+    )
+    assert rc == rc_a  # 3 for both: 'unsettled' within 40 m
+    qa = np.loadtxt(a, delimiter=",", skiprows=1)[:, 2]
+    qb = np.loadtxt(b, delimiter=",", skiprows=1)[:, 2]
+    assert qa.shape == qb.shape
+    assert np.abs(qa - qb).max() <= 1e-6 * VEHICLE.Q0
+
+
+def test_a_huge_profile_file_is_refused_before_it_is_read(
+    tmp_path, capsys, monkeypatch
+):
+    from app import profiles
+
+    monkeypatch.setattr(profiles, "MAX_FILE_BYTES", 1000)
+    path = tmp_path / "huge.csv"
+    path.write_text("x,k\n" + "".join(f"{i},1e8\n" for i in range(200)))
+    rc = cli.main(
+        ["solve", *QUICK, "--profile", str(path), "--out", str(tmp_path / "o")]
+    )
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert f"stiffness profile file '{path}' is" in err and "at most 1000 bytes" in err
