@@ -99,6 +99,10 @@ def test_solve_in_process(tmp_path, capsys, reference):
         "direction": "soft-to-stiff",
         "x_tc": 6.0,
         "profile": None,
+        "shape": "sine-squared",
+        "structure_length": 0.0,
+        "slab_length": 0.0,
+        "slab_p": None,
     }
     assert doc["inputs"]["numerics"]["length"] == 40.0
     assert len(doc["contact_loss"]) == len(reference.summary["contact_loss"])
