@@ -22,6 +22,7 @@ SLIDER_RANGES: dict[str, tuple[float, float]] = {
     "v_ratio": (0.1, 1.2),
     "lt": (0.0, 10.0),
     "M": (100.0, 2000.0),
+    "structure_length": (0.0, 1000.0),  # its slider shows 0-100 m
 }
 
 

@@ -66,8 +66,11 @@ original code path bit for bit (r = 0 gives the same numbers too).
 
 Extension, track shapes (`fe_run` and `fe_run_vehicle`; the fields are read with
 getattr, absent ones as the paper's single change): Transition.shape
-'sine-squared' (Eq. 35) or 'linear', each change of stiffness centred at c acting
-over [c - lt/2, c + lt/2] (lt = 0: a jump at c); structure_length Ls [m] > 0 a
+'sine-squared' (Eq. 35), 'linear' or 'steps', each change of stiffness centred at c
+acting over [c - lt/2, c + lt/2] (lt = 0: a jump at c); 'steps' is a staircase of
+n = Transition.steps (default 4, 1 <= n <= 50) equal jumps of (k_after -
+k_before)/n, the i-th (i = 1..n) at x_i = c - lt/2 + (i - 1/2) lt/n (n = 1 or lt
+= 0: one jump at c; `step_positions`); structure_length Ls [m] > 0 a
 structure (bridge, culvert) whose two changes are Ls apart; slab_length Lb [m] > 0
 an approach slab at k_b = slab_p k_soft (slab_p None: sqrt(p)) between the soft and
 the stiff level, Lb between the centres of its changes. Along +x, soft-to-stiff
@@ -78,8 +81,9 @@ without the k_b levels when Lb = 0 and without the last two changes when Ls = 0
 between, constant beyond its ends) is placed with the last sample of its leading
 constant run at x_tc; the speed reference is then min(ks[0], ks[-1]) and the left
 side (the initial eigenfield) ks[0]. The elements are cut at every kink (every c
-+- lt/2, every sample), and the pads' critical damping is that of the two far
-sides. The paper's single change computes what it did before, bit for bit.
++- lt/2, every jump x_i of 'steps', every sample), and the pads' critical damping
+is that of the two far sides. The paper's single change computes what it did
+before, bit for bit.
 
 Method (nothing here is taken from solver/; only the input objects of solver.params
 are used):
@@ -143,7 +147,9 @@ RUN_IN = 5.0  # the wheel starts RUN_IN [m] before x_report[0]: start transient 
 DEFAULT_TAIL = 10.0  # x_end - (the last change's end) when x_end is None [m]
 NEWTON_RTOL = 1e-13  # relative step at which the contact Newton iteration stops
 NEWTON_MAXITER = 60
-SHAPES = ("sine-squared", "linear")  # Transition.shape: a change of stiffness
+SHAPES = ("sine-squared", "linear", "steps")  # Transition.shape: a change of k
+DEFAULT_STEPS = 4  # Transition.steps when absent: the jumps of a 'steps' change
+MAX_STEPS = 50  # the largest Transition.steps the peer accepts
 
 
 # --- the model --------------------------------------------------------------------
@@ -204,11 +210,13 @@ def stiffness_changes(track: Track, transition: Transition):
 
     for 'soft-to-stiff'; 'stiff-to-soft' swaps k_s and k_t (k_b stays). The new
     fields are read with getattr (absent: the paper's single change); raises
-    ValueError naming a field outside its range.
+    ValueError naming a field outside its range (`steps` only for 'steps').
     """
     shape = getattr(transition, "shape", "sine-squared")
     if shape not in SHAPES:
         raise ValueError(f"`shape` = {shape!r} must be one of {SHAPES}.")
+    if shape == "steps":
+        step_count(transition)
     lt = transition.lt
     lengths = {}
     for name in ("slab_length", "structure_length"):
@@ -247,6 +255,28 @@ def stiffness_changes(track: Track, transition: Transition):
     return levels, centres
 
 
+def step_count(transition: Transition):
+    """n = Transition.steps (absent: DEFAULT_STEPS), the jumps of each 'steps'
+    change, as an int; raises ValueError naming `steps` unless it is a whole
+    number (an int, or a float such as 4.0, as the solver's Transition accepts;
+    not a bool) in [1, MAX_STEPS]."""
+    n = getattr(transition, "steps", DEFAULT_STEPS)
+    number = isinstance(n, (int, float, np.integer, np.floating))
+    if not (number and not isinstance(n, bool) and 1 <= n <= MAX_STEPS and n == int(n)):
+        raise ValueError(
+            f"`steps` = {n!r} must be a whole number of jumps in [1, {MAX_STEPS}]."
+        )
+    return int(n)
+
+
+def step_positions(c, lt, n):
+    """x [m] of the n jumps of a 'steps' change centred at c over lt: x_i = c -
+    lt/2 + (i - 1/2) lt/n, i = 1..n, written as c + lt (2 i - 1 - n)/(2 n) so that
+    n = 1 (and lt = 0) gives c exactly and the jumps are symmetric about c."""
+    i = np.arange(1, n + 1)
+    return c + lt * ((2 * i - 1 - n) / (2 * n))
+
+
 def side_stiffness(track: Track, transition: Transition):
     """(k_left, k_right) [N/m^2]: the foundation before the first change of
     stiffness and after the last (a structure's far side is its near side; a
@@ -264,9 +294,12 @@ def foundation_stiffness(x, track: Track, transition: Transition):
     A track shape: its levels (`stiffness_changes`) joined by changes over [c -
     lt/2, c + lt/2], sine-squared k_before + (k_after - k_before) sin^2(pi/2 s)
     (Eq. 35) or linear k_before + (k_after - k_before) s, s = (x - c)/lt + 1/2;
-    lt = 0 a jump at c. A user profile: its samples (`profile_samples`), linear in
-    between and constant beyond its ends (it replaces the shape: p, lt, direction
-    and the shape's fields are then ignored).
+    lt = 0 a jump at c. 'steps': k_before + (k_after - k_before) j/n, j the
+    number of jumps x_i <= x (`step_positions`; j = n is k_after itself, so n =
+    1 is the jump at c bit for bit). A user profile: its samples
+    (`profile_samples`), linear in between and constant beyond its ends (it
+    replaces the shape: p, lt, direction and the shape's fields are then
+    ignored).
     """
     x = np.asarray(x, dtype=float)
     if transition.profile is not None:
@@ -274,11 +307,18 @@ def foundation_stiffness(x, track: Track, transition: Transition):
         return np.interp(x, xs, ks)
     levels, centres = stiffness_changes(track, transition)
     lt = transition.lt
-    sine = getattr(transition, "shape", "sine-squared") == "sine-squared"
+    shape = getattr(transition, "shape", "sine-squared")
+    sine = shape == "sine-squared"
     k = np.full(x.shape, levels[0])
     for c, k_before, k_after in zip(centres, levels[:-1], levels[1:], strict=True):
         if lt == 0.0:
             k = np.where(x < c, k, k_after)
+            continue
+        if shape == "steps":
+            n = step_count(transition)
+            j = np.searchsorted(step_positions(c, lt, n), x, side="right")
+            stair = k_before + (k_after - k_before) * (j / n)
+            k = np.where(j > 0, np.where(j == n, k_after, stair), k)
             continue
         # for the paper's single change, the expressions of Eq. (35) as before
         # (k_before + (k_after - k_before) sin^2(0) = k_before), bit for bit
@@ -291,17 +331,22 @@ def foundation_stiffness(x, track: Track, transition: Transition):
 
 def foundation_breaks(track: Track, transition: Transition):
     """x [m] of the kinks and jumps of k(x), increasing: every c +- lt/2 of the
-    changes (c twice for a jump), or every sample of a profile."""
+    changes (c twice for a jump), every jump x_i of a 'steps' change (k is
+    continuous at c +- lt/2 there; lt = 0: c twice, as the jump), or every sample
+    of a profile."""
     if transition.profile is not None:
         return [float(x) for x in profile_samples(transition)[0]]
     lt = transition.lt
     centres = stiffness_changes(track, transition)[1]
+    if getattr(transition, "shape", "sine-squared") == "steps" and lt != 0.0:
+        n = step_count(transition)
+        return [float(b) for c in centres for b in step_positions(c, lt, n)]
     return [b for c in centres for b in (c - lt / 2, c + lt / 2)]
 
 
 def foundation_end(track: Track, transition: Transition):
-    """x [m] where the last change of stiffness ends (c_last + lt/2, or the
-    profile's last sample)."""
+    """x [m] where the last change of stiffness ends (c_last + lt/2; for 'steps'
+    its last jump, c_last + lt/2 - lt/(2 n); or the profile's last sample)."""
     return foundation_breaks(track, transition)[-1]
 
 

@@ -109,6 +109,7 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "structure_length": ("m", "length of the structure (bridge, culvert)"),
     "slab_length": ("m", "length of the approach slab"),
     "slab_p": ("1", "stiffness ratio slab/soft"),
+    "steps": ("1", "jumps of each stepped change of stiffness"),
     "x_tc": ("m", "centre of the transition"),
     "v_ratio": ("1", "speed / c_ph,min of the soft side"),
     "M": ("kg", "wheel mass"),

@@ -29,6 +29,7 @@ class Foundation:
     _changes: tuple
     _lt: float
     _shape: str
+    _steps: int = 1
 
     def k(self, x):
         """Stiffness [N/m^2] at x [m] (Eq. 35 and the other shapes, or the user
@@ -43,6 +44,10 @@ class Foundation:
                 continue
             if self._shape == "linear":
                 inside = kb + (ka - kb) * ((x - centre) / self._lt + 0.5)
+            elif self._shape == "steps":  # jumps at (i - 1/2)/n of the change
+                n = self._steps
+                passed = np.floor(((x - centre) / self._lt + 0.5) * n + 0.5)
+                inside = kb + (ka - kb) * (np.clip(passed, 0, n) / n)
             else:  # Eq. (35)
                 arg = ((x - centre) / self._lt + 0.5) * (np.pi / 2.0)
                 inside = kb + (ka - kb) * np.sin(arg) ** 2
@@ -125,11 +130,19 @@ def make_foundation(track: Track, transition: Transition, x_tc: float) -> Founda
         )
     lt = float(transition.lt)
     steps = changes(track, transition, x_tc)
+    n = transition.steps
     bps = []
     for centre, _, _ in steps:
-        bps += [centre] if lt == 0 else [centre - lt / 2, centre + lt / 2]
+        if lt == 0:
+            bps += [centre]
+        elif transition.shape == "steps":  # the jumps (k is flat at the ends)
+            bps += list(centre - lt / 2 + (np.arange(1, n + 1) - 0.5) * lt / n)
+        else:
+            bps += [centre - lt / 2, centre + lt / 2]
     kl, kr = steps[0][1], steps[-1][2]
-    return Foundation(kl, kr, tuple(bps), (), (), steps, lt, transition.shape)
+    return Foundation(
+        kl, kr, tuple(map(float, bps)), (), (), steps, lt, transition.shape, n
+    )
 
 
 def grid_foundation(track: Track, found: Foundation, x_nodes, dx):

@@ -15,7 +15,8 @@ import numpy as np
 
 DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
 # the form of each change of stiffness over its length lt (`Transition.shape`)
-SHAPES = ("sine-squared", "linear")
+SHAPES = ("sine-squared", "linear", "steps")
+MAX_STEPS = 50  # jumps of a stepped change of stiffness
 
 
 class ParameterError(ValueError):
@@ -105,7 +106,9 @@ class Transition:
     Numerics.eigenfield_tol).
 
     shape [-]: the form of every change of stiffness over its length lt,
-    'sine-squared' (Eq. 35) or 'linear' (a straight ramp).
+    'sine-squared' (Eq. 35), 'linear' (a straight ramp) or 'steps' (a staircase
+    of `steps` equal jumps, the i-th at (i - 1/2) lt/steps into the change: a
+    graded transition; its limit for many steps is the linear ramp).
     structure_length [m]: 0 for the paper's single transition; > 0 a structure
     (a bridge, a culvert): the stiffness changes back to the first side's
     structure_length after the first change (the centres of the two changes
@@ -135,6 +138,7 @@ class Transition:
     structure_length: float = 0.0
     slab_length: float = 0.0
     slab_p: float | None = None
+    steps: int = 4
 
     def __post_init__(self):
         if self.profile is None:
@@ -161,6 +165,13 @@ class Transition:
                     )
             if self.slab_p is not None:
                 _check("slab_p", self.slab_p, 1.0, self.p, "")
+            _check("steps", self.steps, 1, MAX_STEPS, "")
+            if float(self.steps) != int(self.steps):
+                raise ParameterError(
+                    f"`steps` = {self.steps!r} must be a whole number of jumps.",
+                    "steps",
+                )
+            object.__setattr__(self, "steps", int(self.steps))
         else:
             try:
                 xs, ks = (np.asarray(a, dtype=float) for a in self.profile)
@@ -211,6 +222,8 @@ class Transition:
         out = _canonical(self)
         if self.shape == "sine-squared" or self.profile is not None:
             del out["shape"]
+        if self.shape != "steps" or self.profile is not None:
+            del out["steps"]
         for name in ("structure_length", "slab_length"):
             if getattr(self, name) == 0 or self.profile is not None:
                 del out[name]

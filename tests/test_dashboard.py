@@ -987,10 +987,18 @@ def test_track_picker_bridge_and_uploaded_profiles(tmp_path):
         controls=CaseControls(**{**state.defaults(), **small}), service=service
     )
     dash.wait()
-    assert not dash._structure.visible and not dash._profile_upload.visible
+    slider = dash._sliders["structure_length"]
+    assert not slider.visible and not dash._profile_upload.visible
     dash._track_select.value = "bridge"
     dash.wait()
-    assert dash.case.transition.structure_length == 20.0 and dash._structure.visible
+    assert dash.case.transition.structure_length == 20.0 and slider.visible
+    release = type("Event", (), {"new": 12.5})()  # what a slider release sends
+    dash._from_slider("structure_length", release)
+    dash.wait()
+    assert dash.case.transition.structure_length == 12.5
+    assert slider.value == 12.5
+    dash._from_slider("structure_length", type("Event", (), {"new": 20.0})())
+    dash.wait()
     bands = dash.sources["src_transition"].data
     assert bands["x_tc"] == pytest.approx([8.0, 28.0], abs=1e-12)
     k = dash.sources["src_stiffness"].data

@@ -7,7 +7,9 @@ rigid and light-mass limits (one-mass runs) and its energy balance; the rail
 geometry against the straight rail and the quasi-static limit of a long dip; the
 track shapes (linear changes, approach slabs, structures) and user profiles against
 hand-computed foundations, the paper's transition (bit for bit), a densely sampled
-sine-squared change, two single transitions (a long bridge) and the jump (lt -> 0).
+sine-squared change, two single transitions (a long bridge) and the jump (lt -> 0);
+the staircase ('steps') against hand-computed foundations, the linear ramp (many
+steps) and the jump (one step).
 """
 
 from types import SimpleNamespace
@@ -1196,3 +1198,151 @@ def test_linear_ramp_approaches_the_jump():
     order = np.polyfit(np.log(lts[-3:]), np.log(err[-3:]), 1)[0]
     assert abs(order - 1.0) < 0.15
     assert err[-1] < 1e-4
+
+
+# (fields, x [m], k(x) / K_S) of 'steps' written out from the specification with
+# k_s = 1e8, p = 4, lt = 2 m, x_tc = 10 m: n jumps of (k1 - k0)/n, the i-th at x_i
+# = c - 1 + (i - 1/2) 2/n (x >= x_i has passed it), so n = 4 jumps at c -+ 0.25,
+# c -+ 0.75 of 0.75 k_s each; n = 3 at c - 2/3, c, c + 2/3 of 1 k_s; n = 1 at c
+STEPS = {
+    "n = 4 (steps absent)": (
+        dict(),
+        [9.0, 9.2499, 9.25, 9.5, 9.75, 10.0, 10.25, 10.7499, 10.75, 11.0, 30.0],
+        [1.0, 1.0, 1.75, 1.75, 2.5, 2.5, 3.25, 3.25, 4.0, 4.0, 4.0],
+    ),
+    "n = 4.0 (a whole float)": (dict(steps=4.0), [9.7, 9.8], [1.75, 2.5]),
+    "n = 3, stiff-to-soft": (
+        dict(steps=3, direction="stiff-to-soft"),
+        [9.0, 9.33, 9.34, 9.999, 10.0, 10.66, 10.67, 11.0],
+        [4.0, 4.0, 3.0, 3.0, 2.0, 2.0, 1.0, 1.0],
+    ),
+    "n = 1": (dict(steps=1), [9.0, 9.999, 10.0, 11.0], [1.0, 1.0, 4.0, 4.0]),
+    "n = 4, lt = 0 (the jump)": (
+        dict(lt=0.0),
+        [9.99, 10.0, 10.01],
+        [1.0, 4.0, 4.0],
+    ),
+    "n = 2, structure": (  # [1] @10 [4] @30 [1]: jumps at c -+ 0.5 of 1.5 k_s
+        dict(steps=2, structure_length=20.0),
+        [9.4, 9.5, 10.4, 10.5, 20.0, 29.4, 29.5, 30.4, 30.5, 50.0],
+        [1.0, 2.5, 2.5, 4.0, 4.0, 4.0, 2.5, 2.5, 1.0, 1.0],
+    ),
+    "n = 4, structure and slabs, stiff-to-soft": (  # [4] @10 [2] @14 [1] @34 [2]
+        dict(structure_length=20.0, slab_length=4.0, direction="stiff-to-soft"),
+        [9.0, 9.5, 10.0, 10.6, 11.0, 13.2, 13.8, 14.3, 14.8, 24.0]  # @38 [4]
+        + [33.2, 33.5, 34.5, 36.0, 37.3, 37.9, 38.6, 38.9, 60.0],
+        [4.0, 3.5, 3.0, 2.5, 2.0, 2.0, 1.5, 1.25, 1.0, 1.0]
+        + [1.0, 1.25, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 4.0],
+    ),
+}
+
+
+def stairs(**fields):
+    return shaped(**{"p": 4.0, "lt": 2.0, "x_tc": 10.0, "shape": "steps", **fields})
+
+
+@pytest.mark.parametrize("case", list(STEPS))
+def test_steps_at_hand_computed_points(case):
+    fields, x, k = STEPS[case]
+    got = fe.foundation_stiffness(np.array(x), Track(k_soft=K_S), stairs(**fields))
+    # exact for n = 1, 2, 4 (dyadic fractions); thirds to the last bit
+    np.testing.assert_allclose(got / K_S, k, rtol=1e-15, atol=0)
+
+
+def test_steps_breaks_sides_end_and_validation():
+    """The breaks are the jumps x_i (k is continuous at c +- lt/2), the end is the
+    last jump of the last change, the sides and speed reference are the levels'
+    (as for the other shapes); `steps` outside [1, 50] or not whole is refused."""
+    track = Track(k_soft=K_S)
+    cases = {  # case: (breaks, (k_left, k_right) / K_S, end)
+        "n = 4 (steps absent)": ([9.25, 9.75, 10.25, 10.75], (1, 4), 10.75),
+        "n = 3, stiff-to-soft": ([28 / 3, 10.0, 32 / 3], (4, 1), 32 / 3),
+        "n = 1": ([10.0], (1, 4), 10.0),
+        "n = 4, lt = 0 (the jump)": ([10.0, 10.0], (1, 4), 10.0),
+        "n = 2, structure": ([9.5, 10.5, 29.5, 30.5], (1, 1), 30.5),
+    }
+    for case, (breaks, sides, end) in cases.items():
+        t = stairs(**STEPS[case][0])
+        np.testing.assert_allclose(fe.foundation_breaks(track, t), breaks, rtol=1e-15)
+        np.testing.assert_allclose(fe.side_stiffness(track, t), np.multiply(sides, K_S))
+        assert fe.foundation_end(track, t) == pytest.approx(end, rel=1e-15)
+        assert fe.reference_stiffness(track, t) == K_S
+    for bad in (0, 51, -3, 2.5, float("nan"), True, "4", None):
+        with pytest.raises(ValueError, match="`steps`"):
+            fe.foundation_stiffness(0.0, track, stairs(steps=bad))
+        with pytest.raises(ValueError, match="`steps`"):
+            fe.foundation_breaks(track, stairs(steps=bad))
+    assert fe.step_count(stairs(steps=np.int64(50))) == 50
+
+
+def test_many_steps_approach_the_linear_ramp():
+    """Q_max of a staircase of n steps over lt = 4 m (p = 5, v_ratio 0.5) against
+    the linear ramp's (1.1332 Q0). Staircase minus ramp is a sawtooth of
+    amplitude dk/(2n) and period lt/n whose integral vanishes and whose first
+    moment is dk lt^2/(24 n^2) (checked exactly on the Winkler matrices: the
+    Hermite w-functions with nodal (w, w') = (1, 0) and (x, 1) are 1 and x), so
+    the difference is of second order in 1/n. Measured |dQ_max|/Q0 0.202,
+    4.52e-2, 4.73e-3, 1.29e-3, 3.09e-4 at n = 2, 4, 8, 16, 32 (ratios 4.5, 9.6,
+    3.7, 4.2; pre-asymptotic up to n = 8), observed order 1.97 over n = 8 to 32;
+    max |dQ|/Q0 over the whole history 3.3e-4 at n = 32; int c dx differs by
+    -6.5e3 ... -27 N s/m (factor 3.8 to 4.0 per doubling)."""
+    track, vehicle = TRACK, Vehicle(v_ratio=0.5)
+    Q0, lt, dk = vehicle.Q0, 4.0, 4.0 * TRACK.k_soft
+    mesh = fe.Mesh(10.0, 30.0, H)
+    one, x = np.zeros(mesh.n_dof), np.zeros(mesh.n_dof)
+    one[0::2] = 1.0
+    x[0::2], x[1::2] = mesh.x, 1.0
+    ramp = shaped(lt=lt, shape="linear")
+    _, C_lin, K_lin = fe.build_system(track, ramp, mesh, 0.0, 40.0, 5.0)
+    lin = fe.fe_run(track, ramp, vehicle, H, DT, x_end=X_END)
+    ns = np.array([2, 4, 8, 16, 32])
+    err, damping = [], []
+    for n in ns:
+        stair = shaped(lt=lt, shape="steps", steps=int(n))
+        _, C, K = fe.build_system(track, stair, mesh, 0.0, 40.0, 5.0)
+        dK = K - K_lin
+        assert abs(one @ (dK @ one)) < 1e-13 * (one @ (K_lin @ one))
+        assert one @ (dK @ x) == pytest.approx(dk * lt**2 / (24 * n**2), rel=1e-7)
+        damping.append(one @ ((C - C_lin) @ one))
+        res = fe.fe_run(track, stair, vehicle, H, DT, x_end=X_END)
+        np.testing.assert_array_equal(res["x"], lin["x"])
+        err.append(abs(res["Q"].max() - lin["Q"].max()) / Q0)
+    assert np.all(np.diff(err) < 0)
+    order = np.polyfit(np.log(ns[-3:]), np.log(err[-3:]), 1)[0]
+    assert abs(order + 2.0) < 0.2
+    assert err[-1] < 5e-4
+    assert np.max(np.abs(res["Q"] - lin["Q"])) < 5e-4 * Q0
+    ratios = np.array(damping[:-1]) / np.array(damping[1:])
+    assert np.all((3.6 < ratios) & (ratios < 4.2))  # int c dx: second order too
+
+
+@pytest.mark.parametrize(
+    "fields",
+    [
+        dict(x_tc=19.03),  # the jump inside an element
+        dict(x_tc=19.03, structure_length=20.0, slab_length=4.0),
+        dict(x_tc=19.03, structure_length=20.0, direction="stiff-to-soft"),
+    ],
+    ids=["single", "structure and slabs", "structure, stiff-to-soft"],
+)
+def test_one_step_is_the_jump(fields):
+    """n = 1 is one jump at each centre, whatever lt: k(x) equals the jump's bit
+    for bit (j = n gives k_after itself), the breaks are the same points (once
+    instead of twice), and fe_run with the default x_end (foundation_end, the
+    centre of the last change, + DEFAULT_TAIL) reproduces the jump's history to
+    round-off: measured bit for bit at lt = 4 m and 0.37 m."""
+    jump = shaped(lt=0.0, **fields)
+    ref = fe.fe_run(TRACK, jump, VEHICLE, H, DT)
+    x = np.linspace(-10.0, 80.0, 90_001)
+    k_jump = fe.foundation_stiffness(x, TRACK, jump)
+    for lt in (4.0, 0.37):
+        one = shaped(lt=lt, shape="steps", steps=1, **fields)
+        assert np.array_equal(fe.foundation_stiffness(x, TRACK, one), k_jump)
+        assert sorted(set(fe.foundation_breaks(TRACK, one))) == sorted(
+            set(fe.foundation_breaks(TRACK, jump))
+        )
+        res = fe.fe_run(TRACK, one, VEHICLE, H, DT)
+        assert res["x_end"] == ref["x_end"]
+        np.testing.assert_array_equal(res["x"], ref["x"])
+        assert np.max(np.abs(res["Q"] - ref["Q"])) < 1e-12 * VEHICLE.Q0
+    assert np.ptp(ref["Q"]) > 0.5 * VEHICLE.Q0  # the jumps do act

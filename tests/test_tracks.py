@@ -75,6 +75,13 @@ def test_foundation_of_each_shape_written_out():
         found = make_foundation(TRACK, tr, x_tc)
         x = np.array(list(points))
         np.testing.assert_allclose(found.k(x), list(points.values()), rtol=1e-14)
+    stairs = make_foundation(TRACK, Transition(lt=4.0, shape="steps", steps=4), 10.0)
+    np.testing.assert_allclose(  # jumps at 8.5, 9.5, 10.5, 11.5 m
+        stairs.k([8.4, 8.6, 9.6, 10.6, 11.6]),
+        [KS, KS + (KT - KS) / 4, KS + (KT - KS) / 2, KS + 3 * (KT - KS) / 4, KT],
+        rtol=1e-14,
+    )
+    assert stairs.breakpoints == (8.5, 9.5, 10.5, 11.5)
     bridge = make_foundation(TRACK, Transition(lt=1.0, structure_length=20.0), 10.0)
     assert (bridge.k_left, bridge.k_right) == (KS, KS)
     assert bridge.breakpoints == (9.5, 10.5, 29.5, 30.5)
@@ -188,6 +195,27 @@ def test_a_linear_ramp_tends_to_the_jump():
         gaps.append(abs(ramp.Q.max() - jump.Q.max()) / VEHICLE.Q0)
     assert gaps[0] > gaps[1] > gaps[2]
     assert gaps[2] < 0.1 * gaps[0]
+
+
+def test_a_staircase_tends_to_the_linear_ramp_and_one_step_is_the_jump():
+    """A graded transition of n equal jumps over lt = 4 m at 0.5 c_ph,min: its
+    Q_max/Q0 approaches the linear ramp's as n grows (measured gaps 0.203,
+    0.044, 0.0039, 0.0013 Q0 for n = 2, 4, 8, 16; the FE peer's 0.202, 0.045,
+    0.0047, 0.0013); one step is the jump at the centre, bit for bit."""
+    veh = Vehicle(v_ratio=0.5)
+    ramp = simulate(TRACK, Transition(x_tc=19.0, lt=4.0, shape="linear"), veh, LOW40)
+    gaps = []
+    for n in (2, 4, 8, 16):
+        tr = Transition(x_tc=19.0, lt=4.0, shape="steps", steps=n)
+        gaps.append(
+            abs(simulate(TRACK, tr, veh, LOW40).Q.max() - ramp.Q.max()) / veh.Q0
+        )
+    assert np.all(np.diff(gaps) < 0)
+    assert gaps[-1] < 0.25 * gaps[0]
+    one = Transition(x_tc=19.0, lt=4.0, shape="steps", steps=1)
+    jump = Transition(x_tc=19.0, lt=0.0)
+    a, b = (simulate(TRACK, tr, veh, LOW40) for tr in (one, jump))
+    assert np.array_equal(a.Q, b.Q)
 
 
 def test_the_domain_follows_the_track():

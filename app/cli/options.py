@@ -80,6 +80,7 @@ FIELD_FLAGS = {
     "structure_length": "--structure-length",
     "slab_length": "--slab-length",
     "slab_p": "--slab-p",
+    "steps": "--steps",
     "profile": "--profile",
 }
 
@@ -147,10 +148,17 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--shape",
-        choices=("sine-squared", "linear"),
+        choices=("sine-squared", "linear", "steps"),
         default="sine-squared",
         help="the form of every change of stiffness over --lt: the paper's Eq. "
-        "(35), or a linear ramp",
+        "(35), a linear ramp, or a staircase of --steps equal jumps",
+    )
+    g.add_argument(
+        "--steps",
+        type=number,
+        default=4,
+        metavar="N",
+        help="with --shape steps: the jumps of each change, in [1, 50]",
     )
     g.add_argument(
         "--slab-length",
@@ -303,6 +311,7 @@ def case_from_args(args: argparse.Namespace):
             structure_length=structure,
             slab_length=getattr(args, "slab_length", 0.0),
             slab_p=getattr(args, "slab_p", None),
+            steps=getattr(args, "steps", 4),
             profile=stiffness,
         ),
         vehicle=vehicle,

@@ -64,7 +64,8 @@ CSV columns (header row, comma-separated, SI units; w and u positive upward):
 Tracks (docs/tracks.md): --track bridge adds a structure (--structure-length
 between the centres of its two changes of stiffness), --slab-length an approach
 slab of stiffness --slab-p k_soft (default sqrt(p) k_soft) before each stiff
-side, --shape linear a linear ramp over --lt instead of Eq. (35); --profile
+side, --shape linear a linear ramp over --lt instead of Eq. (35) (--shape steps
+a staircase of --steps equal jumps); --profile
 FILE.csv a measured stiffness profile (columns x [m], k [N/m^2]) placed with the
 start of its first change at --x-tc. The rail top: --dip-depth, --dip-length,
 --dip-at (a (1 - cos) dip) and --rail FILE.csv (columns s [m] from x_tc, r [m]).

@@ -117,6 +117,8 @@ SLIDERS = {  # name -> (label, start, end, step, format)
     "v_ratio": ("speed v / c_ph,min (soft) [-]", 0.1, 1.2, 0.01, "0.00"),
     "lt": ("transition length l_t [m] (0: jump)", 0.0, 10.0, 0.1, "0.00"),
     "M": ("wheel mass M [kg]", 100.0, 2000.0, 10.0, "0"),
+    # shown for a bridge (0 is the paper's transition)
+    "structure_length": ("bridge: structure length L_s [m]", 0.0, 100.0, 0.5, "0.0"),
 }
 PROFILE_HINT = (
     "Upload a CSV file with a header row x,k: positions x [m] (any chainage, "
@@ -132,6 +134,7 @@ ADVANCED_LABELS = {
     "structure_length": "structure (bridge) length [m] (0: none)",
     "slab_length": "approach slab length [m] (0: none)",
     "slab_p": "slab stiffness / soft [-] (empty: sqrt(p))",
+    "steps": "jumps of each change (shape 'steps')",
     "EI": "rail bending stiffness EI [N m^2]",
     "rho": "rail mass rho [kg/m]",
     "k_soft": "soft foundation stiffness k [N/m^2]",
@@ -433,12 +436,6 @@ class Dashboard(pn.viewable.Viewer):
             sizing_mode="stretch_width",
             css_classes=["tz-track"],
         )
-        self._structure = pn.widgets.FloatInput.from_param(
-            c.param.structure_length,
-            label=ADVANCED_LABELS["structure_length"],
-            sizing_mode="stretch_width",
-            visible=c.track == BRIDGE_TRACK,
-        )
         self._profile_upload = pn.widgets.FileInput(
             accept=".csv",
             sizing_mode="stretch_width",
@@ -454,6 +451,7 @@ class Dashboard(pn.viewable.Viewer):
             css_classes=["tz-profile-status"],
         )
         c.param.watch(self._show_track, ["track"])
+        self._sliders["structure_length"].visible = c.track == BRIDGE_TRACK
         self._rail_upload = pn.widgets.FileInput(
             accept=".csv", sizing_mode="stretch_width", css_classes=["tz-rail-upload"]
         )
@@ -486,11 +484,11 @@ class Dashboard(pn.viewable.Viewer):
         advanced = []
         for name in ADVANCED_PARAMETERS:
             kw = {"placeholder": PLACEHOLDERS[name]} if name in PLACEHOLDERS else {}
-            kind = (
-                pn.widgets.Select
-                if isinstance(c.param[name], param.Selector)
-                else pn.widgets.FloatInput
-            )
+            kind = pn.widgets.FloatInput
+            if isinstance(c.param[name], param.Selector):
+                kind = pn.widgets.Select
+            elif isinstance(c.param[name], param.Integer):
+                kind = pn.widgets.IntInput
             w = kind.from_param(
                 c.param[name],
                 label=ADVANCED_LABELS[name],
@@ -601,7 +599,6 @@ class Dashboard(pn.viewable.Viewer):
             pn.pane.Markdown("### Case"),
             self._direction,
             self._track_select,
-            self._structure,
             self._profile_upload,
             self._profile_status,
             self._vehicle,
@@ -738,7 +735,7 @@ class Dashboard(pn.viewable.Viewer):
 
     def _show_track(self, *events) -> None:
         track = self.controls.track
-        self._structure.visible = track == BRIDGE_TRACK
+        self._sliders["structure_length"].visible = track == BRIDGE_TRACK
         self._profile_upload.visible = track == PROFILE_TRACK
         self._profile_status.visible = track == PROFILE_TRACK
 

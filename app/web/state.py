@@ -61,6 +61,7 @@ CASE_FIELDS: dict[str, tuple[str, str]] = {
     "structure_length": ("transition", "structure_length"),
     "slab_length": ("transition", "slab_length"),
     "slab_p": ("transition", "slab_p"),
+    "steps": ("transition", "steps"),
     "v_ratio": ("vehicle", "v_ratio"),
     "M": ("vehicle", "M"),
     "Q0": ("vehicle", "Q0"),
@@ -74,7 +75,7 @@ CASE_FIELDS: dict[str, tuple[str, str]] = {
     "length": ("numerics", "length"),
 }
 CASE_PARAMETERS = tuple(CASE_FIELDS)
-MAIN_PARAMETERS = ("p", "v_ratio", "lt", "M", "direction")
+MAIN_PARAMETERS = ("p", "v_ratio", "lt", "M", "direction", "structure_length")
 # what a vehicle preset sets (solver.presets): the wheel, its load, the stages
 VEHICLE_PARAMETERS = ("M", "Q0", "C_H", *SPRUNG_FIELDS)
 CUSTOM_VEHICLE = "custom"
@@ -147,12 +148,14 @@ class CaseControls(param.Parameterized):
     )
     structure_length = param.Number(
         0.0,
+        bounds=SLIDER_RANGES["structure_length"],
         doc="Length of a structure (bridge, culvert) between the centres of its "
         "two changes of stiffness [m]; 0: the paper's single transition.",
     )
     slab_length = param.Number(
         0.0, doc="Length of an approach slab (an intermediate stiffness) [m]; 0: none."
     )
+    steps = param.Integer(4, doc="Jumps of each change of stiffness (shape 'steps').")
     slab_p = OptionalLength(
         None,
         allow_None=True,
