@@ -754,3 +754,58 @@ def test_vehicle_selector_shows_the_coach_and_its_body(server, browser):
         s.assert_clean()
     finally:
         s.close()
+
+
+STIFFNESS = """() => {
+  const src = Bokeh.documents[0].get_model_by_name('src_stiffness');
+  const tr = Bokeh.documents[0].get_model_by_name('src_transition');
+  return {x: Array.from(src.data.x), k: Array.from(src.data.k),
+          centres: Array.from(tr.data.x_tc)};
+}"""
+
+
+def test_track_picker_bridge_and_an_uploaded_profile(server, browser, tmp_path):
+    """The sidebar's track picker in Chromium: 'bridge' solves the 20 m
+    structure (the plotted Q is the direct solve's, both changes drawn); a
+    measured profile uploaded through the file input is named and solved (the
+    plotted Q and k(x) are the direct solve's of that profile); a bad file is
+    named by its row and column and nothing is solved."""
+    from dataclasses import replace
+
+    from app.web.state import TRACKS
+
+    s = Session(browser, f"{server}/?x_tc=8&length=40&dx=0.1&f_max=2000")
+    try:
+        s.wait_ready()
+        s.page.locator(".tz-track select").select_option(label=TRACKS["bridge"])
+        base = case(length=40.0)
+        bridge = replace(
+            base, transition=replace(base.transition, structure_length=20.0)
+        )
+        s.wait_for(SolverService().solve(bridge))
+        k = s.page.evaluate(STIFFNESS)
+        assert k["centres"] == pytest.approx([8.0, 28.0], abs=1e-9)
+        assert "structure_length=20" in s.query()
+        s.page.locator(".tz-track select").select_option(label=TRACKS["profile"])
+        bad = tmp_path / "bad.csv"
+        bad.write_text("x,k\n0,8e7\n1,-3\n")
+        s.page.locator(".tz-profile-upload input[type=file]").set_input_files(str(bad))
+        # the status pane's text is inside its shadow root
+        status = s.page.locator(".tz-profile-status div").last
+        sync_api.expect(status).to_contain_text(
+            "bad.csv', row 3, column", timeout=TIMEOUT * 1e3
+        )
+        good = tmp_path / "culvert.csv"
+        good.write_text("x,k\n700,8.333e7\n701,3e8\n705,3e8\n706,8.333e7\n")
+        s.page.locator(".tz-profile-upload input[type=file]").set_input_files(str(good))
+        prof = ((700.0, 701.0, 705.0, 706.0), (8.333e7, 3e8, 3e8, 8.333e7))
+        expected = SolverService().solve(
+            replace(base, transition=replace(base.transition, profile=prof))
+        )
+        s.wait_for(expected)
+        k = s.page.evaluate(STIFFNESS)
+        assert np.interp(11.0, k["x"], k["k"]) == pytest.approx(3e8, rel=1e-12)
+        sync_api.expect(status).to_contain_text("culvert.csv: 4 samples")
+        s.assert_clean()
+    finally:
+        s.close()
