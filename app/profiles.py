@@ -4,7 +4,9 @@ rail top's unevenness r(s).
 A stiffness profile file has the columns x [m] (any chainage, strictly
 increasing) and k [N/m^2] (> 0): the foundation stiffness, piecewise linear
 between the samples and constant beyond the first and last (the homogeneous
-sides). The run places it with the start of its first change at x_tc.
+sides), and optionally zeta [-] in (0, 0.95], the damping ratio per sample
+(c = 2 zeta sqrt(rho k); without it the track's zeta). The run places it with
+the start of its first change at x_tc.
 
 A rail profile file has a header row naming its columns and one sample per row:
 
@@ -73,12 +75,14 @@ def upload_text(data: bytes, name: str, what: str) -> str:
         raise ProfileFileError(f"cannot read {where}: {exc}") from None
 
 
-def read_columns(text: str, names: tuple[str, ...], where: str) -> dict:
-    """{name: float array} of the columns `names` of CSV text with a header row
-    (names matched without regard to case or surrounding spaces; '#' lines are
-    comments), and '_lines' the rows' line numbers. ProfileFileError naming
-    `where` (the file), the row and the column for a missing column, a
-    non-number or a non-finite value."""
+def read_columns(
+    text: str, names: tuple[str, ...], where: str, optional: tuple[str, ...] = ()
+) -> dict:
+    """{name: float array} of the columns `names` (and of those of `optional`
+    the header has) of CSV text with a header row (names matched without regard
+    to case or surrounding spaces; '#' lines are comments), and '_lines' the
+    rows' line numbers. ProfileFileError naming `where` (the file), the row and
+    the column for a missing column, a non-number or a non-finite value."""
     rows = [
         (i, row)
         for i, row in enumerate(csv.reader(text.splitlines()), start=1)
@@ -99,12 +103,15 @@ def read_columns(text: str, names: tuple[str, ...], where: str) -> dict:
                 f"{', '.join(names)}"
             )
         index[name] = found.index(name)
+    for name in optional:
+        if name in found:
+            index[name] = found.index(name)
     data = rows[1:]
     if len(data) > RAIL_MAX_POINTS:
         raise ProfileFileError(
             f"{where} has {len(data)} rows; at most {RAIL_MAX_POINTS}"
         )
-    out = {name: np.empty(len(data)) for name in names}
+    out = {name: np.empty(len(data)) for name in index}
     for k, (line, row) in enumerate(data):
         for name, col in index.items():
             cell = row[col].strip() if col < len(row) else ""
@@ -156,16 +163,17 @@ def parse_rail_profile(text: str, name: str) -> tuple:
 
 
 def load_stiffness_profile(path) -> tuple:
-    """(x [m], k [N/m^2]) samples of a stiffness profile file, checked: at least
-    2 rows, x strictly increasing, k > 0; ProfileFileError naming the file, the
-    row and the column otherwise."""
+    """(x [m], k [N/m^2]) samples of a stiffness profile file, or (x, k, zeta)
+    when it has a zeta column (the damping ratio per sample), checked: at least
+    2 rows, x strictly increasing, k > 0, zeta in (0, 0.95]; ProfileFileError
+    naming the file, the row and the column otherwise."""
     return parse_stiffness_profile(file_text(path, STIFFNESS), str(path))
 
 
 def parse_stiffness_profile(text: str, name: str) -> tuple:
     """`load_stiffness_profile` of the text of a file called `name`."""
     where = f"{STIFFNESS} file {name!r}"
-    cols = read_columns(text, ("x", "k"), where)
+    cols = read_columns(text, ("x", "k"), where, optional=("zeta",))
     x, k, lines = cols["x"], cols["k"], cols["_lines"]
     _check_samples(where, x, lines, "x")
     bad = np.flatnonzero(k <= 0)
@@ -175,11 +183,22 @@ def parse_stiffness_profile(text: str, name: str) -> tuple:
             f"{where}, row {lines[i]}, column 'k': {k[i]:g} N/m^2 must be > 0 "
             "(a foundation stiffness)"
         )
+    samples = (x, k)
+    if "zeta" in cols:
+        zeta = cols["zeta"]
+        bad = np.flatnonzero((zeta <= 0) | (zeta > 0.95))
+        if bad.size:
+            i = bad[0]
+            raise ProfileFileError(
+                f"{where}, row {lines[i]}, column 'zeta': {zeta[i]:g} is outside "
+                "(0, 0.95] (the foundation's damping ratio)"
+            )
+        samples = (x, k, zeta)
     try:
-        Transition(profile=(x, k))
+        Transition(profile=samples)
     except ParameterError as exc:
         raise ProfileFileError(f"{where}: {exc}") from None
-    return tuple(x), tuple(k)
+    return tuple(tuple(a) for a in samples)
 
 
 def _check_samples(where, x, lines, name) -> None:

@@ -30,6 +30,26 @@ class Foundation:
     _lt: float
     _shape: str
     _steps: int = 1
+    _track: Track | None = None  # for c(x) = 2 zeta sqrt(rho k(x))
+    _zs: tuple = ()  # a profile's zeta per sample (else Track.zeta)
+
+    def c(self, x):
+        """Damping [N s/m^2] at x [m]: 2 zeta sqrt(rho k(x)) (Eq. 36), zeta the
+        track's or a profile's own (piecewise linear between its samples)."""
+        if not self._zs:
+            return self._track.damping(self.k(x))
+        zeta = np.interp(np.asarray(x, dtype=float), self._xs, self._zs)
+        return 2.0 * zeta * np.sqrt(self._track.rho * self.k(x))
+
+    @property
+    def c_left(self) -> float:
+        """The left side's damping [N s/m^2] (its eigenfield's)."""
+        return float(self.c(self.breakpoints[0] - 1.0))
+
+    @property
+    def c_right(self) -> float:
+        """The right side's damping [N s/m^2]."""
+        return float(self.c(self.breakpoints[-1] + 1.0))
 
     def k(self, x):
         """Stiffness [N/m^2] at x [m] (Eq. 35 and the other shapes, or the user
@@ -116,17 +136,20 @@ def make_foundation(track: Track, transition: Transition, x_tc: float) -> Founda
     """Foundation of the case; x_tc [m] is the (maybe automatic) centre of the
     first change of stiffness (for a profile: where its first change starts)."""
     if transition.profile is not None:
-        xs, ks = (np.asarray(a, dtype=float) for a in transition.profile)
+        xs, ks = (np.asarray(a, dtype=float) for a in transition.profile[:2])
         xs = float(x_tc) + (xs - xs[profile_start(ks)])
+        zs = tuple(transition.profile[2]) if len(transition.profile) == 3 else ()
         return Foundation(
             k_left=float(ks[0]),
             k_right=float(ks[-1]),
-            breakpoints=tuple(xs),
-            _xs=tuple(xs),
+            breakpoints=tuple(map(float, xs)),
+            _xs=tuple(map(float, xs)),
             _ks=tuple(ks),
             _changes=(),
             _lt=float("nan"),
             _shape="profile",
+            _track=track,
+            _zs=zs,
         )
     lt = float(transition.lt)
     steps = changes(track, transition, x_tc)
@@ -141,12 +164,12 @@ def make_foundation(track: Track, transition: Transition, x_tc: float) -> Founda
             bps += [centre - lt / 2, centre + lt / 2]
     kl, kr = steps[0][1], steps[-1][2]
     return Foundation(
-        kl, kr, tuple(map(float, bps)), (), (), steps, lt, transition.shape, n
+        kl, kr, tuple(map(float, bps)), (), (), steps, lt, transition.shape, n, track
     )
 
 
 def grid_foundation(track: Track, found: Foundation, x_nodes, dx):
     """Cell-averaged k and c = 2 zeta sqrt(rho k) on the grid (SI)."""
     k = found.cell_average(found.k, x_nodes, dx)
-    c = found.cell_average(lambda x: track.damping(found.k(x)), x_nodes, dx)
+    c = found.cell_average(found.c, x_nodes, dx)
     return k, c

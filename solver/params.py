@@ -122,6 +122,8 @@ class Transition:
     (`foundation.changes` lists them).
 
     profile: optional user-given stiffness profile as (x [m], k [N/m^2]) samples,
+    or (x, k, zeta [-]) with the damping ratio per sample (c = 2 zeta sqrt(rho
+    k) with zeta piecewise linear too; without it, Track.zeta everywhere),
     piecewise linear in between and constant beyond the first and last samples. It
     replaces Eq. (35) (p, lt, direction and the shape's fields are then ignored;
     the sides are its first and last values). It is placed with the start of its
@@ -174,17 +176,28 @@ class Transition:
             object.__setattr__(self, "steps", int(self.steps))
         else:
             try:
-                xs, ks = (np.asarray(a, dtype=float) for a in self.profile)
+                arrays = [np.asarray(a, dtype=float) for a in self.profile]
             except (TypeError, ValueError):
+                arrays = []
+            if len(arrays) not in (2, 3):
                 raise ParameterError(
-                    "`profile` must be a pair (x [m], k [N/m^2]) of equal-length "
-                    "arrays.",
+                    "`profile` must be (x [m], k [N/m^2]) or (x, k, zeta [-]) "
+                    "samples: equal-length arrays.",
                     "profile",
-                ) from None
-            if xs.ndim != 1 or xs.shape != ks.shape or xs.size < 2:
+                )
+            xs, ks = arrays[:2]
+            if any(a.ndim != 1 or a.shape != xs.shape for a in arrays) or xs.size < 2:
                 raise ParameterError(
-                    "`profile` must be two 1-D arrays (x, k) of equal length >= 2.",
+                    "`profile` must be 1-D arrays (x, k[, zeta]) of equal length >= 2.",
                     "profile",
+                )
+            if len(arrays) == 3 and not (
+                np.all(np.isfinite(arrays[2]))
+                and np.all(arrays[2] > 0)
+                and np.all(arrays[2] <= 0.95)
+            ):
+                raise ParameterError(
+                    "`profile` zeta samples must be in (0, 0.95].", "profile"
                 )
             if not (np.all(np.isfinite(xs)) and np.all(np.diff(xs) > 0)):
                 raise ParameterError(
@@ -201,7 +214,7 @@ class Transition:
                     "`profile` must hold at most 1e6 samples over at most 1e4 m.",
                     "profile",
                 )
-            object.__setattr__(self, "profile", (tuple(xs), tuple(ks)))
+            object.__setattr__(self, "profile", tuple(tuple(a) for a in arrays))
         if self.x_tc is not None:
             _check("x_tc", self.x_tc, 0.0, 1e4, "m", lo_open=True)
             if self.profile is None and self.x_tc - self.lt / 2 <= 0:

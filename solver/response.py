@@ -127,20 +127,14 @@ class TrackResponse:
         return self._cache["op"]
 
     def _sides(self):
-        found = make_foundation(self.track, self.transition, self.x_tc)
-        return found.k_left, found.k_right
+        """(k_left, k_right, c_left, c_right) [N/m^2, N s/m^2] of the sides."""
+        return sides(make_foundation(self.track, self.transition, self.x_tc))
 
     def eigenfield(self, Q0: float):
         """Eigenfield of the left domain for the dead load Q0 [N] (scaled inside)."""
         EI = self.track.EI
-        kl, _ = self._sides()
-        return eigenfield(
-            self.v,
-            self.track.rho / EI,
-            float(self.track.damping(kl)) / EI,
-            kl / EI,
-            Q0 / EI,
-        )
+        kl, _, cl, _ = self._sides()
+        return eigenfield(self.v, self.track.rho / EI, cl / EI, kl / EI, Q0 / EI)
 
     def initial(self, t_span: float, progress=None) -> InitialResponse:
         """w^IC per newton of dead load on a frequency grid covering t_span [s].
@@ -154,7 +148,7 @@ class TrackResponse:
             grid = FrequencyGrid.for_span(
                 num.f_max, t_span, num.period_factor, num.sigma
             )
-            kl, _ = self._sides()
+            kl = self._sides()[0]
             a_rate = 2 * np.pi * cutoff_frequency(self.track.rho, kl)
             self._cache[key] = InitialResponse(
                 self.operator(), grid, self.eigenfield(1.0), a_rate, progress
@@ -162,10 +156,14 @@ class TrackResponse:
         return self._cache[key]
 
 
+def sides(found) -> tuple:
+    """(k_left, k_right, c_left, c_right) of a `foundation.Foundation`."""
+    return found.k_left, found.k_right, found.c_left, found.c_right
+
+
 def _operator(track, k_nodes, c_nodes, h, sides):
     EI = track.EI
-    kl, kr = sides
-    cl, cr = float(track.damping(kl)), float(track.damping(kr))
+    kl, kr, cl, cr = sides
     return BeamOperator(
         h,
         track.rho / EI,
@@ -178,12 +176,15 @@ def _operator(track, k_nodes, c_nodes, h, sides):
     )
 
 
-def lags_kept(track: Track, numerics: Numerics, soft_k: float, v: float, nt: int):
-    """The lags M the march keeps (`green.lag_cut` on the softer side), 2..nt."""
+def lags_kept(numerics: Numerics, track: Track, found, v: float, nt: int):
+    """The lags M the march keeps (`green.lag_cut` on the softer side of the
+    foundation `found`), 2..nt."""
     EI = track.EI
+    kl, kr, cl, cr = sides(found)
+    soft_k, soft_c = (kl, cl) if kl <= kr else (kr, cr)
     M = lag_cut(
         track.rho / EI,
-        track.damping(soft_k) / EI,
+        soft_c / EI,
         soft_k / EI,
         v,
         numerics.dt,
@@ -240,8 +241,8 @@ def track_response(
     x_nodes = np.arange(N + 1) * h - x0
     found = make_foundation(track, transition, x_tc)
     k_nodes, c_nodes = grid_foundation(track, found, x_nodes, h)
-    kl, kr = found.k_left, found.k_right
-    op = _operator(track, k_nodes, c_nodes, h, (kl, kr))
+    kl, kr, cl, _ = sides(found)
+    op = _operator(track, k_nodes, c_nodes, h, sides(found))
     rho = track.rho / EI
 
     margin = boundary_margin(track, kr)
@@ -254,8 +255,7 @@ def track_response(
         )
     t = np.arange(nt + 1) * dt
     x = v * t  # on the grid's own axis, which starts at x = -x0
-    soft_k = min(kl, kr)
-    M = lags_kept(track, numerics, soft_k, v, nt)
+    M = lags_kept(numerics, track, found, v, nt)
     geom = PathGeometry(h=h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=N + 1)
     ggrid = green_grid(numerics, M)
     t0 = time.perf_counter()
@@ -267,7 +267,7 @@ def track_response(
     t_green = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    ef1 = eigenfield(v, rho, float(track.damping(kl)) / EI, kl / EI, 1.0 / EI)
+    ef1 = eigenfield(v, rho, cl / EI, kl / EI, 1.0 / EI)
     a_rate = 2 * np.pi * cutoff_frequency(track.rho, kl)
     # the free vibration dies out: past free_decay_time only the analytic term
     # is left, so a long run does not need a frequency grid for its whole time

@@ -237,19 +237,22 @@ def speed(track: Track, transition: Transition, vehicle: Vehicle) -> float:
 
 
 def _side_stiffness(track, transition):
-    """(k_left, k_right) [N/m^2]: the foundation before the first change of
-    stiffness and after the last (a structure's far side is its near side)."""
+    """(k_left, k_right, c_left) [N/m^2, N s/m^2]: the foundation before the
+    first change of stiffness and after the last (a structure's far side is
+    its near side), and the left side's damping."""
     found = make_foundation(
         track, transition, 0.0 if transition.x_tc is None else transition.x_tc
     )
-    return found.k_left, found.k_right
+    return found.k_left, found.k_right, found.c_left
 
 
-def eigenfield_length(track, k_left, v, Q0, tol) -> float:
+def eigenfield_length(track, k_left, v, Q0, tol, c_left=None) -> float:
     """Distance ahead of the load [m] where the eigenfield (and its velocity) fall
-    below tol times their values at the load."""
+    below tol times their values at the load (c_left [N s/m^2] the left side's
+    damping, default Track.damping(k_left))."""
     EI = track.EI
-    ef = eigenfield(v, track.rho / EI, track.damping(k_left) / EI, k_left / EI, Q0 / EI)
+    c_left = track.damping(k_left) if c_left is None else c_left
+    ef = eigenfield(v, track.rho / EI, c_left / EI, k_left / EI, Q0 / EI)
     decay = -ef.k[[0, 3]].imag  # ahead: k1, k4 have Im < 0
     amp = np.abs(ef.amp[[0, 3]])
     ref = abs(ef.w(0.0))
@@ -407,12 +410,14 @@ def simulate(
             raise ParameterError(f"expected a {cls.__name__}, got {type(obj).__name__}")
     t_start = time.perf_counter()
     v = speed(track, transition, vehicle)
-    k_left, k_right = _side_stiffness(track, transition)
+    k_left, k_right, c_left = _side_stiffness(track, transition)
     auto_x = transition.x_tc is None
     x_tc = transition.x_tc
     if auto_x:
         # the first change of stiffness starts where the eigenfield has decayed
-        x_start = eigenfield_length(track, k_left, v, 1.0, numerics.eigenfield_tol)
+        x_start = eigenfield_length(
+            track, k_left, v, 1.0, numerics.eigenfield_tol, c_left
+        )
         x_tc = x_start + (transition.lt / 2 if transition.profile is None else 0.0)
     x_end = make_foundation(track, transition, x_tc).extent[1]  # the last change
     rail = None if rail is None or rail.straight else rail

@@ -41,6 +41,7 @@ from .response import (
     boundary_margin,
     green_grid,
     lags_kept,
+    sides,
     side_meta,
 )
 
@@ -130,8 +131,8 @@ def wheels_response(
     x_nodes = np.arange(N + 1) * h - lead0
     found = make_foundation(track, transition, x_tc)
     k_nodes, c_nodes = grid_foundation(track, found, x_nodes, h)
-    kl, kr = found.k_left, found.k_right
-    op = _operator(track, k_nodes, c_nodes, h, (kl, kr))
+    kl, kr, cl, _ = sides(found)
+    op = _operator(track, k_nodes, c_nodes, h, sides(found))
     rho = track.rho / EI
     margin = boundary_margin(track, kr)
     # the march: the leading wheel from x = -x0 until the margin before L
@@ -144,7 +145,7 @@ def wheels_response(
         )
     t = np.arange(nt + 1) * dt
     soft_k = min(kl, kr)
-    M = lags_kept(track, numerics, soft_k, v, nt)
+    M = lags_kept(numerics, track, found, v, nt)
     beta = (soft_k / (4.0 * EI)) ** 0.25
     # each wheel's start on the grid [nodes]: the leading wheel at lead0 - x0
     start = [(lead0 - x0 - d) / h for d in offsets]
@@ -200,7 +201,7 @@ def wheels_response(
     t_green = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    ef1 = eigenfield(v, rho, float(track.damping(kl)) / EI, kl / EI, 1.0 / EI)
+    ef1 = eigenfield(v, rho, cl / EI, kl / EI, 1.0 / EI)
     a_rate = 2 * np.pi * cutoff_frequency(track.rho, kl)
     igrid = FrequencyGrid.for_span(
         numerics.f_max, t[-1], numerics.period_factor, numerics.sigma

@@ -156,6 +156,30 @@ def test_a_profile_sampling_the_papers_transition_gives_the_papers_results():
     assert np.abs(res.Q - paper.Q).max() <= 1e-6 * VEHICLE.Q0
 
 
+def test_a_profiles_own_damping_replaces_the_tracks_everywhere():
+    """A profile with a zeta per sample: zeta = Track.zeta is the profile
+    without it (bit for bit); zeta = 0.1 everywhere on a track of zeta 0.25 is
+    the track of zeta 0.1 (measured bit for bit): the sides' damping (the
+    eigenfield, the exact ends, the lag cut) is the profile's too. A lightly
+    damped structure (zeta 0.05) rings more: a larger Q_max."""
+    veh = Vehicle(v_ratio=0.7)
+    xs, ks = (0.0, 0.5, 4.5, 5.0), (KS, 4 * KS, 4 * KS, KS)
+
+    def run(track, *zeta):
+        tr = Transition(profile=(xs, ks, *zeta), x_tc=19.0)
+        return simulate(track, tr, veh, LOW40)
+
+    plain = run(TRACK)
+    same = run(TRACK, (0.25,) * 4)
+    assert np.array_equal(same.Q, plain.Q)
+    low = run(TRACK, (0.1,) * 4)
+    low_track = run(Track(zeta=0.1))
+    assert np.abs(low.Q - low_track.Q).max() <= 1e-12 * veh.Q0
+    assert np.abs(low.Q - plain.Q).max() > 1e-2 * veh.Q0  # the damping matters
+    ringing = run(TRACK, (0.25, 0.05, 0.05, 0.25))
+    assert ringing.Q.max() > plain.Q.max()
+
+
 def test_a_long_bridge_is_two_independent_transitions():
     """A 60 m structure at 0.5 c_ph,min: over its first change the force is the
     single soft-to-stiff transition's (measured 4.6e-7 Q0), and within 5 m of its
@@ -377,6 +401,7 @@ def test_cli_bridge_and_profile(tmp_path):
         ("x,stiffness\n0,1e8\n", r"row 1: no column 'k'"),
         ("x,k\n0,1e8\n1,nan\n", r"row 3, column 'k': 'nan' is not finite"),
         ("x,k\n0,1e8\n", r"1 data rows; it needs at least 2"),
+        ("x,k,zeta\n0,1e8,0.2\n1,2e8,1.5\n", r"row 3, column 'zeta': 1.5 is outside"),
     ],
 )
 def test_cli_names_the_file_row_and_column_of_a_bad_stiffness_profile(
@@ -470,3 +495,33 @@ def test_a_huge_profile_file_is_refused_before_it_is_read(
     assert rc == 2
     err = capsys.readouterr().err
     assert f"stiffness profile file '{path}' is" in err and "at most 1000 bytes" in err
+
+
+def test_cli_profile_with_a_zeta_column(tmp_path):
+    """A stiffness profile file with a zeta column is the Python API's profile
+    with those damping ratios (the same Q_max to 1e-12)."""
+    prof = tmp_path / "k.csv"
+    prof.write_text(
+        "x,k,zeta\n0,83.33e6,0.25\n1,416.65e6,0.05\n5,416.65e6,0.05\n6,83.33e6,0.25\n"
+    )
+    js = tmp_path / "z.json"
+    args = [
+        "solve",
+        *QUICK,
+        "--length",
+        "40",
+        "--v-ratio",
+        "0.7",
+        "--profile",
+        str(prof),
+    ]
+    assert cli.main([*args, "--out", str(tmp_path / "z.csv"), "--json", str(js)]) in (
+        0,
+        3,
+    )
+    samples = ((0.0, 1.0, 5.0, 6.0), (KS, KT, KT, KS), (0.25, 0.05, 0.05, 0.25))
+    direct = simulate(
+        TRACK, Transition(profile=samples, x_tc=19.0), Vehicle(v_ratio=0.7), LOW40
+    )
+    doc = json.loads(js.read_text())
+    assert doc["q_max_ratio"] == pytest.approx(direct.summary["q_max_ratio"], rel=1e-12)

@@ -752,7 +752,12 @@ class Dashboard(pn.viewable.Viewer):
         self._profile_status.param.update(
             object=f"{name}: {len(profile[0])} samples, k from "
             f"{min(profile[1]) / 1e6:.4g} to {max(profile[1]) / 1e6:.4g} MN/m^2 "
-            f"over {profile[0][-1] - profile[0][0]:.4g} m",
+            f"over {profile[0][-1] - profile[0][0]:.4g} m"
+            + (
+                f", zeta from {min(profile[2]):.3g} to {max(profile[2]):.3g}"
+                if len(profile) == 3
+                else ""
+            ),
             alert_type="success",
         )
         self.controls.param.update(profile=profile, profile_name=name)
