@@ -85,6 +85,17 @@ side (the initial eigenfield) ks[0]. The elements are cut at every kink (every c
 is that of the two far sides. The paper's single change computes what it did
 before, bit for bit.
 
+Extension, a damping ratio per profile sample: Transition.profile may also be a
+triple (xs, ks, zetas), zetas [-] >= 0 at the same placed positions as ks; the
+foundation damping is then c(x) = 2 zeta(x) sqrt(rho k(x)), zeta(x) linear between
+the samples and constant beyond the first and last (`damping_ratio`,
+`foundation_damping_field`), and Track.zeta is not used at all: neither in the
+matrices (the pads' foundation part included: zetas[0], zetas[-1] beyond the
+ends; their absorbing part is a multiple of the critical 2 sqrt(rho k) and never
+used Track.zeta) nor in the left side's steady state, whose c is 2 zetas[0]
+sqrt(rho ks[0]) (`side_damping_ratio`). A pair (xs, ks) computes what it did
+before, bit for bit.
+
 Method (nothing here is taken from solver/; only the input objects of solver.params
 are used):
 
@@ -173,26 +184,62 @@ def reference_stiffness(track: Track, transition: Transition):
     return track.k_soft
 
 
-def profile_samples(transition: Transition):
-    """(x [m], k [N/m^2]) of the user profile at their absolute positions.
-
-    The last sample of the leading constant run (the largest i with ks[0] = ... =
-    ks[i]) lies at x_tc: x = x_tc + xs - xs[i]. Raises ValueError naming `profile`
-    for samples that are not a profile.
-    """
+def profile_arrays(transition: Transition):
+    """(xs [m], ks [N/m^2], zetas [-] or None) of Transition.profile as given (xs
+    not yet placed), validated: a pair (xs, ks) or a triple (xs, ks, zetas), each
+    a 1-D array of >= 2 samples, xs increasing, ks > 0, zetas finite and >= 0.
+    Raises ValueError naming `profile` otherwise."""
     try:
-        xs, ks = (np.asarray(a, dtype=float) for a in transition.profile)
+        arrays = [np.asarray(a, dtype=float) for a in transition.profile]
     except (TypeError, ValueError):
-        raise ValueError("`profile` must be a pair (x [m], k [N/m^2]).") from None
+        arrays = []
+    if len(arrays) not in (2, 3):
+        raise ValueError(
+            "`profile` must be a pair (x [m], k [N/m^2]) or a triple (x [m], k "
+            "[N/m^2], zeta [-])."
+        )
+    xs, ks = arrays[:2]
     ok = xs.ndim == 1 and xs.shape == ks.shape and xs.size >= 2
     if not (ok and np.all(np.diff(xs) > 0) and np.all(ks > 0)):
         raise ValueError(
             "`profile` must be two 1-D arrays of >= 2 samples, x [m] increasing and "
             "k [N/m^2] > 0."
         )
+    if len(arrays) == 2:
+        return xs, ks, None
+    zetas = arrays[2]
+    if not (zetas.shape == xs.shape and np.all(np.isfinite(zetas) & (zetas >= 0))):
+        raise ValueError(
+            "`profile`'s third array, the damping ratios zeta [-], must have one "
+            "finite value >= 0 per sample."
+        )
+    return xs, ks, zetas
+
+
+def profile_samples(transition: Transition):
+    """(x [m], k [N/m^2]) of the user profile at their absolute positions.
+
+    The last sample of the leading constant run (the largest i with ks[0] = ... =
+    ks[i]) lies at x_tc: x = x_tc + xs - xs[i]. Raises ValueError naming `profile`
+    for samples that are not a profile (`profile_arrays`). A triple's zetas lie at
+    the same x (`profile_damping_ratios`).
+    """
+    xs, ks, _ = profile_arrays(transition)
     changed = np.flatnonzero(ks != ks[0])
     i0 = int(changed[0]) - 1 if changed.size else ks.size - 1
     return transition.x_tc + (xs - xs[i0]), ks
+
+
+def profile_damping_ratios(transition: Transition):
+    """(x [m], zeta [-]) of a triple profile (xs, ks, zetas), at the absolute
+    positions of `profile_samples`; None without a profile or for a pair (the
+    damping ratio is then Track.zeta)."""
+    if transition.profile is None:
+        return None
+    zetas = profile_arrays(transition)[2]
+    if zetas is None:
+        return None
+    return profile_samples(transition)[0], zetas
 
 
 def stiffness_changes(track: Track, transition: Transition):
@@ -299,7 +346,7 @@ def foundation_stiffness(x, track: Track, transition: Transition):
     1 is the jump at c bit for bit). A user profile: its samples
     (`profile_samples`), linear in between and constant beyond its ends (it
     replaces the shape: p, lt, direction and the shape's fields are then
-    ignored).
+    ignored); a triple's zetas are read by `damping_ratio`, not here.
     """
     x = np.asarray(x, dtype=float)
     if transition.profile is not None:
@@ -350,9 +397,42 @@ def foundation_end(track: Track, transition: Transition):
     return foundation_breaks(track, transition)[-1]
 
 
-def foundation_damping(k, track: Track):
-    """c = 2 zeta sqrt(rho k) [N s/m^2] for stiffness k [N/m^2] (Eq. 36)."""
-    return 2.0 * track.zeta * np.sqrt(track.rho * np.asarray(k, dtype=float))
+def foundation_damping(k, track: Track, zeta=None):
+    """c = 2 zeta sqrt(rho k) [N s/m^2] for stiffness k [N/m^2] (Eq. 36); zeta [-]
+    a number or an array broadcasting with k (None: Track.zeta)."""
+    zeta = track.zeta if zeta is None else zeta
+    return 2.0 * zeta * np.sqrt(track.rho * np.asarray(k, dtype=float))
+
+
+def damping_ratio(x, track: Track, transition: Transition):
+    """zeta(x) [-] at x [m] (an array): a triple profile's zetas, linear between
+    its samples and constant beyond its ends (`profile_damping_ratios`); else
+    Track.zeta everywhere."""
+    x = np.asarray(x, dtype=float)
+    samples = profile_damping_ratios(transition)
+    if samples is None:
+        return np.full(x.shape, track.zeta)
+    return np.interp(x, *samples)
+
+
+def side_damping_ratio(track: Track, transition: Transition):
+    """(zeta_left, zeta_right) [-] of the two far sides: a triple profile's first
+    and last zetas, else Track.zeta twice."""
+    samples = profile_damping_ratios(transition)
+    if samples is None:
+        return track.zeta, track.zeta
+    return float(samples[1][0]), float(samples[1][-1])
+
+
+def foundation_damping_field(x, track: Track, transition: Transition):
+    """c(x) = 2 zeta(x) sqrt(rho k(x)) [N s/m^2] of the foundation at x [m] (an
+    array; without the pads' absorbing damping): `foundation_stiffness` and, for
+    a triple profile, `damping_ratio` (else Track.zeta, as `foundation_damping`)."""
+    k = foundation_stiffness(x, track, transition)
+    samples = profile_damping_ratios(transition)
+    if samples is None:
+        return foundation_damping(k, track)
+    return foundation_damping(k, track, np.interp(np.asarray(x, dtype=float), *samples))
 
 
 def pad_damping(x, x_lo, x_hi, ramp, c_left, c_right):
@@ -521,7 +601,7 @@ def build_system(track, transition, mesh, x_lo, x_hi, ramp):
         return foundation_stiffness(x, track, transition)
 
     def c_of(x):
-        return foundation_damping(k_of(x), track) + pad_damping(
+        return foundation_damping_field(x, track, transition) + pad_damping(
             x, x_lo, x_hi, ramp, c_pad_l, c_pad_r
         )
 
@@ -734,14 +814,15 @@ def rail_elevation(rail, x):
     return np.array(r)
 
 
-def initial_state(track, vehicle, mesh, v, x0, system, k_left):
+def initial_state(track, vehicle, mesh, v, x0, system, k_left, zeta_left=None):
     """Nodal (d, d_dot, d_ddot) of the steady state with the load Q0 at x0 [m].
 
-    Eigenfield of the homogeneous left side, Hermite-interpolated (w, w' at nodes);
+    Eigenfield of the homogeneous left side (k_left [N/m^2], damping ratio
+    zeta_left [-], None: Track.zeta), Hermite-interpolated (w, w' at nodes);
     velocity -v dW/dxi; acceleration solved from M a = f - C d_dot - K d.
     """
     M_mat, C_mat, K_mat = system
-    c_left = float(foundation_damping(k_left, track))
+    c_left = float(foundation_damping(k_left, track, zeta_left))
     W, W1, W2 = steady_state(
         mesh.x - x0, track.EI, track.rho, k_left, c_left, v, vehicle.Q0
     )
@@ -819,13 +900,14 @@ def fe_run(
     """Run the moving vehicle over the transition with the FE peer.
 
     transition: a `Transition` with an explicit x_tc (any track shape or a user
-    profile, see `foundation_stiffness`); vehicle: a `Vehicle`, or any object with
-    its attributes v_ratio, M, Q0, C_H and, for a sprung vehicle, m_bogie,
-    k_primary, c_primary, m_body, k_secondary, c_secondary (absent ones read as 0;
-    see `vehicle_chain`). h [m] element length, dt [s] time step, x_end [m] last
-    wheel position (None: DEFAULT_TAIL behind the end of the last change of
-    stiffness, `foundation_end`), pad [m] mesh beyond the travelled stretch at each
-    end (undamped for PAD_MARGIN, then the absorbing ramp), x_report (x0, x1) [m]
+    profile, see `foundation_stiffness`; a triple profile (xs, ks, zetas) also
+    sets the damping ratio per sample, `damping_ratio`); vehicle: a `Vehicle`, or
+    any object with its attributes v_ratio, M, Q0, C_H and, for a sprung vehicle,
+    m_bogie, k_primary, c_primary, m_body, k_secondary, c_secondary (absent ones
+    read as 0; see `vehicle_chain`). h [m] element length, dt [s] time step, x_end
+    [m] last wheel position (None: DEFAULT_TAIL behind the end of the last change
+    of stiffness, `foundation_end`), pad [m] mesh beyond the travelled stretch at
+    each end (undamped for PAD_MARGIN, then the absorbing ramp), x_report (x0, x1) [m]
     wheel positions to return (x1 None: x_end). The wheel starts in the steady state
     at x_start = x0 - RUN_IN (the sprung masses at the wheel's displacement, all at
     rest); time is t = x/v (t = 0 at x = 0, as in transzone). rail: None (a straight
@@ -881,7 +963,8 @@ def fe_run(
     rail_r = None
     if rail is not None:
         rail_r = rail_elevation(rail, x_start + v * np.arange(n_steps + 1) * dt)
-    state = initial_state(track, vehicle, mesh, v, x_start, system, k_left)
+    zeta_left = side_damping_ratio(track, transition)[0]
+    state = initial_state(track, vehicle, mesh, v, x_start, system, k_left, zeta_left)
     dofs, b = mesh.load_vector(x_start)
     w_start = float(b @ state[0][dofs])
     top = w_start if rail_r is None else w_start + float(rail_r[0])  # rail top
@@ -1408,16 +1491,19 @@ def contact_forces(R0, S, C_H, z_guess=None):
     raise RuntimeError(f"coupled contact Newton did not converge (R0={R0}, S={S})")
 
 
-def initial_state_loads(track, mesh, v, positions, loads, system, k_left):
+def initial_state_loads(
+    track, mesh, v, positions, loads, system, k_left, zeta_left=None
+):
     """Nodal (d, d_dot, d_ddot) of the superposed steady state of the constant loads
     `loads` (J,) [N] at `positions` (J,) [m], all moving at v [m/s].
 
-    The sum of the single-load eigenfields of the homogeneous left side (linear),
-    each shifted to its load; Hermite-interpolated (w, w' at nodes), velocity -v
-    dW/dxi, acceleration solved from M a = f - C d_dot - K d.
+    The sum of the single-load eigenfields of the homogeneous left side (k_left
+    [N/m^2], damping ratio zeta_left [-], None: Track.zeta; linear), each shifted
+    to its load; Hermite-interpolated (w, w' at nodes), velocity -v dW/dxi,
+    acceleration solved from M a = f - C d_dot - K d.
     """
     M_mat, C_mat, K_mat = system
-    c_left = float(foundation_damping(k_left, track))
+    c_left = float(foundation_damping(k_left, track, zeta_left))
     d, d_dot = np.zeros(mesh.n_dof), np.zeros(mesh.n_dof)
     f = np.zeros(mesh.n_dof)
     for x_j, Q0_j in zip(positions, loads, strict=True):
@@ -1600,7 +1686,10 @@ def fe_run_vehicle(
     if rail is not None:  # the wheels' positions as `march_vehicle` computes them
         x_lead = x_start + v * np.arange(n_steps + 1) * dt
         rail_r = rail_elevation(rail, x_lead[:, None] - model.offsets[None, :])
-    state = initial_state_loads(track, mesh, v, positions, model.Q0, system, k_left)
+    zeta_left = side_damping_ratio(track, transition)[0]
+    state = initial_state_loads(
+        track, mesh, v, positions, model.Q0, system, k_left, zeta_left
+    )
     w_start = np.array(
         [b @ state[0][dofs] for dofs, b in map(mesh.load_vector, positions)]
     )

@@ -9,7 +9,8 @@ track shapes (linear changes, approach slabs, structures) and user profiles agai
 hand-computed foundations, the paper's transition (bit for bit), a densely sampled
 sine-squared change, two single transitions (a long bridge) and the jump (lt -> 0);
 the staircase ('steps') against hand-computed foundations, the linear ramp (many
-steps) and the jump (one step).
+steps) and the jump (one step); a damping ratio per profile sample against the
+pair (bit for bit), Track.zeta (not used) and a hand-computed c(x).
 """
 
 from types import SimpleNamespace
@@ -1346,3 +1347,119 @@ def test_one_step_is_the_jump(fields):
         np.testing.assert_array_equal(res["x"], ref["x"])
         assert np.max(np.abs(res["Q"] - ref["Q"])) < 1e-12 * VEHICLE.Q0
     assert np.ptp(ref["Q"]) > 0.5 * VEHICLE.Q0  # the jumps do act
+
+
+# --- a damping ratio per profile sample ---------------------------------------------
+
+# the profile of HAND["profile"] (placed at 18, 19, 20, 21, 23 m with x_tc = 19 m):
+# a soft lead-in, a rise to 3e8 and a stiffer far side 2e8 N/m^2
+RAMP_XS, RAMP_KS = (0.0, 1.0, 2.0, 3.0, 5.0), (1e8, 1e8, 1e8, 3e8, 2e8)
+
+
+def ramp_profile(*zetas):
+    profile = (RAMP_XS, RAMP_KS) if not zetas else (RAMP_XS, RAMP_KS, zetas)
+    return shaped(x_tc=19.0, profile=profile)
+
+
+def runs(track, transition):
+    """fe_run's Q and fe_run_vehicle's (the chain as a VehicleModel, the same
+    run-in) over the profile: both initial steady states and both marches."""
+    one = fe.fe_run(track, transition, VEHICLE, H, DT, x_end=X_END)
+    veh = fe.fe_run_vehicle(
+        track, transition, fe.chain_model(VEHICLE), H, DT, x_end=X_END, run_in=fe.RUN_IN
+    )
+    return one["Q"], veh["Q"][:, 0]
+
+
+def test_equal_damping_ratios_are_the_pair():
+    """zetas all equal to Track.zeta: the triple's zeta(x) is Track.zeta exactly
+    (np.interp of equal values), so the damping matrix and the histories of fe_run
+    and fe_run_vehicle are the pair's bit for bit (measured: identical)."""
+    pair, triple = ramp_profile(), ramp_profile(*[TRACK.zeta] * 5)
+    mesh = fe.Mesh(0.0, 40.0, H)
+    for a, b in zip(
+        fe.build_system(TRACK, pair, mesh, 5.0, 35.0, 5.0),
+        fe.build_system(TRACK, triple, mesh, 5.0, 35.0, 5.0),
+        strict=True,
+    ):
+        assert np.array_equal(a.toarray(), b.toarray())
+    for q_pair, q_triple in zip(runs(TRACK, pair), runs(TRACK, triple), strict=True):
+        assert np.array_equal(q_pair, q_triple)
+    assert np.ptp(q_pair) > 0.3 * VEHICLE.Q0  # the profile does act
+
+
+def test_damping_ratios_replace_track_zeta_everywhere():
+    """zetas all 0.1 with Track(zeta=0.25) against the pair with Track(zeta=0.1):
+    the same Q to round-off (measured: identical) from fe_run and fe_run_vehicle,
+    so Track.zeta enters neither the matrices (pads included) nor the left side's
+    steady state. Control: the pair with Track(zeta=0.25) differs from it by
+    measured 0.73 Q0 at most (fe_run and fe_run_vehicle)."""
+    track_01, track_025 = Track(zeta=0.1), Track(zeta=0.25)
+    ref = runs(track_01, ramp_profile())
+    got = runs(track_025, ramp_profile(*[0.1] * 5))
+    for q_ref, q_got in zip(ref, got, strict=True):
+        assert np.max(np.abs(q_got - q_ref)) <= 1e-12 * VEHICLE.Q0
+    for q_ref, q_control in zip(ref, runs(track_025, ramp_profile()), strict=True):
+        assert np.max(np.abs(q_control - q_ref)) > 0.3 * VEHICLE.Q0
+
+
+def test_varying_damping_ratio_at_hand_computed_points():
+    """zeta 0.25 on the sides and 0.05 on a structure 4e8 N/m^2: xs = (0, 1, 2, 4,
+    5), ks = (1, 1, 4, 4, 1) 1e8, zetas = (0.25, 0.25, 0.05, 0.05, 0.25), the
+    leading run ending at xs = 1, placed at x_tc = 10 m: samples at 9, 10, 11, 13,
+    14 m. Written out: x = 10.25 (a quarter up) k = 1.75e8, zeta = 0.2; x = 10.5
+    k = 2.5e8, zeta = 0.15; x = 12 k = 4e8, zeta = 0.05; x = 13.5 k = 2.5e8, zeta
+    = 0.15; beyond the ends 1e8 and 0.25; c = 2 zeta sqrt(rho k), round-off only
+    (Track.zeta = 0.6 is not used). The assembled damping matrix (no pads on the
+    mesh [0, 40] m): with the Hermite functions 1 = sum N_w and x = sum x_i N_w +
+    sum N_th, its sums are int c dx and int c x dx, against scipy's adaptive
+    quadrature of the hand formula (measured relative differences 7.8e-16 and
+    2.2e-16)."""
+    from scipy.integrate import quad
+
+    track = Track(k_soft=K_S, zeta=0.6)
+    t = shaped(
+        x_tc=10.0,
+        profile=(
+            (0.0, 1.0, 2.0, 4.0, 5.0),
+            (1e8, 1e8, 4e8, 4e8, 1e8),
+            (0.25, 0.25, 0.05, 0.05, 0.25),
+        ),
+    )
+    x = np.array([0.0, 9.0, 10.25, 10.5, 12.0, 13.5, 14.0, 40.0])
+    k = np.array([1.0, 1.0, 1.75, 2.5, 4.0, 2.5, 1.0, 1.0]) * 1e8
+    zeta = np.array([0.25, 0.25, 0.2, 0.15, 0.05, 0.15, 0.25, 0.25])
+    np.testing.assert_allclose(fe.damping_ratio(x, track, t), zeta, rtol=1e-14, atol=0)
+    c_hand = 2.0 * zeta * np.sqrt(track.rho * k)
+    got = fe.foundation_damping_field(x, track, t)
+    np.testing.assert_allclose(got, c_hand, rtol=1e-14, atol=0)
+    assert fe.side_damping_ratio(track, t) == (0.25, 0.25)
+
+    def c_ref(s, power):  # the hand formula times s^power
+        xs = (9.0, 10.0, 11.0, 13.0, 14.0)
+        k = np.interp(s, xs, (1e8, 1e8, 4e8, 4e8, 1e8))
+        zeta = np.interp(s, xs, (0.25, 0.25, 0.05, 0.05, 0.25))
+        return 2.0 * zeta * np.sqrt(track.rho * k) * s**power
+
+    mesh = fe.Mesh(0.0, 40.0, H)
+    C = fe.build_system(track, t, mesh, -1.0, 41.0, 5.0)[1]
+    one, lin = np.zeros(mesh.n_dof), np.ones(mesh.n_dof)  # 1 and x on the mesh
+    one[0::2] = 1.0
+    lin[0::2] = mesh.x
+    pieces = (0.0, 9.0, 10.0, 11.0, 13.0, 14.0, 40.0)
+    for power, vec in ((0, one), (1, lin)):
+        ref = sum(
+            quad(c_ref, a, b, args=(power,), epsabs=0, epsrel=1e-13)[0]
+            for a, b in zip(pieces[:-1], pieces[1:], strict=True)
+        )
+        assert one @ (C @ vec) == pytest.approx(ref, rel=1e-12)
+
+
+def test_damping_ratio_validation():
+    """A third array that is not one finite zeta >= 0 per sample, or a profile of
+    four arrays, is refused naming `profile`."""
+    for bad in ((0.25, 0.25, 0.1, 0.1), (0.25, -0.1, 0.1, 0.1, 0.1), [np.nan] * 5):
+        with pytest.raises(ValueError, match="`profile`"):
+            fe.foundation_damping_field(0.0, TRACK, ramp_profile(*bad))
+    with pytest.raises(ValueError, match="`profile`"):
+        fe.foundation_stiffness(0.0, TRACK, shaped(profile=(RAMP_XS,) * 4))

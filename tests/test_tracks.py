@@ -275,6 +275,17 @@ PEER_CASES = {
         Transition(profile=((0, 0.5, 4.5, 5.0), (KS, 4 * KS, 4 * KS, KS)), x_tc=19.0),
         0.7,
     ),
+    "culvert with its own damping (zeta 0.05 on it), 0.7 c": (
+        Transition(
+            profile=(
+                (0, 0.5, 4.5, 5.0),
+                (KS, 4 * KS, 4 * KS, KS),
+                (0.25, 0.05, 0.05, 0.25),
+            ),
+            x_tc=19.0,
+        ),
+        0.7,
+    ),
 }
 
 
@@ -310,8 +321,9 @@ def test_tracks_agree_with_the_fe_peer_at_low_resolution(name):
 def test_tracks_at_paper_resolution_match_the_converged_peer(name):
     """The tracks issue's criteria, transzone at the paper's resolution against
     the FE peer at h 12.5 mm, dt 31.25 us: Q_max/Q0 within 1 % (measured 0.10 %,
-    0.04 %, 0.05 %, 0.04 %) and Q within 2 % of Q0 pointwise (measured 0.36 %,
-    0.11 %, 0.37 %, 0.12 %), two of them with a brief loss of contact."""
+    0.04 %, 0.05 %, 0.04 %, 0.12 %) and Q within 2 % of Q0 pointwise (measured
+    0.36 %, 0.11 %, 0.37 %, 0.12 %, 0.20 %), two of them with a brief loss of
+    contact."""
     q_tz, q_fe, worst = against_the_peer(name, Numerics(length=45.0), 0.0125, 3.125e-5)
     assert q_tz == pytest.approx(q_fe, rel=0.01)
     assert worst <= 0.02
