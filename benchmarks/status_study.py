@@ -16,6 +16,7 @@ that docs/status.md can quote them. Usage:
     python3 benchmarks/status_study.py [--out benchmarks/status_study.json]
         [--quick]   # 4 cases, for a look (the full study takes ~1 h here)
     python3 benchmarks/status_study.py --rescore benchmarks/status_study.json
+    python3 benchmarks/status_study.py --tracks   # bridges, slabs, steps, dips
 
 --rescore re-reads a study and scores it with the current RESOLVE_TOL: the
 resolution check is the last of the checks and reads only the run's recorded
@@ -62,6 +63,88 @@ STRESS = [
 ]
 
 
+# Tracks beyond the paper's (issue 15): (name, Transition fields, RailGeometry
+# fields, v_ratio), each with the automatic x_tc and length. --tracks runs them
+# (to --out, default benchmarks/status_study_tracks.json).
+_KS = Track().k_soft
+TRACK_CASES = [
+    ("bridge 10 m, lt 0.1", dict(lt=0.1, structure_length=10.0), {}, 0.9),
+    (
+        "bridge 20 m, slabs 3 m, lt 0.5",
+        dict(lt=0.5, structure_length=20.0, slab_length=3.0),
+        {},
+        0.5,
+    ),
+    ("4 steps over 4 m", dict(lt=4.0, shape="steps", steps=4), {}, 0.5),
+    ("linear 2 m, p 10", dict(p=10.0, lt=2.0, shape="linear"), {}, 0.8),
+    (
+        "soft spot 6 m",
+        dict(lt=0.1, structure_length=6.0, direction="stiff-to-soft"),
+        {},
+        0.9,
+    ),
+    (
+        "culvert profile, zeta 0.05",
+        dict(
+            profile=(
+                (0.0, 0.5, 4.5, 5.0),
+                (_KS, 4 * _KS, 4 * _KS, _KS),
+                (0.25, 0.05, 0.05, 0.25),
+            )
+        ),
+        {},
+        0.7,
+    ),
+    ("dip 1 mm / 10 m", {}, dict(dip_depth=0.001, dip_length=10.0, dip_at=-5.0), 0.5),
+    ("dip 2 mm / 3 m", {}, dict(dip_depth=0.002, dip_length=3.0, dip_at=-1.5), 0.5),
+    ("hump 0.5 mm / 2 m", {}, dict(dip_depth=-5e-4, dip_length=2.0, dip_at=3.0), 0.8),
+]
+
+
+def run_tracks(out: Path) -> int:
+    """The TRACK_CASES at both resolutions against their converged runs."""
+    from solver.params import RailGeometry
+
+    rows = []
+    t_start = time.perf_counter()
+    for name, tr_kw, rail_kw, vr in TRACK_CASES:
+        rail = RailGeometry(**rail_kw)
+        vehicle = Vehicle(v_ratio=vr)
+        runs = {
+            res: metrics(
+                simulate(Track(), Transition(**tr_kw), vehicle, num, rail=rail)
+            )
+            for res, num in RESOLUTIONS.items()
+        }
+        dom = runs["paper"]
+        ref_num = Numerics(length=dom["length"], **CONVERGED)
+        ref_tr = Transition(**{**tr_kw, "x_tc": dom["x_tc"]})
+        ref = metrics(simulate(Track(), ref_tr, vehicle, ref_num, rail=rail))
+        for res, run in runs.items():
+            good, err = accurate(run, ref)
+            rows.append(
+                dict(
+                    case=dict(name=name, v_ratio=vr),
+                    resolution=res,
+                    run=run,
+                    converged=ref,
+                    error=err,
+                    accurate=good,
+                )
+            )
+            print(
+                f"{name:32s} v {vr:4g} {res:5s} {run['status']:10s} acc={good!s:5s}"
+                f" dQmax={err['q_max']:.4f} dQmin={err['q_min']:.4f}"
+                f" dE={err['energy']:.3g} J (ref {ref['status']})",
+                flush=True,
+            )
+    summary = score(rows)
+    summary["wall_s"] = time.perf_counter() - t_start
+    print(json.dumps(summary, indent=2))
+    out.write_text(json.dumps({"summary": summary, "rows": rows}, indent=1))
+    return 0
+
+
 def cases(quick: bool):
     """20 cases (4 with --quick) spread over the grid of the five inputs (108
     combinations), each at both resolutions: 40 runs."""
@@ -105,7 +188,16 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--stress", action="store_true", help="run STRESS and add them to --out"
     )
+    ap.add_argument(
+        "--tracks",
+        action="store_true",
+        help="run TRACK_CASES (bridges, slabs, steps, profiles, rail dips)",
+    )
     args = ap.parse_args(argv)
+    if args.tracks:
+        default = str(ROOT / "benchmarks" / "status_study.json")
+        out = args.out if args.out != default else default[:-5] + "_tracks.json"
+        return run_tracks(Path(out))
     if args.rescore:
         data = json.loads(Path(args.rescore).read_text())
         data["summary"] = {**data["summary"], **score(data["rows"])}
