@@ -144,7 +144,7 @@ class CaseControls(param.Parameterized):
     shape = param.Selector(
         default="sine-squared",
         objects=list(SHAPES),
-        doc="Form of each change of stiffness: Eq. (35) or a linear ramp.",
+        doc="Form of each change of stiffness: Eq. (35), a linear ramp or steps.",
     )
     structure_length = param.Number(
         0.0,
