@@ -9,6 +9,7 @@ Q >= 0 pushes the beam down.
 
 import numpy as np
 import pytest
+from conftest import load_benchmark
 
 from solver.dispersion import eigenfield
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
@@ -109,14 +110,7 @@ def test_vehicle_energy_balance_with_two_contacts():
 
 
 def load_peer():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "fe_peer.py"
-    spec = importlib.util.spec_from_file_location("fe_peer", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("fe_peer")
 
 
 CROSSINGS = {
@@ -191,3 +185,36 @@ def test_bogie_at_paper_resolution_matches_the_converged_peer(direction):
     for q_fe, q_tz, worst, _ in rows:
         assert q_tz == pytest.approx(q_fe, rel=0.01)
         assert worst <= 0.02
+
+
+def test_bogie_over_a_settlement_agrees_with_the_peer():
+    """Both wheels of the coach's bogie meet a 1 mm, 10 m settlement before the
+    stiff-to-soft transition, each at its own position (transzone's
+    `wheels_run(rail=...)`, the FE peer's `fe_run_vehicle(rail=...)`): the dip's
+    effect on each wheel, Q_dip - Q_straight, agrees between the two methods to
+    6 % of its size at the draft resolution (measured 2.8 % leading, 3.0 %
+    trailing), where their own discretisation errors cancel in the effect."""
+    from solver.params import RailGeometry
+
+    fe = load_peer()
+    tr, x_tc = CROSSINGS["stiff-to-soft"]
+    rail = RailGeometry(dip_depth=0.001, dip_length=10.0, dip_at=-5.0)
+    bog = bogie_model(**BOGIE)
+    num = Numerics(dx=0.1, f_max=2000.0)
+    r = wheels_response(TRACK, tr, num, x_tc, 45.0, V, bog.offsets)
+    on, off = (wheels_run(r, bog, Q0_BOGIE, C_H, rail=g) for g in (rail, None))
+    peer = fe.rose_double_deck("bogie")
+    runs = [
+        fe.fe_run_vehicle(TRACK, tr, peer, 0.1, num.dt, x_end=30.0, rail=g)
+        for g in (lambda x: rail.r(x - x_tc), None)
+    ]
+    worst = []
+    for j in range(len(bog.offsets)):
+        rows = fe.wheel_rows(runs[0], j, 0.0, 30.0)
+        x = runs[0]["x"][rows]
+        effect_fe = runs[0]["Q"][rows, j] - runs[1]["Q"][rows, j]
+        effect_tz = np.interp(x, on.x, on.Q[j] - off.Q[j])
+        scale = np.abs(effect_tz).max()
+        assert scale > 0.05 * Q0_BOGIE  # the dip matters to each wheel
+        worst.append(np.abs(effect_tz - effect_fe).max() / scale)
+    assert max(worst) <= 0.06
