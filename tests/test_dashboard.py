@@ -1045,3 +1045,18 @@ def simulate_case(case):
     return simulate(
         case.track, case.transition, case.vehicle, case.numerics, rail=case.rail
     )
+
+
+def test_derived_quantities_of_a_measured_profile():
+    """For an uploaded profile the derived speeds and cut-offs are its own: the
+    softer side's c_ph,min (the speed's reference) and the stiffest sample's."""
+    c = CaseControls(**{**state.defaults(), **SMALL})
+    c.param.update(
+        track="profile", profile=((0.0, 1.0, 2.0), (2e8, 6e8, 1e8)), profile_name="p"
+    )
+    d = derived_quantities(c)
+    assert d["c_soft"] == pytest.approx(c_ph_min(c.EI, c.rho, 1e8), rel=1e-14)
+    assert d["c_stiff"] == pytest.approx(c_ph_min(c.EI, c.rho, 6e8), rel=1e-14)
+    assert d["q"] == pytest.approx(6.0**0.75, rel=1e-14)
+    assert d["f_stiff"] == pytest.approx(cutoff_frequency(c.rho, 6e8), rel=1e-14)
+    assert d["v"] == pytest.approx(0.9 * d["c_soft"], rel=1e-14)

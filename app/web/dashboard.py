@@ -215,8 +215,9 @@ def derived_quantities(controls: CaseControls, summary: dict | None = None) -> d
     """What follows from the inputs without a solve (None where they are invalid).
 
     c_ph_min [m/s] of both domains, v [m/s], q = p^(3/4) (ratio of the track
-    stiffnesses 2 k / beta, beta = (k / 4 EI)^(1/4)), cut-off frequencies [Hz];
-    x_tc and L as set, or as the last run `summary` placed them.
+    stiffnesses 2 k / beta, beta = (k / 4 EI)^(1/4)), cut-off frequencies [Hz]
+    (of a measured profile: its softer side and its stiffest sample); x_tc and
+    L as set, or as the last run `summary` placed them.
     """
     out = dict.fromkeys(
         ("c_soft", "c_stiff", "v", "q", "f_soft", "f_stiff", "x_tc", "length")
@@ -228,12 +229,17 @@ def derived_quantities(controls: CaseControls, summary: dict | None = None) -> d
     except (TypeError, ValueError):
         valid = False
     if valid:
-        k_stiff = c.k_soft * c.p
-        out["c_soft"] = c_ph_min(c.EI, c.rho, c.k_soft)
+        k_soft, k_stiff = c.k_soft, c.k_soft * c.p
+        if c.track == PROFILE_TRACK and c.profile is not None:
+            # a measured profile: its softer side is the speed's reference, its
+            # stiffest sample the stiff side
+            ks = c.profile[1]
+            k_soft, k_stiff = min(ks[0], ks[-1]), max(ks)
+        out["c_soft"] = c_ph_min(c.EI, c.rho, k_soft)
         out["c_stiff"] = c_ph_min(c.EI, c.rho, k_stiff)
         out["v"] = float(c.v_ratio) * out["c_soft"]
-        out["q"] = float(c.p) ** 0.75
-        out["f_soft"] = cutoff_frequency(c.rho, c.k_soft)
+        out["q"] = float(k_stiff / k_soft) ** 0.75
+        out["f_soft"] = cutoff_frequency(c.rho, k_soft)
         out["f_stiff"] = cutoff_frequency(c.rho, k_stiff)
     out["x_tc"] = c.x_tc if c.x_tc is not None else (summary or {}).get("x_tc")
     out["length"] = c.length if c.length is not None else (summary or {}).get("length")
