@@ -17,9 +17,10 @@ _GAUSS_POINTS = 6  # per smooth sub-interval of a cell; exact for the jump case
 
 @dataclass(frozen=True)
 class Foundation:
-    """k(x) [N/m^2] everywhere, with the homogeneous side values and breakpoints:
-    a user profile (_xs, _ks), or the changes of stiffness of `changes`, each
-    (centre [m], k before, k after) over its length _lt in the form _shape."""
+    """k(x) [N/m^2] and c(x) [N s/m^2] everywhere, with the homogeneous side
+    values and breakpoints: a user profile (_xs, _ks[, _zs]), or the changes of
+    stiffness _changes (`changes`), each (centre [m], k before, k after) over
+    its length _lt in the form _shape (_steps jumps for 'steps')."""
 
     k_left: float
     k_right: float
