@@ -103,6 +103,7 @@ def test_solve_in_process(tmp_path, capsys, reference):
         "structure_length": 0.0,
         "slab_length": 0.0,
         "slab_p": None,
+        "steps": 4,
     }
     assert doc["inputs"]["numerics"]["length"] == 40.0
     assert len(doc["contact_loss"]) == len(reference.summary["contact_loss"])
