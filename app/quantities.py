@@ -26,6 +26,10 @@ SLIDER_RANGES: dict[str, tuple[float, float]] = {
 }
 
 
+# m: the structure of a bridge chosen without its length (CLI and dashboard)
+DEFAULT_STRUCTURE_LENGTH = 20.0
+
+
 @dataclass(frozen=True)
 class Quantity:
     """How a sweep axis or metric is shown: label, unit, SI -> display scale,

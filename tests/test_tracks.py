@@ -445,6 +445,17 @@ def test_cli_names_the_file_row_and_column_of_a_bad_stiffness_profile(
     assert not cache.exists()  # nothing computed, nothing cached
 
 
+def test_cli_profile_and_bridge_are_one_or_the_other(tmp_path, capsys):
+    prof = tmp_path / "k.csv"
+    prof.write_text("x,k\n0,1e8\n1,2e8\n")
+    out = str(tmp_path / "o")
+    rc = cli.main(
+        ["solve", *QUICK, "--track", "bridge", "--profile", str(prof), "--out", out]
+    )
+    assert rc == 2
+    assert "`--profile` replaces the track's shape" in capsys.readouterr().err
+
+
 def test_cli_structure_length_needs_a_bridge(tmp_path, capsys):
     rc = cli.main(
         ["solve", *QUICK, "--structure-length", "10", "--out", str(tmp_path / "o")]

@@ -325,14 +325,18 @@ def case_from_args(args: argparse.Namespace):
     )
 
 
-DEFAULT_STRUCTURE_LENGTH = 20.0  # m: --track bridge without --structure-length
-
-
 def _structure_length(args) -> float:
     """--structure-length for --track bridge (ValueError naming both flags if it
-    comes without it)."""
+    comes without it, or if --profile replaces the bridge)."""
+    from app.quantities import DEFAULT_STRUCTURE_LENGTH
+
     track = getattr(args, "track", "transition")
     given = getattr(args, "structure_length", None)
+    if track == "bridge" and getattr(args, "profile", None) is not None:
+        raise ValueError(
+            "`--profile` replaces the track's shape: give the bridge in the "
+            "profile file, or drop `--track bridge`"
+        )
     if track != "bridge":
         if given is not None:
             raise ValueError(

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 
 import param
 
-from app.quantities import SLIDER_RANGES
+from app.quantities import DEFAULT_STRUCTURE_LENGTH, SLIDER_RANGES
 from cache.service import Case
 from solver.params import DIRECTIONS, SHAPES, Numerics, ParameterError, Track
 from solver.params import Transition
@@ -33,7 +33,6 @@ TRACKS = {
     BRIDGE_TRACK: "a bridge (two transitions)",
     PROFILE_TRACK: "a measured stiffness profile (CSV)",
 }
-DEFAULT_STRUCTURE_LENGTH = 20.0  # m: a bridge chosen without a length
 # the paper's track and straight rail, for a reset and the paper's cases
 PAPER_TRACK = {"track": TRANSITION_TRACK, "rail_profile": None, "rail_profile_name": ""}
 
