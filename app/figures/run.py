@@ -500,6 +500,31 @@ def _wheel_marker(fig, source, y, label, size=18):
     )
 
 
+def _profile_figure(labels, x_range, kw, sources, line, tips, wheel_marker=None):
+    """A profile along the track (k(x), r(x)) with the transition's context:
+    labels (name, title, y label), line (source name, y column, legend label,
+    COLORS key), its hover tooltips; the wheel as a marker on the line
+    (wheel_marker: the y column of src_wheel) or, without one, as a vertical
+    line."""
+    name, title, y_label = labels
+    fig = _figure(name, title, y_label, x_range, **dict(kw))
+    _context(fig, sources, wheel=wheel_marker is None)
+    source, y, label, color = line
+    r = fig.line(
+        "x",
+        y,
+        source=sources[source],
+        line_color=COLORS[color],
+        line_width=2,
+        legend_label=label,
+    )
+    if wheel_marker is not None:
+        _wheel_marker(fig, sources["src_wheel"], wheel_marker, "wheel", size=16)
+    fig.add_tools(_hover(r, tips))
+    _legend(fig)
+    return fig
+
+
 def _hover(renderer, tooltips):
     return HoverTool(renderers=[renderer], tooltips=tooltips, mode="vline")
 
@@ -651,25 +676,15 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
     spec.add_tools(_hover(r, [("f", "@f{0.0} Hz"), ("amplitude", "@amp{0.000} J")]))
     _legend(spec)
 
-    stiff = _figure(
-        "fig_stiffness",
-        "Foundation stiffness k(x) and the wheel",
-        "k [MN/m^2]",
+    stiff = _profile_figure(
+        ("fig_stiffness", "Foundation stiffness k(x) and the wheel", "k [MN/m^2]"),
         x_range,
-        **dict(kw),
+        kw,
+        sources,
+        ("src_stiffness", "k_MN", "foundation stiffness k(x)", "transition"),
+        [("x", "@x{0.000} m"), ("k", "@k_MN{0.00} MN/m^2")],
+        wheel_marker="k_MN",
     )
-    _context(stiff, sources, wheel=False)
-    r = stiff.line(
-        "x",
-        "k_MN",
-        source=sources["src_stiffness"],
-        line_color=COLORS["transition"],
-        line_width=2,
-        legend_label="foundation stiffness k(x)",
-    )
-    _wheel_marker(stiff, sources["src_wheel"], "k_MN", "wheel", size=16)
-    stiff.add_tools(_hover(r, [("x", "@x{0.000} m"), ("k", "@k_MN{0.00} MN/m^2")]))
-    _legend(stiff)
 
     defl = _figure(
         "fig_deflection",
@@ -727,24 +742,18 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
     )
     _legend(veh)
 
-    rail = _figure(
-        "fig_rail",
-        "Rail top at rest r(x) (positive upward; a settlement is negative)",
-        "rail top r [mm]",
+    rail = _profile_figure(
+        (
+            "fig_rail",
+            "Rail top at rest r(x) (positive upward; a settlement is negative)",
+            "rail top r [mm]",
+        ),
         x_range,
-        **dict(kw),
+        kw,
+        sources,
+        ("src_rail", "r_mm", "rail top r(x)", "rail"),
+        [("x", "@x{0.000} m"), ("r", "@r_mm{0.000} mm")],
     )
-    _context(rail, sources)
-    r = rail.line(
-        "x",
-        "r_mm",
-        source=sources["src_rail"],
-        line_color=COLORS["rail"],
-        line_width=2,
-        legend_label="rail top r(x)",
-    )
-    rail.add_tools(_hover(r, [("x", "@x{0.000} m"), ("r", "@r_mm{0.000} mm")]))
-    _legend(rail)
     return {
         "fig_force": force,
         "fig_displacement": disp,
