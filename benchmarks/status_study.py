@@ -138,6 +138,11 @@ def run_tracks(out: Path) -> int:
                 f" dE={err['energy']:.3g} J (ref {ref['status']})",
                 flush=True,
             )
+    return write_study(rows, t_start, out)
+
+
+def write_study(rows, t_start: float, out: Path) -> int:
+    """Score the rows, print the summary and write both to `out` (JSON)."""
     summary = score(rows)
     summary["wall_s"] = time.perf_counter() - t_start
     print(json.dumps(summary, indent=2))
@@ -240,11 +245,7 @@ def main(argv=None) -> int:
                 f" res={run['resolution_level']}",
                 flush=True,
             )
-    summary = score(rows)
-    summary["wall_s"] = time.perf_counter() - t_start
-    print(json.dumps(summary, indent=2))
-    Path(args.out).write_text(json.dumps({"summary": summary, "rows": rows}, indent=1))
-    return 0
+    return write_study(rows, t_start, Path(args.out))
 
 
 def rescored(status: str, level: float) -> str:
