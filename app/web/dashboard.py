@@ -748,13 +748,15 @@ class Dashboard(pn.viewable.Viewer):
     def _on_profile_upload(self, event) -> None:
         """A stiffness profile uploaded: parsed and checked as a file is on the
         command line (the message names the row and column), then solved."""
-        name = self._profile_upload.filename or "upload.csv"
-        try:
-            text = upload_text(event.new, name, STIFFNESS)
-            profile = parse_stiffness_profile(text, name)
-        except ProfileFileError as exc:
-            self._profile_status.param.update(object=str(exc), alert_type="danger")
+        read = self._read_upload(
+            self._profile_upload,
+            self._profile_status,
+            STIFFNESS,
+            parse_stiffness_profile,
+        )
+        if read is None:
             return
+        profile, name = read
         self._profile_status.param.update(
             object=f"{name}: {len(profile[0])} samples, k from "
             f"{min(profile[1]) / 1e6:.4g} to {max(profile[1]) / 1e6:.4g} MN/m^2 "
@@ -769,12 +771,12 @@ class Dashboard(pn.viewable.Viewer):
         self.controls.param.update(profile=profile, profile_name=name)
 
     def _on_rail_upload(self, event) -> None:
-        name = self._rail_upload.filename or "upload.csv"
-        try:
-            profile = parse_rail_profile(upload_text(event.new, name, RAIL), name)
-        except ProfileFileError as exc:
-            self._rail_status.param.update(object=str(exc), alert_type="danger")
+        read = self._read_upload(
+            self._rail_upload, self._rail_status, RAIL, parse_rail_profile
+        )
+        if read is None:
             return
+        profile, name = read
         self._rail_status.param.update(
             object=f"{name}: {len(profile[0])} samples, r from "
             f"{min(profile[1]) * 1e3:.4g} to {max(profile[1]) * 1e3:.4g} mm",
@@ -782,6 +784,18 @@ class Dashboard(pn.viewable.Viewer):
         )
         self._rail_clear.disabled = False
         self.controls.param.update(rail_profile=profile, rail_profile_name=name)
+
+    @staticmethod
+    def _read_upload(upload, status, kind, parse):
+        """(samples, file name) of the file in the FileInput `upload`, parsed by
+        `parse` as the command line parses a `kind` file; None, with the message
+        (naming the row and column) in `status`, if it cannot be used."""
+        name = upload.filename or "upload.csv"
+        try:
+            return parse(upload_text(upload.value, name, kind), name), name
+        except ProfileFileError as exc:
+            status.param.update(object=str(exc), alert_type="danger")
+            return None
 
     def _clear_rail_profile(self, _event=None) -> None:
         self._rail_status.param.update(object=RAIL_HINT, alert_type="info")
