@@ -33,7 +33,7 @@ import numpy as np
 
 from solver.params import (
     RAIL_MAX,
-    RAIL_MAX_POINTS,
+    PROFILE_MAX_POINTS,
     ParameterError,
     RailGeometry,
     Transition,
@@ -107,9 +107,9 @@ def read_columns(
         if name in found:
             index[name] = found.index(name)
     data = rows[1:]
-    if len(data) > RAIL_MAX_POINTS:
+    if len(data) > PROFILE_MAX_POINTS:
         raise ProfileFileError(
-            f"{where} has {len(data)} rows; at most {RAIL_MAX_POINTS}"
+            f"{where} has {len(data)} rows; at most {PROFILE_MAX_POINTS}"
         )
     out = {name: np.empty(len(data)) for name in index}
     for k, (line, row) in enumerate(data):

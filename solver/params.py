@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import numpy as np
 
 DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
+PROFILE_MAX_POINTS = 1_000_000  # samples of a measured stiffness or rail profile
 # the form of each change of stiffness over its length lt (`Transition.shape`)
 SHAPES = ("sine-squared", "linear", "steps")
 MAX_STEPS = 50  # jumps of a stepped change of stiffness
@@ -209,7 +210,7 @@ class Transition:
                     "`profile` k samples must be finite and > 0 N/m^2.",
                     "profile",
                 )
-            if xs.size > 1_000_000 or xs[-1] - xs[0] > 1e4:
+            if xs.size > PROFILE_MAX_POINTS or xs[-1] - xs[0] > 1e4:
                 raise ParameterError(
                     "`profile` must hold at most 1e6 samples over at most 1e4 m.",
                     "profile",
@@ -338,7 +339,6 @@ class Vehicle:
 
 
 RAIL_MAX = 0.1  # m: the largest |r| a rail geometry may have
-RAIL_MAX_POINTS = 1_000_000  # samples of a measured rail profile
 
 
 @dataclass(frozen=True)
@@ -379,10 +379,11 @@ class RailGeometry:
                 "`rail_profile` must be a pair (s [m], r [m]) of equal-length arrays.",
                 "rail_profile",
             ) from None
-        if ss.ndim != 1 or ss.shape != rs.shape or not 2 <= ss.size <= RAIL_MAX_POINTS:
+        size_ok = 2 <= ss.size <= PROFILE_MAX_POINTS
+        if ss.ndim != 1 or ss.shape != rs.shape or not size_ok:
             raise ParameterError(
                 "`rail_profile` must be two 1-D arrays (s, r) of equal length in "
-                f"[2, {RAIL_MAX_POINTS}].",
+                f"[2, {PROFILE_MAX_POINTS}].",
                 "rail_profile",
             )
         if not (np.all(np.isfinite(ss)) and np.all(np.diff(ss) > 0)):
