@@ -6,7 +6,8 @@ Two layers on disk (diskcache, see `store.Store`):
   TrackResponse`: Green's-function weights along the path and the unit initial-
   condition response), keyed by track + transition + speed + numerics + the resolved
   domain (x_tc, L). A new wheel mass, dead load or Hertz constant on a known track
-  costs only the march.
+  costs only the march. A bogie's response (`solver.wheels.WheelsResponse`,
+  on its wheels' paths) is keyed by the same parts and the wheels' offsets.
   The same layer keeps each automatic length decided (`solver.simulate.Domain`,
   keyed by track + transition + speed + numerics), so that another wheel does not
   repeat the reference wheel's runs that decided it.
@@ -42,6 +43,7 @@ from solver.params import (
 )
 from solver.response import track_response
 from solver.simulate import SOLVER_VERSION, Result, simulate
+from solver.wheels import wheels_response
 
 from .store import Store, WarnOnce
 
@@ -138,20 +140,30 @@ def grid_length(length: float, dx: float) -> float:
     return int(math.ceil(length / dx - 1e-9)) * dx
 
 
-def response_key(track, transition, v_ratio, numerics, x_tc, length) -> str:
+def _response_parts(track, transition, v_ratio, numerics, x_tc, length) -> dict:
     # the requested length (solve) and the rounded one (a cached result's
     # summary['length']) must give the same key
     length = grid_length(length, numerics.dx)
-    return "response-" + digest(
-        {
-            "track": track.canonical(),
-            "transition": transition.canonical(),
-            "v_ratio": float(v_ratio),
-            "numerics": numerics.canonical(),
-            "x_tc": float(x_tc),
-            "length": float(length),
-        }
-    )
+    return {
+        "track": track.canonical(),
+        "transition": transition.canonical(),
+        "v_ratio": float(v_ratio),
+        "numerics": numerics.canonical(),
+        "x_tc": float(x_tc),
+        "length": float(length),
+    }
+
+
+def response_key(track, transition, v_ratio, numerics, x_tc, length) -> str:
+    parts = _response_parts(track, transition, v_ratio, numerics, x_tc, length)
+    return "response-" + digest(parts)
+
+
+def wheels_key(track, transition, v_ratio, numerics, x_tc, length, offsets) -> str:
+    """Key of a bogie's track response: the one-wheel key's parts and the
+    wheels' offsets [m] behind the leading one."""
+    parts = _response_parts(track, transition, v_ratio, numerics, x_tc, length)
+    return "wheels-" + digest({**parts, "offsets": [float(d) for d in offsets]})
 
 
 def domain_key(case: Case) -> str | None:
@@ -296,16 +308,28 @@ class SolverService:
             return res
         hits = []
 
+        def cached(key, compute):
+            resp, hit = responses.get_or_compute(key, compute)
+            hits.append(hit)
+            return resp
+
         def provider(track, transition, v_ratio, numerics, x_tc, length, v, prog):
-            key = response_key(track, transition, v_ratio, numerics, x_tc, length)
-            resp, hit = responses.get_or_compute(
-                key,
+            return cached(
+                response_key(track, transition, v_ratio, numerics, x_tc, length),
                 lambda: track_response(
                     track, transition, v_ratio, numerics, x_tc, length, v, prog
                 ),
             )
-            hits.append(hit)
-            return resp
+
+        def wheels_provider(
+            track, transition, v_ratio, numerics, x_tc, length, v, offsets, prog
+        ):
+            return cached(
+                wheels_key(track, transition, v_ratio, numerics, x_tc, length, offsets),
+                lambda: wheels_response(
+                    track, transition, numerics, x_tc, length, v, offsets, prog
+                ),
+            )
 
         # the automatic length, once decided for this track (by the reference
         # wheel), is kept beside the responses: another wheel skips that decision
@@ -321,6 +345,7 @@ class SolverService:
             stream=stream,
             domain=domain,
             rail=case.rail,
+            wheels_provider=wheels_provider,
         )
         if dkey is not None and domain is None and res.domain is not None:
             responses.set(dkey, res.domain)
@@ -372,6 +397,20 @@ class _ResponseLoader:
         c = self.case
         args = (c.track, c.transition, c.vehicle.v_ratio, c.numerics)
         args += (self.x_tc, self.length)
+        if c.vehicle.n_wheels > 1:  # a bogie's response, on its wheels' paths
+            offsets = c.vehicle.offsets
+            return responses.get_or_compute(
+                wheels_key(*args, offsets),
+                lambda: wheels_response(
+                    c.track,
+                    c.transition,
+                    c.numerics,
+                    self.x_tc,
+                    self.length,
+                    self.v,
+                    offsets,
+                ),
+            )[0]
         return responses.get_or_compute(
             response_key(*args), lambda: track_response(*args, self.v)
         )[0]

@@ -121,6 +121,8 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "m_body": ("kg", "car body share over the wheel"),
     "k_secondary": ("N/m", "secondary suspension stiffness"),
     "c_secondary": ("N s/m", "secondary suspension damping"),
+    "wheelbase": ("m", "distance between a bogie's two wheels (0: one wheel)"),
+    "I_bogie": ("kg m^2", "pitch inertia of the bogie frame's share"),
     "dip_depth": ("m", "depth of the rail's dip (> 0: the rail lower)"),
     "dip_length": ("m", "length of the rail's dip"),
     "dip_at": ("m", "centre of the rail's dip from the transition centre"),
@@ -147,7 +149,8 @@ TEXT_AXES = {"direction": DIRECTIONS, "shape": SHAPES}
 AXIS_ALIASES = {"mass": "M", "wheel_mass": "M"}
 # Fields that do not change the track response (only the march depends on them;
 # a rail geometry's place and length only where they move the domain).
-VEHICLE_FIELDS = ("M", "Q0", "C_H", *SPRUNG_FIELDS)
+# (a bogie's wheelbase moves its trailing wheel's path: not one of them)
+VEHICLE_FIELDS = ("M", "Q0", "C_H", *SPRUNG_FIELDS, "I_bogie")
 
 
 def _metric_contact_events(s):

@@ -257,6 +257,12 @@ SPRUNG_FIELDS = {
     "k_secondary": ("N/m", 1e13),
     "c_secondary": ("N s/m", 1e9),
 }
+# A bogie's two wheels (`Vehicle`): their fields, units and ranges.
+BOGIE_FIELDS = {
+    "wheelbase": ("m", 10.0),
+    "I_bogie": ("kg m^2", 1e6),
+}
+WHEELBASE_MIN = 0.5  # m
 # (mass, spring, dashpot) of each stage, from the wheel up
 STAGES = (
     ("m_bogie", "k_primary", "c_primary"),
@@ -282,6 +288,16 @@ class Vehicle:
     split does not change the dynamics, which are linear about that state
     (docs/vehicles.md). A stage's spring and dashpot without its mass carry
     nothing dynamic and are ignored.
+
+    A bogie (wheelbase > 0): the same shares, with both of its wheels on the
+    rail. wheelbase [m] is the distance between them (the trailing wheel runs
+    that far behind the leading one) and I_bogie [kg m^2] the pitch inertia of
+    the frame's share on this rail. The frame's share is then 2 m_bogie on a
+    primary (k_primary, c_primary) over each wheel, and the body's 2 m_body on
+    a secondary of 2 k_secondary, 2 c_secondary at the frame's centre
+    (`suspension.bogie_model`): each wheel carries Q0, and when both wheels
+    move alike the bogie bounces as the one-wheel chain does. wheelbase = 0:
+    one wheel (the paper's model and the chain above).
     """
 
     v_ratio: float = 0.9
@@ -294,6 +310,8 @@ class Vehicle:
     m_body: float = 0.0
     k_secondary: float = 0.0
     c_secondary: float = 0.0
+    wheelbase: float = 0.0
+    I_bogie: float = 0.0
 
     def __post_init__(self):
         _check("v_ratio", self.v_ratio, 0.0, 3.0, "", lo_open=True)
@@ -315,6 +333,34 @@ class Vehicle:
                 "rests on the secondary suspension of a bogie).",
                 "m_bogie",
             )
+        for name, (unit, hi) in BOGIE_FIELDS.items():
+            _check(name, getattr(self, name), 0.0, hi, unit)
+        if self.wheelbase > 0:
+            if self.wheelbase < WHEELBASE_MIN:
+                raise ParameterError(
+                    f"`wheelbase` = {self.wheelbase!r} m: 0 (one wheel) or in "
+                    f"[{WHEELBASE_MIN:g}, {BOGIE_FIELDS['wheelbase'][1]:g}] m (the "
+                    "distance between a bogie's two wheels).",
+                    "wheelbase",
+                )
+            for name, unit in (("m_bogie", "kg"), ("I_bogie", "kg m^2")):
+                if getattr(self, name) <= 0:
+                    raise ParameterError(
+                        f"`{name}` must be > 0 {unit} when `wheelbase` = "
+                        f"{self.wheelbase!r} m > 0 (the frame that carries the "
+                        "bogie's two wheels).",
+                        name,
+                    )
+
+    @property
+    def n_wheels(self) -> int:
+        """1, or 2 for a bogie (wheelbase > 0)."""
+        return 2 if self.wheelbase > 0 else 1
+
+    @property
+    def offsets(self) -> tuple:
+        """How far each wheel runs behind the leading one [m]."""
+        return (0.0, self.wheelbase) if self.wheelbase > 0 else (0.0,)
 
     @property
     def sprung(self) -> bool:
@@ -335,6 +381,8 @@ class Vehicle:
             if getattr(self, mass) == 0:
                 for name in (mass, k, c):
                     del out[name]
+        if self.wheelbase == 0:  # one wheel: the key it had before the bogie
+            del out["wheelbase"], out["I_bogie"]
         return out
 
 

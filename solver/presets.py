@@ -15,6 +15,9 @@ Sources (numbers used as facts, each named with its origin):
   `set_double_dekker_train`, commit b92ff30, 2026): per rail, car body 25 000 kg
   on 2 bogies with a secondary of 2708 kN/m and 64 kN s/m each, bogie 3000 kg on
   a primary of 4800 kN/m and 0.25 kN s/m per wheel, wheel 1500 kg.
+- `coach-bogie`: the same coach's bogie with both of its wheels on the rail
+  (wheelbase 2.5 m, the frame's pitch inertia 155 kg m^2 per rail, as ROSE
+  gives them), half the car body over it.
 - `high-speed`: an intermediate coach (2, 3, 6, 7) of the AVE S-103 (Siemens
   Velaro E / ICE3) after J. M. Goicolea, "Simplified mechanical description of AVE
   S-103 - ICE3 Velaro E high speed train", Universidad Politecnica de Madrid
@@ -26,7 +29,7 @@ Sources (numbers used as facts, each named with its origin):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .params import ParameterError, Vehicle
 
@@ -120,6 +123,21 @@ PRESETS = {
         ),
     )
 }
+
+
+def _bogie(coach: Vehicle, wheelbase: float, I_bogie: float) -> Vehicle:
+    """The one-wheel share `coach` with both wheels of its bogie on the rail
+    (`params.Vehicle`: the frame's share 2 m_bogie pitches with I_bogie)."""
+    return replace(coach, wheelbase=wheelbase, I_bogie=I_bogie)
+
+
+PRESETS["coach-bogie"] = Preset(
+    "coach-bogie",
+    _bogie(PRESETS["coach"].vehicle, 2 * ROSE_COACH["a"], ROSE_COACH["I_b"]),
+    "the coach's leading bogie: two wheels 2.5 m apart, the frame's bounce and "
+    "pitch, half the car body",
+    PRESETS["coach"].source,
+)
 
 
 def preset(name: str) -> Preset:

@@ -44,7 +44,10 @@ from .suspension import natural_frequencies, suspension
 # the rail geometry (the summary's "rail" entry). The paper's transition on a
 # straight rail gives the same results bit for bit as 0.3.2, but a new version
 # never reads a cache entry of an old one (a profile's entry would be wrong).
-SOLVER_VERSION = "0.3.3"
+# 0.3.4: + a bogie (`Vehicle.wheelbase`, the summary's "wheels"); the resolution
+# level reads the history mirrored at its end (a sprung vehicle's status may
+# change; the histories are bit for bit 0.3.3's).
+SOLVER_VERSION = "0.3.4"
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
@@ -160,6 +163,11 @@ class Result:
     # rail is not straight (`params.RailGeometry`), else None
     r: np.ndarray | None = field(default=None, repr=False, compare=False)
     _rail: RailGeometry | None = field(default=None, repr=False, compare=False)
+    # a bogie's further wheels (`bogie.wheels_result`), each a dict of its
+    # offset [m] behind the leading wheel and its histories Q, w, u, w_dot,
+    # u_dot, P, P_const, w_const, w_dot_const, r (None: straight), as above;
+    # empty for one wheel
+    wheels: list = field(default_factory=list, repr=False, compare=False)
 
     def track_response(self) -> TrackResponse:
         """The vehicle-independent stage of this run (loaded on demand if cached)."""
@@ -167,6 +175,11 @@ class Result:
             self._response = self._loader()
         if self._response is None:
             raise RuntimeError("this result carries no track response")
+        if not isinstance(self._response, TrackResponse):
+            raise ValueError(
+                "a bogie's run has no one-wheel track response: field snapshots "
+                "and the animation are for one wheel"
+            )
         return self._response
 
     @property
@@ -193,8 +206,10 @@ class Result:
     def columns(self, load: str = "oscillator") -> dict:
         """The CSV columns t, x, Q, w, u, w_dot, u_dot, P, P_const; for a sprung
         vehicle then u_<dof>, a_<dof> [m, m/s^2] of each DOF above the wheel
-        ('bogie', 'body'); for a rail that is not straight then r [m], the rail
-        top's elevation under the wheel (the compression is w + r - u)."""
+        ('bogie', 'body'; a bogie's 'bogie', 'bogie_pitch' [rad, rad/s^2],
+        'body'); for a rail that is not straight then r [m], the rail top's
+        elevation under the wheel (the compression is w + r - u); for a bogie
+        then Q_2, w_2, u_2, P_2 of its trailing wheel (and r_2)."""
         if load == "constant":
             q = np.full_like(self.t, self.summary["Q0"])
             nan = np.full_like(self.t, np.nan)
@@ -218,6 +233,17 @@ class Result:
             cols[f"u_{name}"], cols[f"a_{name}"] = y, a
         if self.r is not None:
             cols["r"] = np.full_like(self.t, np.nan) if load == "constant" else self.r
+        for i, wheel in enumerate(self.wheels, start=2):
+            if load == "constant":
+                nan = np.full_like(self.t, np.nan)
+                q = np.full_like(self.t, self.summary["Q0"])
+                w, u, p = wheel["w_const"], nan, wheel["P_const"]
+            else:
+                q, w, u, p = wheel["Q"], wheel["w"], wheel["u"], wheel["P"]
+            cols.update({f"Q_{i}": q, f"w_{i}": w, f"u_{i}": u, f"P_{i}": p})
+            if wheel["r"] is not None:
+                r = np.full_like(self.t, np.nan) if load == "constant" else wheel["r"]
+                cols[f"r_{i}"] = r
         return cols
 
 
@@ -353,12 +379,17 @@ def _check(result_arrays, Q0, f_max, dt, settle_tol, node_rate=None, slow_hz=Non
 
 def resolution_level(Q, Q0, f_max, dt) -> float:
     """max |Q_band(t)| / Q0, Q_band the part of Q - Q0 between RESOLVE_BAND f_max
-    and f_max (a sharp band-pass of the whole history)."""
+    and f_max (a sharp band-pass of the whole history, mirrored at its end: a
+    history that ends elsewhere than it starts, such as a vehicle still
+    swinging on its suspension, then has no jump where the transform wraps
+    round, which would show as content at every frequency)."""
     q = np.asarray(Q, dtype=float) - Q0
+    n = q.size
+    q = np.concatenate([q, q[::-1]])
     spec = np.fft.rfft(q)
     f = np.fft.rfftfreq(q.size, dt)
     spec[f < RESOLVE_BAND * f_max] = 0.0
-    return float(np.max(np.abs(np.fft.irfft(spec, q.size))) / Q0)
+    return float(np.max(np.abs(np.fft.irfft(spec, q.size)[:n])) / Q0)
 
 
 def simulate(
@@ -372,6 +403,7 @@ def simulate(
     stream=None,
     domain: Domain | None = None,
     rail: RailGeometry | None = None,
+    wheels_provider=None,
 ) -> Result:
     """Run the case and return a Result (never raises for a physical failure: the
     status says 'ok', 'unsettled', 'unstable', 'unresolved' or 'diverged').
@@ -394,6 +426,14 @@ def simulate(
     beyond the track's own domain: an automatic x_tc moves so that it starts at
     or after x = 0 (a given one must leave room for it), and the run continues
     behind its end as behind the transition's (`rail_placement`).
+
+    A bogie (vehicle.wheelbase > 0) runs on the track response of its wheels'
+    paths (`wheels.wheels_response`; wheels_provider(track, transition,
+    v_ratio, numerics, x_tc, length, v, offsets, progress) -> WheelsResponse
+    replaces its computation), in the domain the reference wheel decides,
+    lengthened by the wheelbase so that the trailing wheel runs as far behind
+    the transition (it is not extended further: its wheels' statuses say
+    whether they settled). `stream` then receives the whole history at once.
     """
     track = Track() if track is None else track
     transition = Transition() if transition is None else transition
@@ -458,6 +498,22 @@ def simulate(
                 decided = Domain(length=length, extensions=extensions)
             tries = 0
             while True:
+                if final and vehicle.n_wheels > 1:
+                    res = _bogie(
+                        track,
+                        transition,
+                        vehicle,
+                        numerics,
+                        x_tc,
+                        length,
+                        v,
+                        auto_l,
+                        progress,
+                        stream,
+                        rail,
+                        wheels_provider,
+                    )
+                    break
                 if resp_length != length:  # the same domain: the same response
                     resp = provider(
                         track,
@@ -499,6 +555,63 @@ def simulate(
     res.summary["x_tc_auto"] = auto_x
     res.summary["length_auto"] = auto_l
     res.domain = decided
+    return res
+
+
+def compute_wheels_response(
+    track, transition, v_ratio, numerics, x_tc, length, v, offsets, progress=None
+):
+    """Default provider of a bogie's vehicle-independent stage (no caching)."""
+    from .wheels import wheels_response
+
+    return wheels_response(
+        track, transition, numerics, x_tc, length, v, offsets, progress
+    )
+
+
+def _bogie(
+    track,
+    transition,
+    vehicle,
+    numerics,
+    x_tc,
+    length,
+    v,
+    auto_l,
+    progress,
+    stream,
+    rail,
+    provider,
+) -> Result:
+    """The run of a bogie in the decided domain (see `simulate`)."""
+    from .bogie import wheels_result
+
+    if auto_l:
+        length = length + vehicle.wheelbase
+    provider = compute_wheels_response if provider is None else provider
+    try:
+        resp = provider(
+            track,
+            transition,
+            vehicle.v_ratio,
+            numerics,
+            x_tc,
+            length,
+            v,
+            vehicle.offsets,
+            progress,
+        )
+    except ParameterError as exc:
+        if exc.field != "offsets":
+            raise
+        raise ParameterError(
+            f"`wheelbase` = {vehicle.wheelbase:g} m: {exc}", "wheelbase"
+        ) from None
+    res = wheels_result(resp, vehicle, rail=rail)
+    if progress is not None:
+        progress("march", 1.0)
+    if stream is not None:
+        stream(0, {k: getattr(res, k) for k in HISTORY})
     return res
 
 
@@ -734,26 +847,7 @@ def vehicle_run(
         )
     meta = resp.meta
     summary = {
-        "solver_version": SOLVER_VERSION,
-        "c_ph_min": meta["c_ph_min"],
-        "c_ph_min_left": meta["c_ph_min_left"],
-        "c_ph_min_right": meta["c_ph_min_right"],
-        "f_cutoff_left": meta["f_cutoff_left"],
-        "f_cutoff_right": meta["f_cutoff_right"],
-        "v": resp.v,
-        "v_ratio": resp.v_ratio,
-        "x_tc": resp.x_tc,
-        "length": resp.length,
-        "dt": dt,
-        "dx": num.dx,
-        "f_max": num.f_max,
-        "n_steps": resp.n_steps - N0,
-        "run_in": resp.x0,
-        "boundary_margin": meta.get("boundary_margin"),
-        "n_lags": meta["n_lags"],
-        "lag_s": meta["lag_s"],
-        "n_freq_green": meta["n_freq_green"],
-        "n_freq_initial": meta["n_freq_initial"],
+        **run_header(resp, resp.v_ratio, resp.x_tc),
         "Q0": Q0,
         "M": M_w,
         "q_max_ratio": float(np.max(Q) / Q0),
@@ -794,6 +888,34 @@ def vehicle_run(
         r=None if rail is None else r_all[N0:],
         _rail=rail,
     )
+
+
+def run_header(resp, v_ratio: float, x_tc: float) -> dict:
+    """The summary's first keys, which describe the domain and the numerics
+    (from a one-wheel `TrackResponse` or a bogie's `WheelsResponse`)."""
+    meta, num = resp.meta, resp.numerics
+    return {
+        "solver_version": SOLVER_VERSION,
+        "c_ph_min": meta["c_ph_min"],
+        "c_ph_min_left": meta["c_ph_min_left"],
+        "c_ph_min_right": meta["c_ph_min_right"],
+        "f_cutoff_left": meta["f_cutoff_left"],
+        "f_cutoff_right": meta["f_cutoff_right"],
+        "v": resp.v,
+        "v_ratio": v_ratio,
+        "x_tc": x_tc,
+        "length": resp.length,
+        "dt": resp.dt,
+        "dx": num.dx,
+        "f_max": num.f_max,
+        "n_steps": resp.n_steps - resp.n0,
+        "run_in": resp.x0,
+        "boundary_margin": meta.get("boundary_margin"),
+        "n_lags": meta["n_lags"],
+        "lag_s": meta["lag_s"],
+        "n_freq_green": meta["n_freq_green"],
+        "n_freq_initial": meta["n_freq_initial"],
+    }
 
 
 def _rail_summary(rail: RailGeometry, r) -> dict:
@@ -837,10 +959,16 @@ def _sprung_histories(susp, mr, Q, Q0, N0, dt, P_const):
     force = np.zeros_like(y)
     force[:, 0] = Q - Q0
     acc = (force - y @ susp.stiff.T - yd @ susp.damp.T) / np.diag(susp.mass)
+    return sprung_report(susp, y, yd, acc, dt, freqs, e_vib, tail)
+
+
+def sprung_report(susp, y, yd, acc, dt, freqs, e_vib, tail):
+    """({name: (y, a)} of the DOFs above the wheels, and the summary's 'vehicle'
+    entry) from a vehicle's histories (see `_sprung_histories`)."""
     hist = {
         name: (y[:, i].copy(), acc[:, i].copy())
         for i, name in enumerate(susp.names)
-        if i > 0
+        if i not in susp.contacts
     }
     summary = {
         "dofs": list(susp.names),
@@ -857,7 +985,14 @@ def _sprung_histories(susp, mr, Q, Q0, N0, dt, P_const):
 
 def with_mass(result: Result, M: float) -> Result:
     """Re-run only the march for another wheel mass M [kg] on the same track
-    (and the same rail geometry)."""
+    (and the same rail geometry); a bogie's wheels all take M."""
+    if result.wheels:
+        from .bogie import wheels_result
+
+        resp = result._response
+        if resp is None and result._loader is not None:
+            resp = result._response = result._loader()
+        return wheels_result(resp, replace(result._vehicle, M=M), rail=result._rail)
     return vehicle_run(
         result.track_response(), replace(result._vehicle, M=M), rail=result._rail
     )

@@ -127,15 +127,19 @@ def bogie_model(m_w, m_b, I_b, m_c, k_p, c_p, k_s, c_s, a) -> Suspension:
     frame (m_b [kg], pitch inertia I_b [kg m^2]) on a primary (k_p, c_p) over
     each wheel, and the car body's share m_c [kg] on the secondary (k_s, c_s) at
     the frame's centre. DOFs: the wheels, the frame's bounce and pitch (nose up:
-    its leading end rises by a theta), the body's bounce."""
+    its leading end rises by a theta), the body's bounce (left out when m_c =
+    0: the frame alone on the primaries)."""
     names = ("wheel_1", "wheel_2", "bogie", "bogie_pitch", "body")
-    e = np.eye(5)
+    masses = [m_w, m_w, m_b, I_b, m_c]
+    n = 5 if m_c > 0 else 4
+    e = np.eye(n)
     links = [
         (k_p, c_p, e[2] + a * e[3] - e[0]),  # over the leading wheel
         (k_p, c_p, e[2] - a * e[3] - e[1]),
-        (k_s, c_s, e[4] - e[2]),
     ]
-    return assemble([m_w, m_w, m_b, I_b, m_c], links, names, (0, 1), (0.0, 2 * a))
+    if m_c > 0:
+        links.append((k_s, c_s, e[4] - e[2]))
+    return assemble(masses[:n], links, names[:n], (0, 1), (0.0, 2 * a))
 
 
 def car_model(m_w, m_b, I_b, m_c, I_c, k_p, c_p, k_s, c_s, a, b) -> Suspension:
@@ -189,7 +193,21 @@ def chain(masses, springs, dashpots, names) -> Suspension:
 
 
 def suspension(vehicle: Vehicle) -> Suspension:
-    """The chain wheel - primary - bogie - secondary - body of `vehicle`."""
+    """The chain wheel - primary - bogie - secondary - body of `vehicle`, or
+    for a bogie (wheelbase > 0) its two wheels, the frame's bounce and pitch
+    and the body (`bogie_model`, the shares as `params.Vehicle` defines them)."""
+    if vehicle.wheelbase > 0:
+        return bogie_model(
+            vehicle.M,
+            2.0 * vehicle.m_bogie,
+            vehicle.I_bogie,
+            2.0 * vehicle.m_body,
+            vehicle.k_primary,
+            vehicle.c_primary,
+            2.0 * vehicle.k_secondary,
+            2.0 * vehicle.c_secondary,
+            vehicle.wheelbase / 2.0,
+        )
     masses, springs, dashpots = [vehicle.M], [], []
     names = ["wheel"]
     for (mass, k, c), name in zip(STAGES, ("bogie", "body"), strict=True):
@@ -207,7 +225,9 @@ def natural_frequencies(vehicle) -> np.ndarray:
     (a `Vehicle` or a `Suspension`), lowest first; empty for the one-mass
     oscillator."""
     s = vehicle if isinstance(vehicle, Suspension) else suspension(vehicle)
-    if s.n == 1:
+    free = [i for i in range(s.n) if i not in s.contacts]  # the wheels held
+    if not free:
         return np.zeros(0)
-    w2 = sla.eigh(s.stiff[1:, 1:], s.mass[1:, 1:], eigvals_only=True)
+    sub = np.ix_(free, free)
+    w2 = sla.eigh(s.stiff[sub], s.mass[sub], eigvals_only=True)
     return np.sqrt(np.maximum(w2, 0.0)) / (2.0 * np.pi)

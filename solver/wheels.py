@@ -73,6 +73,7 @@ class WheelsResponse:
     w_ic1_t: np.ndarray
     we1: float
     meta: dict
+    numerics: Numerics | None = None
 
     @property
     def n_wheels(self) -> int:
@@ -253,6 +254,7 @@ def wheels_response(
         w_ic1_t=w_ic1_t,
         we1=float(ef1.w(0.0)),
         meta=meta,
+        numerics=numerics,
     )
 
 
@@ -260,10 +262,13 @@ def wheels_response(
 class WheelsResult:
     """Histories of every wheel from the leading wheel's x = 0 on (SI): t [s],
     x [m] the leading wheel's position (wheel i is offsets[i] behind it), Q, w,
-    u (wheels, steps) [N, m]; y (steps, DOFs) the vehicle's DOFs [m, rad], y_dot
-    their rates and acc their accelerations [m/s^2, rad/s^2]; summary: per
-    wheel q_max_ratio, q_min_ratio, contact_loss ([[t0, t1], ...]), and the
-    sweeps the coupled contact solve took at most."""
+    u (wheels, steps) [N, m], w_dot [m/s] the beam's rate under each wheel (at
+    fixed x); w_const, w_dot_const [m, m/s] the same under the moving constant
+    loads Q0; r (wheels, steps) [m] the rail top under each wheel (None:
+    straight); y (steps, DOFs) the vehicle's DOFs [m, rad], y_dot their rates
+    and acc their accelerations [m/s^2, rad/s^2]; summary: per wheel
+    q_max_ratio, q_min_ratio, contact_loss ([[t0, t1], ...]), and the sweeps
+    the coupled contact solve took at most."""
 
     t: np.ndarray
     x: np.ndarray
@@ -276,6 +281,10 @@ class WheelsResult:
     names: tuple
     offsets: tuple
     summary: dict
+    w_dot: np.ndarray | None = None
+    w_const: np.ndarray | None = None
+    w_dot_const: np.ndarray | None = None
+    r: np.ndarray | None = None
 
 
 def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsResult:
@@ -285,7 +294,7 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsR
     rail top's geometry (`params.RailGeometry`, s from the transition centre
     x_tc; None:
     straight), met by each wheel at its own position."""
-    from .contact import march_wheels
+    from .contact import convolve, march_wheels
     from .energy import contact_loss_intervals
 
     J = resp.n_wheels
@@ -320,6 +329,14 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsR
     acc = (force - y @ susp.stiff.T - yd @ susp.damp.T) / np.diag(susp.mass)
     t = resp.t[N0:] - resp.t[N0]
     u = y[:, list(susp.contacts)].T
+    # the beam's rates under each wheel, and its response to the constant loads
+    w_ic_t = np.einsum("ijn,j->in", resp.w_ic1_t, Q0)
+    w_dot, w_c, w_dot_c = w_ic_t.copy(), w_ic.copy(), w_ic_t.copy()
+    for i, j in pairs:
+        w_dot[i] -= convolve(resp.Ct[(i, j)], mr.Q[j])
+        # convolve(C, 1) is C's row sums (zero weights beyond lag n)
+        w_c[i] -= Q0[j] * resp.C[(i, j)].sum(axis=1)
+        w_dot_c[i] -= Q0[j] * resp.Ct[(i, j)].sum(axis=1)
     summary = {
         "offsets": list(resp.offsets),
         "Q0": Q0.tolist(),
@@ -342,6 +359,10 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsR
         names=tuple(susp.names),
         offsets=tuple(resp.offsets),
         summary=summary,
+        w_dot=w_dot[:, N0:],
+        w_const=w_c[:, N0:],
+        w_dot_const=w_dot_c[:, N0:],
+        r=None if r is None else r[:, N0:],
     )
 
 

@@ -60,6 +60,10 @@ CSV columns (header row, comma-separated, SI units; w and u positive upward):
   A rail that is not straight (--dip-depth, --rail) adds r [m], the rail top's
   elevation under the wheel (positive upward; the Hertz compression is
   w + r - u; nan with --load constant).
+  A bogie (--vehicle coach-bogie, or "wheelbase" in a vehicle file): the
+  columns above are its leading wheel's; u_bogie_pitch [rad] and
+  a_bogie_pitch [rad/s^2] are the frame's pitch (nose up), and the trailing
+  wheel adds Q_2, w_2, u_2, P_2 (and r_2), wheelbase behind the first.
 
 Tracks (docs/tracks.md): --track bridge adds a structure (--structure-length
 between the centres of its two changes of stiffness), --slab-length an approach
@@ -75,6 +79,8 @@ Vehicles (--vehicle NAME|FILE.json), each one wheel's share on one rail:
   A JSON file gives the fields of solver.params.Vehicle in SI units (M, Q0,
   C_H, m_bogie, k_primary, c_primary, m_body, k_secondary, c_secondary; Q0
   defaults to the masses' weight); --mass and --q0 override the vehicle's.
+  A bogie adds "wheelbase" [m] and "I_bogie" [kg m^2], the pitch inertia of
+  the frame's share 2 m_bogie (docs/vehicles.md); --mass sets both wheels.
 
 The stdout summary line and the JSON summary always describe the oscillator
 run (q_max_ratio = max(Q)/Q0, ...); the JSON adds "inputs" (the parameter
@@ -87,7 +93,13 @@ profile's number of samples ("profile_points") and range, its "extent" from
 the transition centre [m], and the lowest and highest rail top under the wheel
 ("r_min", "r_max" [m]); "inputs" then holds "rail" too. A geometry that starts
 before x = 0 moves an automatic transition (--x-tc auto) so that it starts
-there. Non-finite numbers are written to JSON as null.
+there. A bogie's summary describes the vehicle: q_max_ratio and q_min_ratio
+are the extremes over its wheels, contact_loss the times any wheel is off the
+rail, energy_difference the sum over the wheels, the status the worst
+wheel's; "wheels" lists each wheel's "offset" [m], q_max_ratio, q_min_ratio,
+contact_loss, energy_difference, resolution_level, status and message, and
+the stdout line adds q_max_ratio_wheels. Its automatic length is the one-wheel
+track's plus the wheelbase. Non-finite numbers are written to JSON as null.
 
 {EXIT_CODES_HELP}"""
 
@@ -156,6 +168,10 @@ def _summary_line(summary: dict, out: str, json_path: str | None) -> str:
     ]
     if json_path is not None:
         parts.append(f"json={json_path}")
+    wheels = summary.get("wheels")
+    if wheels:  # a bogie: each wheel's, after the keys a script already reads
+        ratios = ",".join(format(float(w["q_max_ratio"]), ".6g") for w in wheels)
+        parts.append(f"q_max_ratio_wheels={ratios}")
     return " ".join(parts)
 
 

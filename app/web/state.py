@@ -24,7 +24,11 @@ from cache.service import Case
 from solver.params import DIRECTIONS, SHAPES, Numerics, ParameterError, Track
 from solver.params import Transition
 from solver.params import SPRUNG_FIELDS, RailGeometry, Vehicle
-from solver.presets import PRESETS as VEHICLES
+from solver.presets import PRESETS as SOLVER_PRESETS
+
+# the dashboard runs one wheel: a bogie's presets are for the command line and
+# the Python API (they would show here as their one-wheel share)
+VEHICLES = {k: p for k, p in SOLVER_PRESETS.items() if p.vehicle.n_wheels == 1}
 
 AUTO = "auto"  # URL and input spelling of "placed automatically" (None)
 TRANSITION_TRACK, BRIDGE_TRACK, PROFILE_TRACK = "transition", "bridge", "profile"
