@@ -39,7 +39,7 @@ def jsonable(obj):
 
 def csv_columns(columns: Mapping) -> tuple:
     """The CSV's columns: CSV_COLUMNS, then a sprung vehicle's u_<dof>, a_<dof>
-    (as `solver.simulate.Result.columns` gives them, from the wheel up)."""
+    (as `solver.result.Result.columns` gives them, from the wheel up)."""
     extra = tuple(k for k in columns if k not in CSV_COLUMNS)
     return CSV_COLUMNS + extra
 

@@ -123,6 +123,8 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "c_secondary": ("N s/m", "secondary suspension damping"),
     "wheelbase": ("m", "distance between a bogie's two wheels (0: one wheel)"),
     "I_bogie": ("kg m^2", "pitch inertia of the bogie frame's share"),
+    "bogie_distance": ("m", "distance between a car's bogie centres (0: one bogie)"),
+    "I_body": ("kg m^2", "pitch inertia of the car body's share"),
     "dip_depth": ("m", "depth of the rail's dip (> 0: the rail lower)"),
     "dip_length": ("m", "length of the rail's dip"),
     "dip_at": ("m", "centre of the rail's dip from the transition centre"),
@@ -149,8 +151,9 @@ TEXT_AXES = {"direction": DIRECTIONS, "shape": SHAPES}
 AXIS_ALIASES = {"mass": "M", "wheel_mass": "M"}
 # Fields that do not change the track response (only the march depends on them;
 # a rail geometry's place and length only where they move the domain).
-# (a bogie's wheelbase moves its trailing wheel's path: not one of them)
-VEHICLE_FIELDS = ("M", "Q0", "C_H", *SPRUNG_FIELDS, "I_bogie")
+# (a bogie's wheelbase and a car's bogie distance move the wheels' paths: not
+# among them)
+VEHICLE_FIELDS = ("M", "Q0", "C_H", *SPRUNG_FIELDS, "I_bogie", "I_body")
 
 
 def _metric_contact_events(s):

@@ -1,7 +1,8 @@
-"""A bogie's run as a `simulate.Result`: its two wheels marched on their track
-response (`wheels.wheels_run`), the leading wheel's histories where one wheel's
-are, every further wheel's in `Result.wheels`, and the checks of
-`simulate._check` applied to each wheel.
+"""The run of a vehicle on several wheels (a bogie, a car) as a
+`result.Result`: its wheels marched on their track response
+(`wheels.wheels_run`), the leading wheel's histories where one wheel's are,
+every further wheel's in `Result.wheels`, and the checks of `checks.check`
+applied to each wheel.
 
 The summary describes the vehicle: q_max_ratio and q_min_ratio are the extremes
 over its wheels, contact_loss the stretches where any wheel is off the rail,
@@ -17,8 +18,10 @@ import time
 
 import numpy as np
 
+from .checks import ACCURACY_E, ACCURACY_E_ABS, check, resolution_level
 from .energy import contact_loss_intervals, energy_difference, power_input
 from .params import Numerics, RailGeometry, Vehicle
+from .result import Result, rail_summary, run_header, sprung_report
 from .suspension import natural_frequencies, suspension
 from .wheels import WheelsResponse, wheels_run
 
@@ -55,9 +58,10 @@ def _vehicle_summary(susp, wr, P_const_end: float) -> tuple[dict, dict]:
     rel_y = y[-1:] - lift * y[-1, wheels].mean()
     rel_v = yd[-1:] - lift * yd[-1, wheels].mean()
     e_vib = float(susp.energy(rel_y, rel_v)[0])
-    from .simulate import sprung_report
-
-    frame = susp.names.index("bogie")
+    # the leading wheel's frame: the DOF its primary spring ties it to
+    frame = next(
+        j for j in range(susp.n) if j not in wheels and susp.stiff[wheels[0], j]
+    )
     k_p = -susp.stiff[wheels[0], frame]
     c_p = -susp.damp[wheels[0], frame]
     m_b = susp.mass[frame, frame]
@@ -74,19 +78,9 @@ def wheels_result(
     rail: RailGeometry | None = None,
     v_ratio: float | None = None,
 ):
-    """The `simulate.Result` of `vehicle` (a bogie: vehicle.wheelbase > 0) on
-    its computed track response `resp` (`wheels.wheels_response` for
+    """The `result.Result` of `vehicle` (a bogie or a car: vehicle.n_wheels >
+    1) on its computed track response `resp` (`wheels.wheels_response` for
     vehicle.offsets); rail: the rail top's geometry (None: straight)."""
-    from .simulate import (
-        ACCURACY_E,
-        ACCURACY_E_ABS,
-        Result,
-        _check,
-        _rail_summary,
-        resolution_level,
-        run_header,
-    )
-
     t0 = time.perf_counter()
     if tuple(vehicle.offsets) != tuple(resp.offsets):
         raise ValueError(
@@ -114,7 +108,7 @@ def wheels_result(
             P_const=power_input(Q0, wr.w_dot_const[i]),
             w_const=wr.w_const[i],
         )
-        status, message = _check(
+        status, message = check(
             arrays,
             Q0,
             num.f_max,
@@ -184,7 +178,7 @@ def wheels_result(
         "energy_difference": e_diff,
         "vehicle": vehicle_summary,
         "wheels": wheels_summary,
-        **({} if rail is None else {"rail": _rail_summary(rail, wr.r[0])}),
+        **({} if rail is None else {"rail": rail_summary(rail, wr.r[0])}),
         "status": status,
         "message": message,
         "resolution_level": float(max(levels)),

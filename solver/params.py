@@ -261,6 +261,8 @@ SPRUNG_FIELDS = {
 BOGIE_FIELDS = {
     "wheelbase": ("m", 10.0),
     "I_bogie": ("kg m^2", 1e6),
+    "bogie_distance": ("m", 40.0),
+    "I_body": ("kg m^2", 1e8),
 }
 WHEELBASE_MIN = 0.5  # m
 # (mass, spring, dashpot) of each stage, from the wheel up
@@ -298,6 +300,11 @@ class Vehicle:
     (`suspension.bogie_model`): each wheel carries Q0, and when both wheels
     move alike the bogie bounces as the one-wheel chain does. wheelbase = 0:
     one wheel (the paper's model and the chain above).
+
+    A car (bogie_distance > 0, with wheelbase > 0): two such bogies whose
+    centres are bogie_distance [m] apart, four wheels, and the body's share on
+    this rail 4 m_body (pitch inertia I_body [kg m^2]) on both bogies'
+    secondaries (`suspension.car_model`: the usual 10-DOF vertical model).
     """
 
     v_ratio: float = 0.9
@@ -312,6 +319,8 @@ class Vehicle:
     c_secondary: float = 0.0
     wheelbase: float = 0.0
     I_bogie: float = 0.0
+    bogie_distance: float = 0.0
+    I_body: float = 0.0
 
     def __post_init__(self):
         _check("v_ratio", self.v_ratio, 0.0, 3.0, "", lo_open=True)
@@ -351,16 +360,39 @@ class Vehicle:
                         "bogie's two wheels).",
                         name,
                     )
+        if self.bogie_distance > 0:
+            if self.wheelbase == 0 or self.bogie_distance <= self.wheelbase:
+                raise ParameterError(
+                    f"`bogie_distance` = {self.bogie_distance!r} m: 0 (one bogie) "
+                    f"or more than the `wheelbase` ({self.wheelbase!r} m, which "
+                    "must be > 0 for a car), at most "
+                    f"{BOGIE_FIELDS['bogie_distance'][1]:g} m (the distance between "
+                    "the centres of a car's two bogies).",
+                    "bogie_distance",
+                )
+            for name, unit in (("m_body", "kg"), ("I_body", "kg m^2")):
+                if getattr(self, name) <= 0:
+                    raise ParameterError(
+                        f"`{name}` must be > 0 {unit} when `bogie_distance` = "
+                        f"{self.bogie_distance!r} m > 0 (the car body that "
+                        "carries the two bogies).",
+                        name,
+                    )
 
     @property
     def n_wheels(self) -> int:
-        """1, or 2 for a bogie (wheelbase > 0)."""
+        """1, 2 for a bogie (wheelbase > 0), 4 for a car (bogie_distance > 0)."""
+        if self.bogie_distance > 0:
+            return 4
         return 2 if self.wheelbase > 0 else 1
 
     @property
     def offsets(self) -> tuple:
         """How far each wheel runs behind the leading one [m]."""
-        return (0.0, self.wheelbase) if self.wheelbase > 0 else (0.0,)
+        a, b = self.wheelbase, self.bogie_distance
+        if b > 0:
+            return (0.0, a, b, b + a)
+        return (0.0, a) if a > 0 else (0.0,)
 
     @property
     def sprung(self) -> bool:
@@ -383,6 +415,8 @@ class Vehicle:
                     del out[name]
         if self.wheelbase == 0:  # one wheel: the key it had before the bogie
             del out["wheelbase"], out["I_bogie"]
+        if self.bogie_distance == 0:  # one bogie: the key it had before the car
+            del out["bogie_distance"], out["I_body"]
         return out
 
 

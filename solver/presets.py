@@ -18,6 +18,8 @@ Sources (numbers used as facts, each named with its origin):
 - `coach-bogie`: the same coach's bogie with both of its wheels on the rail
   (wheelbase 2.5 m, the frame's pitch inertia 155 kg m^2 per rail, as ROSE
   gives them), half the car body over it.
+- `coach-car`: the whole coach, two such bogies whose centres are 19.9 m apart
+  and the car body's bounce and pitch (64 400 kg m^2 per rail, ROSE's).
 - `high-speed`: an intermediate coach (2, 3, 6, 7) of the AVE S-103 (Siemens
   Velaro E / ICE3) after J. M. Goicolea, "Simplified mechanical description of AVE
   S-103 - ICE3 Velaro E high speed train", Universidad Politecnica de Madrid
@@ -136,6 +138,19 @@ PRESETS["coach-bogie"] = Preset(
     _bogie(PRESETS["coach"].vehicle, 2 * ROSE_COACH["a"], ROSE_COACH["I_b"]),
     "the coach's leading bogie: two wheels 2.5 m apart, the frame's bounce and "
     "pitch, half the car body",
+    PRESETS["coach"].source,
+)
+
+
+PRESETS["coach-car"] = Preset(
+    "coach-car",
+    replace(
+        PRESETS["coach-bogie"].vehicle,
+        bogie_distance=2 * ROSE_COACH["b"],
+        I_body=ROSE_COACH["I_c"],
+    ),
+    "the whole coach: two such bogies 19.9 m apart, four wheels, the car body's "
+    "bounce and pitch",
     PRESETS["coach"].source,
 )
 

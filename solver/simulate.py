@@ -13,10 +13,9 @@ Power input P = -Q dw/dt (rate of work done on the beam, positive in steady stat
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
-from scipy import signal
 
 from .contact import convolve, convolve_rows, march, march_sprung
 from .dispersion import c_ph_min, eigenfield
@@ -25,7 +24,6 @@ from .energy import (
     contact_loss_intervals,
     energy_difference,
     power_input,
-    spectrum,
 )
 from .params import (
     Numerics,
@@ -35,19 +33,44 @@ from .params import (
     Transition,
     Vehicle,
 )
+from .bogie import wheels_result
+from .checks import (  # noqa: F401  (the checks' names, as they were here)
+    ACCURACY_E,
+    ACCURACY_E_ABS,
+    ACCURACY_Q,
+    DIVERGE_Q,
+    NODE_BAND,
+    NODE_MAX_DEV,
+    NODE_PERIODS,
+    NODE_SHARE,
+    PHYSICAL_STATUSES,
+    RESOLVE_BAND,
+    RESOLVE_TOL,
+    SETTLE_STRETCH,
+    SPRUNG_ORDER,
+    SPRUNG_PAD,
+    SPRUNG_SPLIT,
+    check,
+    node_passing_share,
+    resolution_level,
+    settling_deviation,
+    trusted,
+)
 from .green import reuse_tables
 from .response import TrackResponse, boundary_margin, track_response
+from .result import (  # noqa: F401  (SOLVER_VERSION, as it was here)
+    SOLVER_VERSION,
+    Domain,
+    Result,
+    rail_summary,
+    run_header,
+    sprung_report,
+)
 from .suspension import natural_frequencies, suspension
+from .wheels import wheels_response
 
-# 0.3.2: + sprung vehicles, the summary's "vehicle" entry; 0.3.3: a user's
-# stiffness profile is placed at x_tc (it was at its own x), the track shapes and
-# the rail geometry (the summary's "rail" entry). The paper's transition on a
-# straight rail gives the same results bit for bit as 0.3.2, but a new version
-# never reads a cache entry of an old one (a profile's entry would be wrong).
-# 0.3.4: + a bogie (`Vehicle.wheelbase`, the summary's "wheels"); the resolution
-# level reads the history mirrored at its end (a sprung vehicle's status may
-# change; the histories are bit for bit 0.3.3's).
-SOLVER_VERSION = "0.3.4"
+_check = check  # the name the tests and studies know
+
 
 # Automatic length: the first computational length behind the transition, and its
 # growth when the contact force has not settled.
@@ -62,189 +85,6 @@ REFERENCE_WHEEL = Vehicle(M=2000.0)
 TAIL_MAX = 150.0  # m: the automatic length never extends further behind the transition
 UNSTABLE_FACTOR = 3.0  # a non-decaying |Q/Q0 - 1| above this many settle_tol (the
 # numerical floor behind a transition is below 1e-3 at the dashboard resolution)
-SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
-# Resolution check: the part of Q - Q0 in the top band of frequencies [RESOLVE_BAND
-# f_max, f_max], as its largest size in the time domain over Q0. The force's content
-# above f_max is cut off; where the band next to it stays below RESOLVE_TOL, the
-# cut moved Q_max/Q0 and min Q/Q0 by at most 0.007 in the calibration study
-# (benchmarks/status_study.py, docs/status.md). The grid's own floor (the wheel
-# passing nodes at v / dx) reaches ~0.002 Q0 when v / dx is near f_max.
-RESOLVE_BAND = 0.8
-RESOLVE_TOL = 5e-3
-# What 'ok' claims (docs/status.md): Q_max/Q0 and min Q/Q0 within ACCURACY_Q of the
-# converged values (in units of Q0), the energy difference within ACCURACY_E of it
-# (relative) or ACCURACY_E_ABS [J], whichever is larger.
-ACCURACY_Q = 0.02
-ACCURACY_E = 0.05
-ACCURACY_E_ABS = 0.5
-DIVERGE_Q = 1e3  # |Q| above this many Q0 is divergence
-# Node passing: a wheel on the finite-difference beam is excited at v/dx (its load
-# moves from node to node), which the march samples at 1/dt. A run that does not
-# settle because more than NODE_SHARE of the deviation's energy at its end lies
-# within NODE_BAND (relative) of that frequency is a grid effect: 'unresolved'.
-# The check needs NODE_PERIODS periods of that line in the stretch, and applies to
-# small deviations only (the node-passing ripple is O(h^2): 3e-4 Q0 at the paper's
-# resolution, 5e-3 at the draft one in the hardest case seen, 1.2 c_ph,min).
-NODE_BAND = 0.05
-NODE_SHARE = 0.5
-NODE_PERIODS = 12
-NODE_MAX_DEV = 0.02
-# A sprung vehicle's own modes (with the wheel held: the body's bounce at 1-3 Hz,
-# the bogie's at ~10 Hz) ring for seconds after the transition, hundreds of
-# metres: a free vibration of the vehicle, computed exactly, not a transient of
-# the track. The settling checks then look at the contact force above
-# SPRUNG_SPLIT times the highest of these frequencies (a zero-phase Butterworth
-# high-pass of order SPRUNG_ORDER, padded over SPRUNG_PAD periods of its corner).
-SPRUNG_SPLIT = 3.0
-SPRUNG_ORDER = 4
-SPRUNG_PAD = 3.0
-# Statuses that are a verdict on the physics, not a doubt about the numbers: the
-# results are as accurate as 'ok' claims ('unstable': the wheel's vibration grows
-# or does not die out; it is computed faithfully).
-PHYSICAL_STATUSES = ("ok", "unstable")
-
-
-@dataclass(frozen=True)
-class Domain:
-    """The automatic length decided for a track, transition, speed and numerics.
-
-    length [m] behind which the reference wheel (REFERENCE_WHEEL at the case's
-    speed) has settled, after `extensions` extensions of the first try. It does
-    not depend on the wheel being run, so a caller may keep it and hand it to
-    `simulate(domain=...)` for every other wheel on the same track: the
-    reference wheel's runs are then skipped.
-    """
-
-    length: float
-    extensions: int
-
-
-def trusted(status: str) -> bool:
-    """True for a status whose numbers can be used (PHYSICAL_STATUSES)."""
-    return str(status) in PHYSICAL_STATUSES
-
-
-@dataclass
-class Result:
-    """Time histories at the contact point and the run's summary.
-
-    Arrays (length n_steps + 1, SI): t [s], x = v t [m], Q [N], w, u [m],
-    w_dot, u_dot [m/s] (w_dot: partial time derivative at fixed x), P, P_const [W],
-    w_const, w_dot_const (the moving constant load Q0 on the same track).
-    """
-
-    t: np.ndarray
-    x: np.ndarray
-    Q: np.ndarray
-    w: np.ndarray
-    u: np.ndarray
-    w_dot: np.ndarray
-    u_dot: np.ndarray
-    P: np.ndarray
-    P_const: np.ndarray
-    w_const: np.ndarray
-    w_dot_const: np.ndarray
-    summary: dict
-    status: str
-    message: str
-    _response: TrackResponse | None = field(default=None, repr=False)
-    _vehicle: Vehicle | None = field(default=None, repr=False)
-    # callable returning the TrackResponse when it is not held (cached results)
-    _loader: object = field(default=None, repr=False, compare=False)
-    # the automatic length the reference wheel decided (None: length given)
-    domain: Domain | None = field(default=None, repr=False, compare=False)
-    # the contact force during the run-in (before x = 0), for field snapshots
-    _q_run_in: np.ndarray | None = field(default=None, repr=False, compare=False)
-    # a sprung vehicle's DOFs above the wheel: name -> (displacement [m],
-    # acceleration [m/s^2]) histories, from the wheel up ('bogie', 'body');
-    # empty for the one-mass oscillator
-    sprung: dict = field(default_factory=dict, repr=False, compare=False)
-    # the rail top's elevation under the wheel [m] (positive upward) when the
-    # rail is not straight (`params.RailGeometry`), else None
-    r: np.ndarray | None = field(default=None, repr=False, compare=False)
-    _rail: RailGeometry | None = field(default=None, repr=False, compare=False)
-    # a bogie's further wheels (`bogie.wheels_result`), each a dict of its
-    # offset [m] behind the leading wheel and its histories Q, w, u, w_dot,
-    # u_dot, P, P_const, w_const, w_dot_const, r (None: straight), as above;
-    # empty for one wheel
-    wheels: list = field(default_factory=list, repr=False, compare=False)
-
-    def track_response(self) -> TrackResponse:
-        """The vehicle-independent stage of this run (loaded on demand if cached)."""
-        if self._response is None and self._loader is not None:
-            self._response = self._loader()
-        if self._response is None:
-            raise RuntimeError("this result carries no track response")
-        if not isinstance(self._response, TrackResponse):
-            raise ValueError(
-                "a bogie's run has no one-wheel track response: field snapshots "
-                "and the animation are for one wheel"
-            )
-        return self._response
-
-    @property
-    def success(self) -> bool:
-        return self.status == "ok"
-
-    def power_spectrum(self):
-        """(f [Hz], |Delta P~| [W s]) of P - P_const (Eq. 41)."""
-        return spectrum(self.P - self.P_const, self.summary["dt"])
-
-    def field(self, times, load: str = "oscillator", progress=None):
-        """w(x, t) [m] on the grid at the given times (rounded to the time grid).
-
-        Returns (x [m], t_used [s], w of shape (len(t), N+1)). `load` is
-        'oscillator' (the computed Q) or 'constant' (Q0). After the wheel has left
-        the domain (t > L/v) the load continues in the right domain with Q0 (w^L).
-        progress("field", fraction), if given, is called as the computation goes
-        (an exception it raises stops it).
-        """
-        from .field import displacement_field
-
-        return displacement_field(self, np.atleast_1d(times), load, progress)
-
-    def columns(self, load: str = "oscillator") -> dict:
-        """The CSV columns t, x, Q, w, u, w_dot, u_dot, P, P_const; for a sprung
-        vehicle then u_<dof>, a_<dof> [m, m/s^2] of each DOF above the wheel
-        ('bogie', 'body'; a bogie's 'bogie', 'bogie_pitch' [rad, rad/s^2],
-        'body'); for a rail that is not straight then r [m], the rail top's
-        elevation under the wheel (the compression is w + r - u); for a bogie
-        then Q_2, w_2, u_2, P_2 of its trailing wheel (and r_2)."""
-        if load == "constant":
-            q = np.full_like(self.t, self.summary["Q0"])
-            nan = np.full_like(self.t, np.nan)
-            w, u, wd, ud, p = self.w_const, nan, self.w_dot_const, nan, self.P_const
-        else:
-            q, w, u, wd, ud, p = self.Q, self.w, self.u, self.w_dot, self.u_dot, self.P
-        cols = {
-            "t": self.t,
-            "x": self.x,
-            "Q": q,
-            "w": w,
-            "u": u,
-            "w_dot": wd,
-            "u_dot": ud,
-            "P": p,
-            "P_const": self.P_const,
-        }
-        for name, (y, a) in self.sprung.items():
-            if load == "constant":
-                y, a = np.full_like(self.t, np.nan), np.full_like(self.t, np.nan)
-            cols[f"u_{name}"], cols[f"a_{name}"] = y, a
-        if self.r is not None:
-            cols["r"] = np.full_like(self.t, np.nan) if load == "constant" else self.r
-        for i, wheel in enumerate(self.wheels, start=2):
-            if load == "constant":
-                nan = np.full_like(self.t, np.nan)
-                q = np.full_like(self.t, self.summary["Q0"])
-                w, u, p = wheel["w_const"], nan, wheel["P_const"]
-            else:
-                q, w, u, p = wheel["Q"], wheel["w"], wheel["u"], wheel["P"]
-            cols.update({f"Q_{i}": q, f"w_{i}": w, f"u_{i}": u, f"P_{i}": p})
-            if wheel["r"] is not None:
-                r = np.full_like(self.t, np.nan) if load == "constant" else wheel["r"]
-                cols[f"r_{i}"] = r
-        return cols
 
 
 def soft_stiffness(track: Track, transition: Transition) -> float:
@@ -291,107 +131,6 @@ def eigenfield_length(track, k_left, v, Q0, tol, c_left=None) -> float:
     return dist
 
 
-def node_passing_share(dev, dt, node_rate) -> tuple[float, float]:
-    """(share, f_alias): the part of the energy of dev (Q/Q0 - 1 over a stretch)
-    within NODE_BAND (or the window's resolution) of the wheel's node-passing
-    frequency v/dx as the march samples it (folded into [0, 1/(2 dt)]), and that
-    folded frequency [Hz]."""
-    fs = 1.0 / dt
-    f_alias = abs(node_rate - fs * np.round(node_rate / fs))
-    d = np.asarray(dev, dtype=float)
-    d = (d - d.mean()) * np.hanning(d.size)
-    power = np.abs(np.fft.rfft(d)) ** 2
-    f = np.fft.rfftfreq(d.size, dt)
-    total = power[1:].sum()
-    if total <= 0.0:
-        return 0.0, float(f_alias)
-    # the Hann window's main lobe is 2 bins either side of a line
-    near = np.abs(f - f_alias) <= max(NODE_BAND * f_alias, 3.0 * f[1])
-    return float(power[near].sum() / total), float(f_alias)
-
-
-def settling_deviation(Q, Q0, dt, slow_hz=None) -> np.ndarray:
-    """Q/Q0 - 1, the quantity the settling checks look at; for a sprung vehicle
-    (slow_hz [Hz]: the highest natural frequency of its sprung masses) only its
-    part above SPRUNG_SPLIT slow_hz (see SPRUNG_SPLIT)."""
-    dev = np.asarray(Q, dtype=float) / Q0 - 1.0
-    if not slow_hz:
-        return dev
-    corner = min(SPRUNG_SPLIT * slow_hz, 0.25 / dt)
-    sos = signal.butter(SPRUNG_ORDER, corner, "highpass", fs=1.0 / dt, output="sos")
-    pad = min(int(SPRUNG_PAD / (corner * dt)), dev.size - 1)
-    return signal.sosfiltfilt(sos, dev, padlen=pad)
-
-
-def _check(result_arrays, Q0, f_max, dt, settle_tol, node_rate=None, slow_hz=None):
-    """(status, message) from the histories (node_rate = v/dx [1/s]; slow_hz
-    [Hz]: see `settling_deviation`)."""
-    Q = result_arrays["Q"]
-    for name, arr in result_arrays.items():
-        if not np.all(np.isfinite(arr)):
-            return "diverged", f"non-finite values in {name}: the march diverged"
-    if np.max(np.abs(Q)) > DIVERGE_Q * Q0:
-        return "diverged", f"|Q| exceeds {DIVERGE_Q:g} Q0: the march diverged"
-    n = len(Q)
-    k = max(int(SETTLE_STRETCH * n), 4)
-    signed = settling_deviation(Q, Q0, dt, slow_hz)
-    dev = np.abs(signed)
-    dev_end = np.max(dev[-k:])
-    dev_prev = np.max(dev[-2 * k : -k])
-    which = (
-        f" above {SPRUNG_SPLIT:g} x the vehicle's highest sprung frequency "
-        f"({slow_hz:.3g} Hz)"
-        if slow_hz
-        else ""
-    )
-    level = resolution_level(Q, Q0, f_max, dt)
-    if dev_end > settle_tol:
-        if node_rate is not None and dev_end <= NODE_MAX_DEV:
-            share, f_alias = node_passing_share(signed[-k:], dt, node_rate)
-            # only where the stretch resolves the line (NODE_PERIODS of it)
-            if share > NODE_SHARE and k * dt * f_alias >= NODE_PERIODS:
-                return "unresolved", (
-                    f"the contact force keeps ringing (|Q/Q0 - 1| = {dev_end:.3g} "
-                    f"over the last {SETTLE_STRETCH:.0%}) at the wheel's node-passing "
-                    f"frequency v/dx = {node_rate:.4g} Hz as the time step samples it "
-                    f"({f_alias:.4g} Hz): a grid effect, not physics; refine dx "
-                    "(and f_max)"
-                )
-        if dev_end > 1.5 * dev_prev and dev_end > 0.05:
-            return "unstable", (
-                f"the contact force grows towards the end of the domain "
-                f"(|Q/Q0 - 1|{which} = {dev_end:.3g} over the last "
-                f"{SETTLE_STRETCH:.0%}): "
-                "unstable or super-critical motion"
-            )
-        return "unsettled", (
-            f"the contact force has not settled before x = L: |Q/Q0 - 1|{which} "
-            f"= {dev_end:.3g} > settle_tol = {settle_tol:g} over the last "
-            f"{SETTLE_STRETCH:.0%} of the run; increase `length`"
-        )
-    if level > RESOLVE_TOL:
-        return "unresolved", (
-            f"the contact force's content at {RESOLVE_BAND:.0%}-100 % of f_max "
-            f"reaches {level:.2g} Q0 (> {RESOLVE_TOL:g} Q0): raise f_max"
-        )
-    return "ok", "the run completed and the contact force settled"
-
-
-def resolution_level(Q, Q0, f_max, dt) -> float:
-    """max |Q_band(t)| / Q0, Q_band the part of Q - Q0 between RESOLVE_BAND f_max
-    and f_max (a sharp band-pass of the whole history, mirrored at its end: a
-    history that ends elsewhere than it starts, such as a vehicle still
-    swinging on its suspension, then has no jump where the transform wraps
-    round, which would show as content at every frequency)."""
-    q = np.asarray(Q, dtype=float) - Q0
-    n = q.size
-    q = np.concatenate([q, q[::-1]])
-    spec = np.fft.rfft(q)
-    f = np.fft.rfftfreq(q.size, dt)
-    spec[f < RESOLVE_BAND * f_max] = 0.0
-    return float(np.max(np.abs(np.fft.irfft(spec, q.size)[:n])) / Q0)
-
-
 def simulate(
     track: Track | None = None,
     transition: Transition | None = None,
@@ -427,11 +166,11 @@ def simulate(
     or after x = 0 (a given one must leave room for it), and the run continues
     behind its end as behind the transition's (`rail_placement`).
 
-    A bogie (vehicle.wheelbase > 0) runs on the track response of its wheels'
-    paths (`wheels.wheels_response`; wheels_provider(track, transition,
+    A bogie or a car (vehicle.n_wheels > 1) runs on the track response of its
+    wheels' paths (`wheels.wheels_response`; wheels_provider(track, transition,
     v_ratio, numerics, x_tc, length, v, offsets, progress) -> WheelsResponse
     replaces its computation), in the domain the reference wheel decides,
-    lengthened by the wheelbase so that the trailing wheel runs as far behind
+    lengthened by the last wheel's offset so that it runs as far behind
     the transition (it is not extended further: its wheels' statuses say
     whether they settled). `stream` then receives the whole history at once.
     """
@@ -561,9 +300,8 @@ def simulate(
 def compute_wheels_response(
     track, transition, v_ratio, numerics, x_tc, length, v, offsets, progress=None
 ):
-    """Default provider of a bogie's vehicle-independent stage (no caching)."""
-    from .wheels import wheels_response
-
+    """Default provider of the vehicle-independent stage of several wheels (no
+    caching)."""
     return wheels_response(
         track, transition, numerics, x_tc, length, v, offsets, progress
     )
@@ -583,30 +321,21 @@ def _bogie(
     rail,
     provider,
 ) -> Result:
-    """The run of a bogie in the decided domain (see `simulate`)."""
-    from .bogie import wheels_result
-
-    if auto_l:
-        length = length + vehicle.wheelbase
+    """The run of a bogie or a car in the decided domain (see `simulate`)."""
+    if auto_l:  # the last wheel runs as far behind the transition as one does
+        length = length + max(vehicle.offsets)
     provider = compute_wheels_response if provider is None else provider
-    try:
-        resp = provider(
-            track,
-            transition,
-            vehicle.v_ratio,
-            numerics,
-            x_tc,
-            length,
-            v,
-            vehicle.offsets,
-            progress,
-        )
-    except ParameterError as exc:
-        if exc.field != "offsets":
-            raise
-        raise ParameterError(
-            f"`wheelbase` = {vehicle.wheelbase:g} m: {exc}", "wheelbase"
-        ) from None
+    resp = provider(
+        track,
+        transition,
+        vehicle.v_ratio,
+        numerics,
+        x_tc,
+        length,
+        v,
+        vehicle.offsets,
+        progress,
+    )
     res = wheels_result(resp, vehicle, rail=rail)
     if progress is not None:
         progress("march", 1.0)
@@ -827,7 +556,7 @@ def vehicle_run(
     sprung, vehicle_summary = {}, {"dofs": ["wheel"], "natural_frequencies": []}
     if susp is not None:
         sprung, vehicle_summary = _sprung_histories(susp, mr, Q, Q0, N0, dt, P_c)
-    status, message = _check(
+    status, message = check(
         arrays,
         Q0,
         num.f_max,
@@ -856,7 +585,7 @@ def vehicle_run(
         "contact_loss_duration": float(sum(b - a for a, b in loss)),
         "energy_difference": e_diff,
         "vehicle": vehicle_summary,
-        **({} if rail is None else {"rail": _rail_summary(rail, r_all[N0:])}),
+        **({} if rail is None else {"rail": rail_summary(rail, r_all[N0:])}),
         "status": status,
         "message": message,
         "resolution_level": resolution_level(Q, Q0, num.f_max, dt),
@@ -890,51 +619,6 @@ def vehicle_run(
     )
 
 
-def run_header(resp, v_ratio: float, x_tc: float) -> dict:
-    """The summary's first keys, which describe the domain and the numerics
-    (from a one-wheel `TrackResponse` or a bogie's `WheelsResponse`)."""
-    meta, num = resp.meta, resp.numerics
-    return {
-        "solver_version": SOLVER_VERSION,
-        "c_ph_min": meta["c_ph_min"],
-        "c_ph_min_left": meta["c_ph_min_left"],
-        "c_ph_min_right": meta["c_ph_min_right"],
-        "f_cutoff_left": meta["f_cutoff_left"],
-        "f_cutoff_right": meta["f_cutoff_right"],
-        "v": resp.v,
-        "v_ratio": v_ratio,
-        "x_tc": x_tc,
-        "length": resp.length,
-        "dt": resp.dt,
-        "dx": num.dx,
-        "f_max": num.f_max,
-        "n_steps": resp.n_steps - resp.n0,
-        "run_in": resp.x0,
-        "boundary_margin": meta.get("boundary_margin"),
-        "n_lags": meta["n_lags"],
-        "lag_s": meta["lag_s"],
-        "n_freq_green": meta["n_freq_green"],
-        "n_freq_initial": meta["n_freq_initial"],
-    }
-
-
-def _rail_summary(rail: RailGeometry, r) -> dict:
-    """The summary's 'rail' entry: the geometry's fields (a profile as its number
-    of samples and extent) and the lowest and highest rail top met [m]."""
-    out = {
-        "dip_depth": rail.dip_depth,
-        "dip_length": rail.dip_length,
-        "dip_at": rail.dip_at,
-        "profile_points": 0,
-    }
-    if rail.rail_profile is not None:
-        ss = rail.rail_profile[0]
-        out.update(profile_points=len(ss), profile_from=ss[0], profile_to=ss[-1])
-    s0, s1 = rail.extent()
-    out.update(extent=[s0, s1], r_min=float(np.min(r)), r_max=float(np.max(r)))
-    return out
-
-
 def _sprung_histories(susp, mr, Q, Q0, N0, dt, P_const):
     """({name: (y, a)} of the DOFs above the wheel over the reported steps, and
     the summary's 'vehicle' entry: DOF names, natural frequencies with the wheel
@@ -962,33 +646,10 @@ def _sprung_histories(susp, mr, Q, Q0, N0, dt, P_const):
     return sprung_report(susp, y, yd, acc, dt, freqs, e_vib, tail)
 
 
-def sprung_report(susp, y, yd, acc, dt, freqs, e_vib, tail):
-    """({name: (y, a)} of the DOFs above the wheels, and the summary's 'vehicle'
-    entry) from a vehicle's histories (see `_sprung_histories`)."""
-    hist = {
-        name: (y[:, i].copy(), acc[:, i].copy())
-        for i, name in enumerate(susp.names)
-        if i not in susp.contacts
-    }
-    summary = {
-        "dofs": list(susp.names),
-        "natural_frequencies": [float(f) for f in freqs],
-        "acceleration_max": {
-            name: float(np.max(np.abs(a))) for name, (_, a) in hist.items()
-        },
-        "dissipated": float(np.trapezoid(susp.dissipation(yd), dx=dt)),
-        "vibration_energy_end": e_vib,
-        "energy_tail": float(tail),
-    }
-    return hist, summary
-
-
 def with_mass(result: Result, M: float) -> Result:
     """Re-run only the march for another wheel mass M [kg] on the same track
     (and the same rail geometry); a bogie's wheels all take M."""
     if result.wheels:
-        from .bogie import wheels_result
-
         resp = result._response
         if resp is None and result._loader is not None:
             resp = result._response = result._loader()

@@ -195,7 +195,23 @@ def chain(masses, springs, dashpots, names) -> Suspension:
 def suspension(vehicle: Vehicle) -> Suspension:
     """The chain wheel - primary - bogie - secondary - body of `vehicle`, or
     for a bogie (wheelbase > 0) its two wheels, the frame's bounce and pitch
-    and the body (`bogie_model`, the shares as `params.Vehicle` defines them)."""
+    and the body (`bogie_model`), for a car (bogie_distance > 0) its four
+    wheels, two bogies and the body's bounce and pitch (`car_model`; the
+    shares as `params.Vehicle` defines them)."""
+    if vehicle.bogie_distance > 0:
+        return car_model(
+            vehicle.M,
+            2.0 * vehicle.m_bogie,
+            vehicle.I_bogie,
+            4.0 * vehicle.m_body,
+            vehicle.I_body,
+            vehicle.k_primary,
+            vehicle.c_primary,
+            2.0 * vehicle.k_secondary,
+            2.0 * vehicle.c_secondary,
+            vehicle.wheelbase / 2.0,
+            vehicle.bogie_distance / 2.0,
+        )
     if vehicle.wheelbase > 0:
         return bogie_model(
             vehicle.M,

@@ -12,11 +12,12 @@ distance between them share their lag tables, `green.green_paths`), and the
 response to the initial conditions: the superposed eigenfields of all the dead
 loads, each wheel's at its own start (`initial.InitialResponse(load_x=...)`). The
 grid begins RUN_IN before the last wheel, so every wheel starts on it in the
-steady state of the homogeneous left side. Every pair of wheels within
-`reach` (~6 m for Table 1: a bogie's wheels) is coupled, and the lags kept are
-one wheel's plus the time the trailing wheel takes to reach the leading one's
-place (where it meets that wheel's wake). Wheels further apart (the two bogies
-of a car, ~20 m) are refused for now (`reach`).
+steady state of the homogeneous left side. Every pair of wheels is coupled,
+however far apart (a car's two bogies, ~20 m: an impact at a transition sends
+bending waves 20 m in ~10 ms, and the trailing wheels cross the leading ones'
+wake), and the pairs whose observer runs behind its source keep the lags of
+one wheel plus the time the last wheel takes to reach the first one's place
+(where it meets that wheel's wake).
 Sign convention as everywhere: w positive upward, Q >= 0 pushes the beam down.
 SI units outside the scaled operator.
 """
@@ -84,18 +85,6 @@ class WheelsResponse:
         return np.arange(self.n_steps + 1) * self.dt
 
 
-def reach(beta: float, tol: float) -> float:
-    """The distance [m] within which transzone couples wheels: where the static
-    field of one wheel's load, e^{-beta r} (beta = (k/4 EI)^(1/4) of the softer
-    side), is above `tol` at the other (~6 m for Table 1): the wheels of a bogie.
-    Wheels further apart are not independent either (an impact at a transition
-    sends bending waves 20 m in ~10 ms, and the trailing wheel crosses the
-    leading one's wake), and cutting those pairs moved the trailing bogie's
-    forces of a car by 12-17 % of Q0 against the FE peer: such vehicles are
-    refused until the far pairs and their longer lags are computed."""
-    return float(np.log(1.0 / tol) / beta)
-
-
 def wheels_response(
     track: Track,
     transition: Transition,
@@ -145,39 +134,32 @@ def wheels_response(
             "length",
         )
     t = np.arange(nt + 1) * dt
-    soft_k = min(kl, kr)
     M = lags_kept(numerics, track, found, v, nt)
-    beta = (soft_k / (4.0 * EI)) ** 0.25
     # each wheel's start on the grid [nodes]: the leading wheel at lead0 - x0
     start = [(lead0 - x0 - d) / h for d in offsets]
-    r_max = reach(beta, numerics.lag_tol)
-    pairs, behind = [], 0.0
-    for i, d_i in enumerate(offsets):
-        for j, d_j in enumerate(offsets):
-            lead = d_j - d_i  # how far wheel i runs ahead of wheel j
-            if abs(lead) <= r_max:
-                pairs.append((i, j))
-                behind = max(behind, -lead)
-            elif lead < 0:
-                raise ParameterError(
-                    f"wheels {d_j:g} m and {d_i:g} m behind the first are "
-                    f"{-lead:g} m apart, more than the {r_max:.3g} m within which "
-                    "transzone couples wheels (further apart they still meet "
-                    "each other's waves and wake, which are not computed yet): "
-                    "vehicles with several bogies are not supported yet; run one "
-                    "bogie.",
-                    "offsets",
-                )
-    # an observer behind its source meets the source's wake `behind` later:
-    # those pairs keep that many more lags (the others' weights are zero there)
-    extra = int(np.ceil(behind / (v * dt)))
+    # every pair is coupled: wheels far apart (a car's two bogies) still meet
+    # each other's bending waves and wake (leaving those pairs out moved the
+    # trailing bogie's forces by 12-17 % of Q0 against the FE peer)
+    # (the trailing bogie's waves reach the leading one too: leaving out the
+    # pairs whose observer runs 17-22 m ahead moved the leading bogie's forces
+    # by 0.3-0.45 % of Q0 at the draft resolution)
+    J = len(offsets)
+    pairs = [(i, j) for i in range(J) for j in range(J)]
+    # an observer behind its source meets the source's wake as much later as
+    # it runs behind: that pair keeps that many more lags (the others' weights
+    # are zero there)
+    lags = {
+        (i, j): M + int(np.ceil(max(offsets[i] - offsets[j], 0.0) / (v * dt)))
+        for i, j in pairs
+    }
+    extra = max(lags.values()) - M
     geoms = [
         PathGeometry(
             h=h,
             v=v,
             dt=dt,
             n_steps=nt,
-            n_lags=M + (extra if offsets[j] < offsets[i] else 0),
+            n_lags=lags[(i, j)],
             n_nodes=N + 1,
             x_shift=start[i],
             xi_shift=start[j],

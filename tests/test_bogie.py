@@ -20,7 +20,7 @@ from cache.service import Case, SolverService
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
 from solver.presets import COACH_BOGIE, G, PRESETS, ROSE_COACH
 from solver.simulate import resolution_level, simulate, with_mass
-from solver.suspension import bogie_model, natural_frequencies, suspension
+from solver.suspension import bogie_model, car_model, natural_frequencies, suspension
 from solver.wheels import wheels_response, wheels_run
 
 BOGIE = PRESETS["coach-bogie"].vehicle
@@ -194,18 +194,74 @@ def test_cli_writes_the_trailing_wheel_and_each_wheels_summary(tmp_path, capsys)
     assert rc == {"ok": 0}.get(doc["status"], 3)
 
 
-def test_cli_refuses_a_wheelbase_beyond_the_coupling_reach(tmp_path, capsys):
-    """A vehicle file with wheels 8 m apart (beyond the ~6 m within which
-    transzone couples wheels): exit 2, the message names the wheelbase."""
-    veh = tmp_path / "long.json"
-    fields = {k: getattr(BOGIE, k) for k in ("M", "m_bogie", "k_primary", "c_primary")}
-    veh.write_text(json.dumps({**fields, "wheelbase": 8.0, "I_bogie": 155.0}))
-    args = ["solve", "--vehicle", str(veh), "--dx", "0.1", "--f-max", "2000"]
-    args += ["--x-tc", "19", "--length", "45", "--quiet", "--no-cache"]
-    args += ["--out", str(tmp_path / "o.csv")]
-    assert cli.main(args) == 2
-    err = capsys.readouterr().err
-    assert "wheelbase" in err and "8 m" in err and "Traceback" not in err
+CAR = PRESETS["coach-car"].vehicle
+
+
+def test_the_car_preset_is_the_api_car():
+    """coach-car's model is `car_model` with ROSE's coach (exactly): four
+    wheels at 0, 2.5, 19.9 and 22.4 m, each carrying the coach's share."""
+    a, b = suspension(CAR), car_model(**ROSE_COACH)
+    for name in ("mass", "stiff", "damp"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert CAR.offsets == a.offsets == (0.0, 2.5, 19.9, 22.4)
+    assert CAR.Q0 == BOGIE.Q0 and CAR.n_wheels == 4
+
+
+@pytest.mark.parametrize(
+    "fields, name",
+    [
+        ({"bogie_distance": 2.0}, "bogie_distance"),
+        ({"bogie_distance": 50.0}, "bogie_distance"),
+        ({"I_body": 0.0}, "I_body"),
+        ({"m_body": 0.0}, "m_body"),
+    ],
+)
+def test_bad_car_fields_name_the_field(fields, name):
+    with pytest.raises(ParameterError, match=f"`{name}`") as e:
+        replace(CAR, **fields)
+    assert e.value.field == name
+
+
+def test_simulate_runs_the_api_car_and_reports_every_wheel():
+    """`simulate` with the car = `wheels_response` + `wheels_run` bit for bit
+    (every pair of wheels coupled); the CSV gains Q_2 .. P_4, the summary four
+    wheels, and the body's pitch its own columns."""
+    low = replace(LOW, length=45.0 + 22.4)
+    res = simulate(Track(), FIG6, CAR, low)
+    resp = wheels_response(
+        Track(), FIG6, low, 19.0, 67.4, res.summary["v"], CAR.offsets
+    )
+    assert len(resp.meta["pairs"]) == 16
+    api = wheels_run(resp, suspension(CAR), CAR.Q0, CAR.C_H)
+    assert np.array_equal(res.Q, api.Q[0])
+    for i in range(1, 4):
+        assert np.array_equal(res.wheels[i - 1]["Q"], api.Q[i])
+    cols = list(res.columns())
+    assert cols[-12:] == [f"{k}_{i}" for i in (2, 3, 4) for k in "QwuP"]
+    assert {"u_body_pitch", "a_body_pitch", "u_bogie_2_pitch"} <= set(cols)
+    assert [w["offset"] for w in res.summary["wheels"]] == list(CAR.offsets)
+
+
+def test_bogies_far_apart_are_two_lone_bogies():
+    """The limit of a long car: with I_body = (4 m_body) b^2 the body's ends move
+    as two independent masses of 2 m_body (each bogie carries half the body,
+    as the lone coach-bogie does), so the only coupling left is the track's.
+    The leading bogie's forces then approach the lone bogie's as the bogies
+    move apart: within 5e-4 Q0 at 39 m, five times closer than at 19.9 m
+    (measured 3.4e-3, 6.5e-4 and 2.4e-4 Q0 at 19.9, 30 and 39 m; with ROSE's
+    body pitch inertia instead, 2.9 % to 1.7 %: the body couples the bogies)."""
+    gaps = []
+    lone = simulate(Track(), FIG6, BOGIE, replace(LOW, length=45.0 + 39.0))
+    for dist in (19.9, 39.0):
+        car = replace(CAR, bogie_distance=dist, I_body=4 * CAR.m_body * (dist / 2) ** 2)
+        res = simulate(Track(), FIG6, car, replace(LOW, length=45.0 + dist + 2.5))
+        n = min(len(res.Q), len(lone.Q))
+        gap = max(
+            np.abs(res.Q[:n] - lone.Q[:n]).max(),
+            np.abs(res.wheels[0]["Q"][:n] - lone.wheels[0]["Q"][:n]).max(),
+        )
+        gaps.append(gap / CAR.Q0)
+    assert gaps[1] <= 5e-4 and gaps[1] < gaps[0] / 5
 
 
 def test_a_sweep_over_the_wheelbase_gives_the_direct_runs(tmp_path, capsys):

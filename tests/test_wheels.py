@@ -12,7 +12,7 @@ import pytest
 from conftest import load_benchmark
 
 from solver.dispersion import eigenfield
-from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
+from solver.params import Numerics, Track, Transition, Vehicle
 from solver.presets import COACH_BOGIE, PRESETS, ROSE_COACH
 from solver.simulate import speed
 from solver.suspension import bogie_model, car_model
@@ -51,20 +51,6 @@ def test_homogeneous_track_carries_the_superposed_eigenfield(offsets):
         w = sum(r.w_ic1[i, j] - r.C[(i, j)].sum(axis=1) for j in range(J))
         exact = sum(ef.w(offsets[j] - offsets[i]) for j in range(J))
         assert np.abs(w - exact)[r.n0 :].max() <= 8e-3 * we, i
-
-
-def test_a_car_with_two_bogies_is_refused_naming_the_spacing():
-    """The car's bogies are 19.9 m apart: the trailing bogie crosses the leading
-    one's wake and the waves the leading one sends back, which neither leaving
-    the pair out nor the one-wheel lag window covers (that moved the trailing
-    wheels' forces by 12-17 % of Q0 against the FE peer): refused with a
-    message, not computed wrong."""
-    car = car_model(**ROSE_COACH)
-    with pytest.raises(ParameterError, match="19.9 m apart.*several bogies") as e:
-        wheels_response(
-            TRACK, Transition(p=5.0, x_tc=19.0), DRAFT, 19.0, 45.0, V, car.offsets
-        )
-    assert e.value.field == "offsets"
 
 
 def test_bogie_on_a_homogeneous_track_stays_at_its_static_loads():
@@ -122,15 +108,18 @@ CROSSINGS = {
 }
 
 
-def bogie_against_peer(direction, numerics, h, dt):
+def bogie_against_peer(direction, numerics, h, dt, kind="bogie"):
     """[(Q_max/Q0 peer, transzone, max |dQ|/Q0, RMS dQ/Q0) per wheel] over each
-    wheel's own 0..30 m, on the leading wheel's positions of the peer."""
+    wheel's own 0..30 m, on the leading wheel's positions of the peer; kind
+    'bogie' (the coach's bogie with half its body) or 'car' (the whole coach)."""
     fe = load_peer()
     tr, x_tc = CROSSINGS[direction]
-    bog = bogie_model(**BOGIE)
-    r = wheels_response(TRACK, tr, numerics, x_tc, 45.0, V, bog.offsets)
+    bog = bogie_model(**BOGIE) if kind == "bogie" else car_model(**ROSE_COACH)
+    # the bogie on 45 m; the car's last wheel as far into the track
+    length = 45.0 if kind == "bogie" else 45.0 + max(bog.offsets)
+    r = wheels_response(TRACK, tr, numerics, x_tc, length, V, bog.offsets)
     res = wheels_run(r, bog, Q0_BOGIE, C_H)
-    f = fe.fe_run_vehicle(TRACK, tr, fe.rose_double_deck("bogie"), h, dt, x_end=30.0)
+    f = fe.fe_run_vehicle(TRACK, tr, fe.rose_double_deck(kind), h, dt, x_end=30.0)
     out = []
     for j, d in enumerate(bog.offsets):
         rows = fe.wheel_rows(f, j, 0.0, 30.0)
@@ -168,6 +157,32 @@ def test_bogie_agrees_with_the_peer_at_the_draft_resolution(direction):
     rows = bogie_against_peer(direction, DRAFT, 0.1, 2.5e-4)
     for (q_fe, q_tz, _, rms), (q_tol, rms_tol) in zip(
         rows, DRAFT_LIMITS[direction], strict=True
+    ):
+        assert q_tz == pytest.approx(q_fe, rel=q_tol)
+        assert rms <= rms_tol
+
+
+# the whole coach (4 wheels, 2 bogies 19.9 m apart, the body's bounce and
+# pitch), draft resolution: per wheel (Q_max relative, RMS in Q0) allowed, as
+# for the bogie (measured soft-to-stiff Q_max 0.65 / 3.10 / 0.56 / 3.12 %, RMS
+# 1.9 / 3.2 / 2.4 / 3.4 % of Q0: each bogie as the lone bogie's; stiff-to-soft
+# 0.15 / 0.02 / 0.14 / 0.01 %, RMS 0.51 / 0.55 / 0.46 / 0.53 %)
+CAR_DRAFT_LIMITS = {
+    "soft-to-stiff": ((0.02, 0.03), (0.05, 0.045), (0.02, 0.035), (0.05, 0.045)),
+    "stiff-to-soft": ((0.005, 0.01),) * 4,
+}
+
+
+@pytest.mark.parametrize("direction", list(CAR_DRAFT_LIMITS))
+def test_car_agrees_with_the_peer_at_the_draft_resolution(direction):
+    """Every pair of the car's wheels is coupled, the two bogies 17.4-22.4 m
+    apart too (they meet each other's waves and wake: leaving those pairs out
+    moved the trailing bogie's forces by 12-17 % of Q0 against the peer): each
+    of the four wheels agrees with the FE peer's car (h 0.1 m, dt 0.25 ms) as
+    the lone bogie's wheels do (CAR_DRAFT_LIMITS)."""
+    rows = bogie_against_peer(direction, DRAFT, 0.1, 2.5e-4, kind="car")
+    for (q_fe, q_tz, _, rms), (q_tol, rms_tol) in zip(
+        rows, CAR_DRAFT_LIMITS[direction], strict=True
     ):
         assert q_tz == pytest.approx(q_fe, rel=q_tol)
         assert rms <= rms_tol

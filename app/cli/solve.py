@@ -60,10 +60,12 @@ CSV columns (header row, comma-separated, SI units; w and u positive upward):
   A rail that is not straight (--dip-depth, --rail) adds r [m], the rail top's
   elevation under the wheel (positive upward; the Hertz compression is
   w + r - u; nan with --load constant).
-  A bogie (--vehicle coach-bogie, or "wheelbase" in a vehicle file): the
-  columns above are its leading wheel's; u_bogie_pitch [rad] and
-  a_bogie_pitch [rad/s^2] are the frame's pitch (nose up), and the trailing
-  wheel adds Q_2, w_2, u_2, P_2 (and r_2), wheelbase behind the first.
+  A bogie or a car (--vehicle coach-bogie, coach-car, or "wheelbase" and
+  "bogie_distance" in a vehicle file): the columns above are its leading
+  wheel's; u_<dof>_pitch [rad] and a_<dof>_pitch [rad/s^2] are a frame's or
+  the body's pitch (nose up; a car's frames are bogie_1 and bogie_2), and
+  each further wheel i adds Q_i, w_i, u_i, P_i (and r_i): 2 for a bogie, 2-4
+  for a car.
 
 Tracks (docs/tracks.md): --track bridge adds a structure (--structure-length
 between the centres of its two changes of stiffness), --slab-length an approach
@@ -80,7 +82,9 @@ Vehicles (--vehicle NAME|FILE.json), each one wheel's share on one rail:
   C_H, m_bogie, k_primary, c_primary, m_body, k_secondary, c_secondary; Q0
   defaults to the masses' weight); --mass and --q0 override the vehicle's.
   A bogie adds "wheelbase" [m] and "I_bogie" [kg m^2], the pitch inertia of
-  the frame's share 2 m_bogie (docs/vehicles.md); --mass sets both wheels.
+  the frame's share 2 m_bogie; a car then "bogie_distance" [m] between the
+  bogies' centres and "I_body" [kg m^2], the pitch inertia of the body's
+  share 4 m_body (docs/vehicles.md); --mass sets every wheel.
 
 The stdout summary line and the JSON summary always describe the oscillator
 run (q_max_ratio = max(Q)/Q0, ...); the JSON adds "inputs" (the parameter
@@ -93,13 +97,14 @@ profile's number of samples ("profile_points") and range, its "extent" from
 the transition centre [m], and the lowest and highest rail top under the wheel
 ("r_min", "r_max" [m]); "inputs" then holds "rail" too. A geometry that starts
 before x = 0 moves an automatic transition (--x-tc auto) so that it starts
-there. A bogie's summary describes the vehicle: q_max_ratio and q_min_ratio
+there. A bogie's or a car's summary describes the vehicle: q_max_ratio and q_min_ratio
 are the extremes over its wheels, contact_loss the times any wheel is off the
 rail, energy_difference the sum over the wheels, the status the worst
 wheel's; "wheels" lists each wheel's "offset" [m], q_max_ratio, q_min_ratio,
 contact_loss, energy_difference, resolution_level, status and message, and
 the stdout line adds q_max_ratio_wheels. Its automatic length is the one-wheel
-track's plus the wheelbase. Non-finite numbers are written to JSON as null.
+track's plus its last wheel's offset. Non-finite numbers are written to JSON as
+null.
 
 {EXIT_CODES_HELP}"""
 
