@@ -179,13 +179,15 @@ class WheelsMarch:
     sweeps_max: int
 
 
-def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0, r=None):
+def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0, r=None, widths=None):
     """`march_sprung` for a vehicle on several wheels (`suspension.Suspension`
     with its `contacts`): Cs (pairs, nt, M + 2) the weights of `pairs` ((obs,
     src) each), w_ic (wheels, nt) [m] every wheel's initial-condition response
     to all the dead loads Q0 (wheels,) [N], u0 (wheels,) [m] each wheel's start,
-    r (wheels, nt) [m] the rail top under each wheel (None: straight).
-    The vehicle starts at rest in its static state (each DOF as its wheels)."""
+    r (wheels, nt) [m] the rail top under each wheel (None: straight);
+    widths (pairs,): where each pair's weights end (zero beyond; None: all of
+    Cs). The vehicle starts at rest in its static state (each DOF as its
+    wheels)."""
     Phi, G0, G1 = susp.step(dt)
     J = len(susp.contacts)
     G0, G1 = G0.reshape(-1, J), G1.reshape(-1, J)
@@ -196,6 +198,9 @@ def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0, r=None):
         raise ValueError("every wheel needs its own path's weights (pair (i, i))")
     Cs = np.ascontiguousarray(Cs, dtype=float)
     nt, n = Cs.shape[1], susp.n
+    if widths is None:
+        widths = np.full(len(pairs), Cs.shape[2])
+    widths = np.minimum(np.asarray(widths, dtype=np.int64), Cs.shape[2])
     Q0 = np.asarray(Q0, dtype=float)
     X = np.zeros((nt, 2 * n))
     X[0, :n] = static_state(susp, np.asarray(u0, dtype=float))
@@ -206,6 +211,7 @@ def march_wheels(Cs, pairs, w_ic, dt, susp, Q0, C_H, u0, r=None):
     w[:, 0] = w_ic[:, 0]
     its, sweeps = march_wheels_steps(
         Cs,
+        widths,
         np.ascontiguousarray(pairs[:, 0]),
         np.ascontiguousarray(pairs[:, 1]),
         pidx,

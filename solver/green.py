@@ -205,22 +205,32 @@ class PathGeometry:
         return a, b, w, np.broadcast_to(m, w.shape[1:]), al, be
 
 
-def lag_cut(rho, c, k, v, dt, f_max, sigma, tol) -> int:
+def lag_cut(rho, c, k, v, dt, f_max, sigma, tol, lead: float = 0.0) -> int:
     """Number of lags M beyond which |g(v t, v (t - tau), tau)| < tol * max.
 
     Estimated on the homogeneous infinite beam with the given (softest, least damped)
     foundation, g-hat = -(e^{-k r} + i e^{-i k r})/(4 k^3) at r = v tau (scaled).
+    lead [m]: for an observer that runs `lead` ahead of the source's path (< 0:
+    behind it, another wheel of the vehicle), r = |v tau + lead|, and the cut is
+    where its |g| stays below tol times the wheel's own path's largest |g| (an
+    observer behind meets the source's wake when v tau = -lead, then the wake
+    decays as on the wheel's own path, from its older age).
     """
     m = np.arange(0, int(LAG_T_MAX / dt) + 1, LAG_STRIDE)
     tau = m * dt
     grid = FrequencyGrid.for_span(min(f_max, LAG_F_MAX), tau[-1], 2.5, sigma)
     kk = wavenumber(grid.s, rho, c, k)
-    r = v * tau
-    gh = -(np.exp(-np.outer(r, kk)) + 1j * np.exp(-1j * np.outer(r, kk))) / (4 * kk**3)
-    g = np.einsum("jf,fj->j", gh.imag, grid.kernel(tau))
-    mag = np.abs(g)
+    K = grid.kernel(tau)
+
+    def along(r):
+        rk = np.outer(r, kk)
+        gh = -(np.exp(-rk) + 1j * np.exp(-1j * rk)) / (4 * kk**3)
+        return np.abs(np.einsum("jf,fj->j", gh.imag, K))
+
+    own = along(v * tau)
+    mag = own if lead == 0.0 else along(np.abs(v * tau + lead))
     tail = np.maximum.accumulate(mag[::-1])[::-1]
-    below = np.nonzero(tail < tol * mag.max())[0]
+    below = np.nonzero(tail < tol * own.max())[0]
     if below.size == 0:
         return int(m[-1])
     return int(m[below[0]])

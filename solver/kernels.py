@@ -331,6 +331,7 @@ def march_sprung_steps(
 @numba.njit(cache=True, nogil=True)
 def march_wheels_steps(
     Cs,
+    widths,
     obs,
     src,
     pidx,
@@ -355,7 +356,8 @@ def march_wheels_steps(
     (wheels, nt) and X (nt, 2 n_dof); rail (wheels, nt) [m] the rail top under
     each wheel (as in `march_steps`); returns (Newton iterations, largest number
     of sweeps). Cs (pairs, nt, M + 2): the weights of pair p, wheel obs[p]
-    under wheel src[p]'s force; pidx[i, j] its index (-1: not coupled). Per
+    under wheel src[p]'s force, zero from widths[p] on; pidx[i, j] its index
+    (-1: not coupled). Per
     step the wheels' Hertz laws are coupled only through the in-step weights
     (the beam's C_ij[n, 0], the vehicle's G1): a Gauss-Seidel sweep over the
     wheels solves each one's scalar law (`hertz_force`) with the others' forces
@@ -380,7 +382,7 @@ def march_wheels_steps(
         for p in range(P):
             acc = 0.0
             j = src[p]
-            for m in range(1, mm + 1):
+            for m in range(1, min(mm, widths[p] - 1) + 1):
                 acc += Cs[p, n, m] * Q[j, n - m]
             hist[obs[p]] += acc
         for i in range(ns):

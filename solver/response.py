@@ -176,9 +176,12 @@ def _operator(track, k_nodes, c_nodes, h, sides):
     )
 
 
-def lags_kept(numerics: Numerics, track: Track, found, v: float, nt: int):
+def lags_kept(
+    numerics: Numerics, track: Track, found, v: float, nt: int, lead: float = 0.0
+):
     """The lags M the march keeps (`green.lag_cut` on the softer side of the
-    foundation `found`), 2..nt."""
+    foundation `found`), 2..nt; lead [m]: for an observer that runs that far
+    ahead of the source's path (< 0: behind it)."""
     EI = track.EI
     kl, kr, cl, cr = sides(found)
     soft_k, soft_c = (kl, cl) if kl <= kr else (kr, cr)
@@ -191,6 +194,7 @@ def lags_kept(numerics: Numerics, track: Track, found, v: float, nt: int):
         numerics.f_max,
         numerics.sigma,
         numerics.lag_tol,
+        lead,
     )
     return max(2, min(M, nt))
 

@@ -15,9 +15,10 @@ grid begins RUN_IN before the last wheel, so every wheel starts on it in the
 steady state of the homogeneous left side. Every pair of wheels is coupled,
 however far apart (a car's two bogies, ~20 m: an impact at a transition sends
 bending waves 20 m in ~10 ms, and the trailing wheels cross the leading ones'
-wake), and the pairs whose observer runs behind its source keep the lags of
-one wheel plus the time the last wheel takes to reach the first one's place
-(where it meets that wheel's wake).
+wake). Each pair keeps its lags until its Green's function has decayed below
+the lag tolerance of the wheel's own path's (`green.lag_cut` with how far the
+observer runs ahead of the source: one behind meets the source's wake when it
+reaches the source's old place, one far ahead only its waves).
 Sign convention as everywhere: w positive upward, Q >= 0 pushes the beam down.
 SI units outside the scaled operator.
 """
@@ -53,7 +54,10 @@ class WheelsResponse:
     wheel's initial-condition response to every dead load (per newton).
 
     C[(i, j)], Ct[(i, j)] [m/N, m/(N s)]: wheel i's displacement and its rate
-    from wheel j's force (w_i = w^IC_i - sum_j C_ij * Q_j); w_ic1[i, j],
+    from wheel j's force (w_i = w^IC_i - sum_j C_ij * Q_j), views of Cs[k],
+    Cts[k] (pairs[k] = (i, j), all on the longest lag window; the weights of
+    pair k end at widths[k]) and C1, Ct1 their row sums (the unit constant
+    load's part, `convolve(C, 1)`); w_ic1[i, j],
     w_ic1_t[i, j] [m/N, m/(N s)]: wheel i's path under the eigenfield of a unit
     dead load at wheel j; we1 [m/N] the eigenfield under its own load. Step n is
     at t = n dt; the leading wheel is at x = v t - x0 (x0 = the run-in), wheel i
@@ -68,8 +72,12 @@ class WheelsResponse:
     n0: int
     x0: float
     length: float
-    C: dict
-    Ct: dict
+    pairs: tuple
+    Cs: np.ndarray
+    Cts: np.ndarray
+    widths: tuple
+    C1: np.ndarray
+    Ct1: np.ndarray
     w_ic1: np.ndarray
     w_ic1_t: np.ndarray
     we1: float
@@ -79,6 +87,14 @@ class WheelsResponse:
     @property
     def n_wheels(self) -> int:
         return len(self.offsets)
+
+    @property
+    def C(self) -> dict:
+        return {p: self.Cs[k] for k, p in enumerate(self.pairs)}
+
+    @property
+    def Ct(self) -> dict:
+        return {p: self.Cts[k] for k, p in enumerate(self.pairs)}
 
     @property
     def t(self) -> np.ndarray:
@@ -139,19 +155,23 @@ def wheels_response(
     start = [(lead0 - x0 - d) / h for d in offsets]
     # every pair is coupled: wheels far apart (a car's two bogies) still meet
     # each other's bending waves and wake (leaving those pairs out moved the
-    # trailing bogie's forces by 12-17 % of Q0 against the FE peer)
-    # (the trailing bogie's waves reach the leading one too: leaving out the
-    # pairs whose observer runs 17-22 m ahead moved the leading bogie's forces
-    # by 0.3-0.45 % of Q0 at the draft resolution)
+    # trailing bogie's forces by 12-17 % of Q0 against the FE peer; the pairs
+    # whose observer runs 17-22 m ahead, the leading bogie's by 0.3-0.45 % at
+    # the draft resolution)
     J = len(offsets)
     pairs = [(i, j) for i in range(J) for j in range(J)]
-    # an observer behind its source meets the source's wake as much later as
-    # it runs behind: that pair keeps that many more lags (the others' weights
-    # are zero there)
-    lags = {
-        (i, j): M + int(np.ceil(max(offsets[i] - offsets[j], 0.0) / (v * dt)))
-        for i, j in pairs
-    }
+    # each pair keeps the lags until its Green's function has decayed below
+    # the lag tolerance of the wheel's own path's (`green.lag_cut` with the
+    # pair's lead): an observer behind its source meets the source's wake as
+    # much later as it runs behind, and one far ahead meets only its waves
+    cut = {}
+    for i, j in pairs:
+        lead = offsets[j] - offsets[i]
+        if lead not in cut:
+            cut[lead] = (
+                M if lead == 0 else lags_kept(numerics, track, found, v, nt, lead)
+            )
+    lags = {(i, j): cut[offsets[j] - offsets[i]] for i, j in pairs}
     extra = max(lags.values()) - M
     geoms = [
         PathGeometry(
@@ -169,17 +189,21 @@ def wheels_response(
     ggrid = green_grid(numerics, M + extra)  # made for the longest lag window
     t0 = time.perf_counter()
     sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
-    C, Ct = {}, {}
     tables = green_paths(op, ggrid, geoms, EI, progress)
     width = M + extra + 2  # every pair's weights on the longest lag window
-    for pair, (G, Gt) in zip(pairs, tables, strict=True):
+    Cs = np.zeros((len(pairs), nt + 1, width))
+    Cts = np.zeros_like(Cs)
+    widths = []
+    for k, pair in enumerate(pairs):
+        G, Gt = tables[k]
+        tables[k] = None  # one pair's tables at a time beside the weights
         c = march_coefficients(G, dt)
         if pair[0] == pair[1]:  # the singular short-time rate: a wheel's own path
             ct = sing.coefficients(march_coefficients(Gt - sing.numeric[None, :], dt))
         else:
             ct = march_coefficients(Gt, dt)
-        pad = ((0, 0), (0, width - c.shape[1]))
-        C[pair], Ct[pair] = np.pad(c, pad), np.pad(ct, pad)
+        Cs[k, :, : c.shape[1]], Cts[k, :, : c.shape[1]] = c, ct
+        widths.append(c.shape[1])
     M += extra
     t_green = time.perf_counter() - t0
 
@@ -196,10 +220,7 @@ def wheels_response(
     for j in range(J):
         ic = InitialResponse(op, igrid, ef1, a_rate, load_x=start[j] * h)
         for i in range(J):
-            # a pair left out is left out whole: the free vibration of load j's
-            # initial field, which its force would cancel under wheel i, too
-            if (i, j) in C:
-                w_ic1[i, j], w_ic1_t[i, j] = ic.along_path(paths[i], t)
+            w_ic1[i, j], w_ic1_t[i, j] = ic.along_path(paths[i], t)
         if progress is not None:
             progress("initial", (j + 1) / J)
     t_ic = time.perf_counter() - t0
@@ -230,8 +251,12 @@ def wheels_response(
         n0=n0,
         x0=x0,
         length=L,
-        C=C,
-        Ct=Ct,
+        pairs=tuple(pairs),
+        Cs=Cs,
+        Cts=Cts,
+        widths=tuple(widths),
+        C1=Cs.sum(axis=2),
+        Ct1=Cts.sum(axis=2),
         w_ic1=w_ic1,
         w_ic1_t=w_ic1_t,
         we1=float(ef1.w(0.0)),
@@ -286,8 +311,7 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsR
             f"{resp.offsets!r} m"
         )
     Q0 = np.broadcast_to(np.asarray(Q0, dtype=float), (J,)).copy()
-    pairs = sorted(resp.C)
-    Cs = np.stack([resp.C[p] for p in pairs])
+    pairs = resp.pairs
     w_ic = np.einsum("ijn,j->in", resp.w_ic1, Q0)
     # each wheel's static height on the superposed eigenfield of all dead loads
     field = np.array(
@@ -300,7 +324,9 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsR
         x_lead = resp.v * (resp.t - resp.t[N0])
         r = np.stack([rail.r(x_lead - d - resp.meta["x_tc"]) for d in resp.offsets])
         u0 = u0 + r[:, 0]
-    mr = march_wheels(Cs, pairs, w_ic, resp.dt, susp, Q0, C_H, u0, r=r)
+    mr = march_wheels(
+        resp.Cs, pairs, w_ic, resp.dt, susp, Q0, C_H, u0, r=r, widths=resp.widths
+    )
     n = susp.n
     X = mr.states[N0:]
     y, yd = X[:, :n], X[:, n:]
@@ -314,11 +340,10 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsR
     # the beam's rates under each wheel, and its response to the constant loads
     w_ic_t = np.einsum("ijn,j->in", resp.w_ic1_t, Q0)
     w_dot, w_c, w_dot_c = w_ic_t.copy(), w_ic.copy(), w_ic_t.copy()
-    for i, j in pairs:
-        w_dot[i] -= convolve(resp.Ct[(i, j)], mr.Q[j])
-        # convolve(C, 1) is C's row sums (zero weights beyond lag n)
-        w_c[i] -= Q0[j] * resp.C[(i, j)].sum(axis=1)
-        w_dot_c[i] -= Q0[j] * resp.Ct[(i, j)].sum(axis=1)
+    for k, (i, j) in enumerate(pairs):
+        w_dot[i] -= convolve(resp.Cts[k, :, : resp.widths[k]], mr.Q[j])
+        w_c[i] -= Q0[j] * resp.C1[k]
+        w_dot_c[i] -= Q0[j] * resp.Ct1[k]
     summary = {
         "offsets": list(resp.offsets),
         "Q0": Q0.tolist(),
