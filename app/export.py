@@ -370,14 +370,22 @@ def export_case(
     f, amp = result.power_spectrum()
     write_table(base / "case_spectrum.csv", {"f": f, "amp": amp})
     length, v = float(s["length"]), float(s["v"])
-    xs = np.clip(float(s["x_tc"]) + np.asarray(CASE_FIELD_OFFSETS), 0.0, length)
-    x, t_used, W = result.field(np.unique(xs) / v)
-    cols = {"x": x}
-    cols.update({f"w_t={ti:.6f}": W[i] for i, ti in enumerate(t_used)})
-    write_table(base / "case_field.csv", cols)
+    field_made = not result.wheels  # w(x, t) is computed for one wheel
+    if field_made:
+        xs = np.clip(float(s["x_tc"]) + np.asarray(CASE_FIELD_OFFSETS), 0.0, length)
+        x, t_used, W = result.field(np.unique(xs) / v)
+        cols = {"x": x}
+        cols.update({f"w_t={ti:.6f}": W[i] for i, ti in enumerate(t_used)})
+        write_table(base / "case_field.csv", cols)
+    else:
+        done.warnings.append(
+            "the field snapshots are for one wheel: case_field.csv and its "
+            "figure are left out for a bogie or a car"
+        )
     done.files += [
         str(base / n)
         for n in ("case.csv", "case.json", "case_spectrum.csv", "case_field.csv")
+        if field_made or n != "case_field.csv"
     ]
     if exporter is not None:
         figs = build_figures(
@@ -385,7 +393,8 @@ def export_case(
         )
         names = _case_figures(bool(result.sprung), result.r is not None)
         figs = {name: figs[name] for name in names}
-        figs["fig_field"] = case_field_figure(x, t_used, W, v, width, height)
+        if field_made:
+            figs["fig_field"] = case_field_figure(x, t_used, W, v, width, height)
         for name, fig in figs.items():
             path = base / f"case_{name[4:]}.png"
             size = exporter.png(fig, path, width, height)

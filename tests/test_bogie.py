@@ -285,3 +285,26 @@ def test_a_sweep_over_the_wheelbase_gives_the_direct_runs(tmp_path, capsys):
         assert float(row["q_max_ratio"]) == pytest.approx(
             direct.summary["q_max_ratio"], rel=1e-12
         )
+
+
+def test_case_export_of_a_bogie_leaves_out_the_field_and_says_so(tmp_path, capsys):
+    """`transzone export --case --vehicle coach-bogie`: the histories (with Q_2
+    .. P_2) and the summary as `solve` writes them, no case_field.csv (the
+    field is for one wheel) and a warning naming it; no traceback."""
+    out = tmp_path / "case"
+    args = ["export", "--case", "--vehicle", "coach-bogie", "--dx", "0.1"]
+    args += ["--f-max", "2000", "--x-tc", "19", "--length", "45", "--no-png"]
+    args += ["--out", str(out), "--cache-dir", str(tmp_path / "c")]
+    code = cli.main(args)
+    printed = capsys.readouterr()
+    assert code in (0, 3), printed.err
+    assert "Traceback" not in printed.err
+    assert "case_field.csv" in printed.err and "one wheel" in printed.err
+    assert not (out / "case_field.csv").exists()
+    header = (out / "case.csv").read_text().splitlines()[0].split(",")
+    assert header[-4:] == ["Q_2", "w_2", "u_2", "P_2"]
+    doc = json.loads((out / "case.json").read_text())
+    direct = simulate(Track(), FIG6, BOGIE, LOW)
+    assert doc["wheels"][1]["q_max_ratio"] == pytest.approx(
+        direct.summary["wheels"][1]["q_max_ratio"], rel=1e-12
+    )

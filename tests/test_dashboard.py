@@ -941,6 +941,44 @@ def test_vehicle_selector_solves_the_preset_and_shows_its_body(tmp_path):
     assert np.isnan(dash.sources["src_history"].data["a_body"]).all()
 
 
+def test_a_car_shows_every_wheels_contact_force(tmp_path):
+    """Choosing 'coach-car' solves the whole coach (the solver's car, the same
+    numbers as `simulate`): the contact-force figure shows each further wheel's
+    Q/Q0 (the result's, with its legend entry), the key figures list every
+    wheel, the CSV download carries Q_2 .. P_4, and the animation says it is
+    for one wheel; back to 'one-mass' hides the further wheels again."""
+    from solver.presets import PRESETS
+    from solver.simulate import simulate
+
+    service = SolverService(directory=tmp_path)
+    small = {**SMALL, "length": 45.0 + 22.4}
+    dash = Dashboard(
+        controls=CaseControls(**{**state.defaults(), **small}), service=service
+    )
+    dash.wait()
+    dash._vehicle.value = "coach-car"
+    dash.wait()
+    car = replace(PRESETS["coach-car"].vehicle, v_ratio=dash.case.vehicle.v_ratio)
+    assert dash.case.vehicle == car
+    assert dash._inputs["bogie_distance"].value == 19.9
+    direct = simulate(dash.case.track, dash.case.transition, car, dash.case.numerics)
+    hist = dash.sources["src_history"].data
+    for i in (2, 3, 4):
+        expect = direct.wheels[i - 2]["Q"] / car.Q0
+        assert np.array_equal(hist[f"Q_ratio_{i}"], expect), i
+        line = dash.figures["fig_force"].select_one({"name": f"line_Q_ratio_{i}"})
+        assert line.visible
+    assert "wheel 4 (22.4 m behind)" in dash._keys.object
+    header = dash._csv().readline().strip().split(",")
+    assert header[-4:] == ["Q_4", "w_4", "u_4", "P_4"]
+    assert "for one wheel" in dash.figures["fig_deflection"].title.text
+    dash._vehicle.value = "one-mass"
+    dash.wait()
+    line = dash.figures["fig_force"].select_one({"name": "line_Q_ratio_2"})
+    assert not line.visible
+    assert np.isnan(dash.sources["src_history"].data["Q_ratio_2"]).all()
+
+
 def test_rail_dip_is_solved_on_the_known_track_and_drawn(tmp_path):
     """A dip typed into the advanced card: only the march runs (the track comes
     from the cache), the rail figure appears with r(x) of the dip over [0, L],

@@ -70,15 +70,17 @@ def test_bogie_on_a_homogeneous_track_stays_at_its_static_loads():
     assert res.summary["sweeps_max"] <= 5
 
 
-def test_vehicle_energy_balance_with_two_contacts():
-    """Fig. 6's track under the coach's bogie (both wheels lose contact): the
-    work of the contacts on the vehicle, sum_j (Q_j - Q0_j) u_j', equals the
-    change of its kinetic and spring energy plus its dashpots' loss, by the
-    trapezoid rule: 5e-5 of the work's absolute integral (measured 1.4e-5, and
-    3.7e-6 at half the time step: second order)."""
-    bog = bogie_model(**BOGIE)
+@pytest.mark.parametrize("kind", ["bogie", "car"])
+def test_vehicle_energy_balance_with_two_contacts(kind):
+    """Fig. 6's track under the coach's bogie or the whole coach (every wheel
+    loses contact): the work of the contacts on the vehicle, sum_j (Q_j - Q0_j)
+    u_j', equals the change of its kinetic and spring energy plus its dashpots'
+    loss, by the trapezoid rule: 5e-5 of the work's absolute integral (the
+    bogie: measured 1.4e-5, and 3.7e-6 at half the time step: second order)."""
+    bog = bogie_model(**BOGIE) if kind == "bogie" else car_model(**ROSE_COACH)
     tr = Transition(p=5.0, lt=0.1, x_tc=19.0)
-    r = wheels_response(TRACK, tr, DRAFT, 19.0, 45.0, V, bog.offsets)
+    length = 45.0 + max(bog.offsets) - 2.5 * (kind == "bogie")
+    r = wheels_response(TRACK, tr, DRAFT, 19.0, length, V, bog.offsets)
     res = wheels_run(r, bog, Q0_BOGIE, C_H)
     assert all(len(loss) > 0 for loss in res.summary["contact_loss"])
     dt = res.summary["dt"]

@@ -54,7 +54,7 @@ FIGURES = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
 # does not give; transzone's Fig. 5 answers it with the vehicle presets
 # (solver.presets: named vehicles with published values).
 NOT_REPRODUCED: dict[int, str] = {}
-FIG5_VEHICLES = ("one-mass", "coach", "high-speed")
+FIG5_VEHICLES = ("one-mass", "coach", "high-speed", "coach-bogie")
 FIG5_SPEEDS = (0.5, 0.95)
 DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
 
@@ -167,7 +167,9 @@ CAPTIONS = {
     "paper's one-mass oscillator (750 kg under 80 kN) and two sprung wheels "
     "(a double-deck coach, Deltares ROSE; a high-speed coach, AVE S-103 after "
     "Goicolea 2014: the wheel with its bogie and car body shares on their "
-    "suspensions), at v = 0.5 and 0.95 c_ph,min, p = 5, x_tc automatic; (a) "
+    "suspensions) and the double-deck coach's bogie on both of its wheels 2.5 m "
+    "apart (Q_max of either), at v = 0.5 and 0.95 c_ph,min, p = 5, x_tc "
+    "automatic; (a) "
     "soft-to-stiff, (b) stiff-to-soft. The paper's own three-mass vehicle is not "
     "reproduced: its parameters are not given.",
     6: "Displacement of the mass (dashed) and of the beam at the contact point "

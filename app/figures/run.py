@@ -26,6 +26,11 @@ from solver.simulate import HISTORY
 
 # the sprung masses above the wheel (solver.suspension), from the wheel up
 SPRUNG_DOFS = ("bogie", "body")
+# a car's leading frame stands for "the bogie" in the vehicle figure
+FRAME_ALIASES = {"bogie_1": "bogie"}
+# the further wheels of a bogie or a car (Result.wheels), drawn beside the first
+MAX_WHEELS = 4
+FURTHER_WHEELS = tuple(range(2, MAX_WHEELS + 1))
 
 # source name -> its columns
 SOURCES: dict[str, tuple[str, ...]] = {
@@ -43,6 +48,8 @@ SOURCES: dict[str, tuple[str, ...]] = {
         *(f"a_{dof}" for dof in SPRUNG_DOFS),
         # the rail top at rest under the wheel [mm] (NaN for the straight rail)
         "r_mm",
+        # a bogie's or a car's further wheels: Q_i / Q0 (NaN when absent)
+        *(f"Q_ratio_{i}" for i in FURTHER_WHEELS),
     ),
     "src_contact_loss": ("t0", "t1", "x0", "x1"),
     "src_spectrum": ("f", "amp"),
@@ -94,6 +101,10 @@ COLORS = {
     "transition": "#2ca02c",
     "power": "#9467bd",
     "rail": "#8c564b",
+    # a bogie's or a car's further wheels
+    "wheel_2": "#17becf",
+    "wheel_3": "#bcbd22",
+    "wheel_4": "#e377c2",
 }
 
 
@@ -113,9 +124,11 @@ def history_data(result) -> dict:
     a sprung vehicle's accelerations and the rail top under the wheel."""
     cols = {name: getattr(result, name) for name in HISTORY_SI}
     for dof, (_, acc) in result.sprung.items():
-        cols[f"a_{dof}"] = acc
+        cols[f"a_{FRAME_ALIASES.get(dof, dof)}"] = acc
     if result.r is not None:
         cols["r"] = result.r
+    for i, wheel in enumerate(result.wheels[: MAX_WHEELS - 1], start=2):
+        cols[f"Q_{i}"] = wheel["Q"]
     return history_columns(cols, float(result.summary["Q0"]))
 
 
@@ -126,6 +139,8 @@ def history_columns(cols: dict, q0: float) -> dict:
     nan = np.full(len(cols["t"]), np.nan)
     acc = {f"a_{d}": np.asarray(cols.get(f"a_{d}", nan)) for d in SPRUNG_DOFS}
     acc["r_mm"] = np.asarray(cols.get("r", nan), dtype=float) * 1e3
+    for i in FURTHER_WHEELS:
+        acc[f"Q_ratio_{i}"] = np.asarray(cols.get(f"Q_{i}", nan), dtype=float) / q0
     cols = {name: np.asarray(cols[name], dtype=float) for name in HISTORY_SI}
     cols.update(acc)
     cols.update(
@@ -555,6 +570,7 @@ def _history_figure(name, title, ylabel, x_range, kw, sources, const, lines, tip
             line_color=COLORS[color],
             line_width=width,
             legend_label=label,
+            name=f"line_{column}",
         )
     base = [("x", "@x{0.000} m"), ("t", "@t{0.00000} s")]
     fig.add_tools(_hover(r, [*base, *tips]))
@@ -575,7 +591,13 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         kw,
         sources,
         ("Q_const_ratio", "moving constant load Q0"),
-        [("Q_ratio", "wheel (oscillator) Q", "oscillator", 1.5)],
+        [
+            *(
+                (f"Q_ratio_{i}", f"wheel {i} (a bogie's, a car's)", f"wheel_{i}", 1.2)
+                for i in FURTHER_WHEELS
+            ),
+            ("Q_ratio", "wheel (oscillator) Q", "oscillator", 1.5),
+        ],
         [("Q/Q0", "@Q_ratio{0.0000}"), ("Q", "@Q{0} N")],
     )
     force.vstrip(  # under the curves
@@ -767,10 +789,24 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
     }
 
 
+def show_wheels(figs: dict, n_wheels: int) -> None:
+    """Show the contact force's curves (and their legend entries) of the first
+    n_wheels wheels of a bogie or a car, hide the others' (one wheel: none)."""
+    force = figs["fig_force"]
+    for i in FURTHER_WHEELS:
+        line = force.select_one({"name": f"line_Q_ratio_{i}"})
+        line.visible = i <= n_wheels
+        for legend in force.legend:
+            for item in legend.items:
+                if line in item.renderers:
+                    item.visible = line.visible
+
+
 def build_figures(result=None, case=None, **kw) -> dict[str, figure]:
     """The figures of `result` (of `case`), ready to show or export; empty if None."""
     data = None if result is None else figure_data(result, case)
     sources = make_sources(data)
     figs = make_figures(sources, **kw)
+    show_wheels(figs, 1 if result is None else 1 + len(result.wheels))
     fit_ranges(figs, sources)
     return figs

@@ -53,6 +53,7 @@ from app.figures.run import (
     make_figures,
     make_sources,
     set_abscissa,
+    show_wheels,
     update_sources,
 )
 from app.web.session_thread import SessionThread
@@ -147,6 +148,10 @@ ADVANCED_LABELS = {
     "m_body": "car body share m_body [kg]",
     "k_secondary": "secondary stiffness k_s [N/m]",
     "c_secondary": "secondary damping c_s [N s/m]",
+    "wheelbase": "bogie wheelbase [m] (0: one wheel)",
+    "I_bogie": "bogie frame pitch inertia [kg m^2]",
+    "bogie_distance": "car's bogie distance [m] (0: one bogie)",
+    "I_body": "car body pitch inertia [kg m^2]",
     "dip_depth": "rail dip depth [m] (> 0: settlement; 0: straight)",
     "dip_length": "rail dip length [m]",
     "dip_at": "rail dip centre from x_tc [m] (< 0: before)",
@@ -283,6 +288,15 @@ def key_figures_markdown(result, wall_s: float | None = None) -> str:
     rows = [
         ("Q_max / Q0", _fmt(s.get("q_max_ratio"), ".3f")),
         ("min Q / Q0", _fmt(s.get("q_min_ratio"), ".4f")),
+        *(
+            (
+                f"wheel {w['wheel']} ({_fmt(w['offset'], '.1f', 'm')} behind): "
+                "Q_max / Q0, min Q / Q0",
+                f"{_fmt(w['q_max_ratio'], '.3f')}, {_fmt(w['q_min_ratio'], '.4f')}"
+                f" ({w['status']})",
+            )
+            for w in s.get("wheels") or []
+        ),
         ("loss of contact", f"{len(losses)} event(s), {duration}"),
         (
             "energy difference E_osc - E_const",
@@ -379,6 +393,7 @@ class Dashboard(pn.viewable.Viewer):
         self.wall_s = None
         self.sources = make_sources()
         self.figures = make_figures(self.sources)
+        show_wheels(self.figures, 1)
         self._stream = ChunkBuffer()  # histories streamed while the march runs
         self._march_pct = 0  # the newest request's march, per cent done
         self._build()
@@ -974,7 +989,8 @@ class Dashboard(pn.viewable.Viewer):
         # the snapshots start once the result is on the page: computed meanwhile,
         # they would hold the interpreter while the session thread serialises it
         shown.wait(FRAMES_AFTER_S)
-        self._solve_frames(gen, case, result)
+        if not result.wheels:  # w(x, t) is computed for one wheel
+            self._solve_frames(gen, case, result)
 
     def _solve_frames(self, gen: int, case, result) -> None:
         """Worker thread: the snapshots of w(x, t) for the animation, in one
@@ -1104,6 +1120,7 @@ class Dashboard(pn.viewable.Viewer):
         update_sources(self.sources, data)
         self.figures["fig_vehicle"].visible = bool(result.sprung)
         self.figures["fig_rail"].visible = result.r is not None
+        show_wheels(self.figures, 1 + len(result.wheels))
         fit_abscissa(self.figures, self.sources)
         self.figures["fig_deflection"].x_range.update(start=0.0, end=float(s["length"]))
         self._show_figures(self.figures)
@@ -1116,9 +1133,12 @@ class Dashboard(pn.viewable.Viewer):
             c: [] for c in ("x", "t", "w_mm", "u_mm")
         }
         self._player.disabled = True
-        self.figures[
-            "fig_deflection"
-        ].title.text = "Beam deflection w(x, t): computing the snapshots ..."
+        self.figures["fig_deflection"].title.text = (
+            "Beam deflection w(x, t): computing the snapshots ..."
+            if not result.wheels
+            else "Beam deflection w(x, t): the animation is for one wheel (a "
+            "bogie's or a car's field is not computed yet)"
+        )
         self.wall_s = wall
         self._keys.object = key_figures_markdown(result, wall)
         status = s.get("status", result.status)

@@ -23,12 +23,8 @@ from app.quantities import DEFAULT_STRUCTURE_LENGTH, SLIDER_RANGES
 from cache.service import Case
 from solver.params import DIRECTIONS, SHAPES, Numerics, ParameterError, Track
 from solver.params import Transition
-from solver.params import SPRUNG_FIELDS, RailGeometry, Vehicle
-from solver.presets import PRESETS as SOLVER_PRESETS
-
-# the dashboard runs one wheel: a bogie's presets are for the command line and
-# the Python API (they would show here as their one-wheel share)
-VEHICLES = {k: p for k, p in SOLVER_PRESETS.items() if p.vehicle.n_wheels == 1}
+from solver.params import BOGIE_FIELDS, SPRUNG_FIELDS, RailGeometry, Vehicle
+from solver.presets import PRESETS as VEHICLES
 
 AUTO = "auto"  # URL and input spelling of "placed automatically" (None)
 TRANSITION_TRACK, BRIDGE_TRACK, PROFILE_TRACK = "transition", "bridge", "profile"
@@ -70,6 +66,7 @@ CASE_FIELDS: dict[str, tuple[str, str]] = {
     "Q0": ("vehicle", "Q0"),
     "C_H": ("vehicle", "C_H"),
     **{name: ("vehicle", name) for name in SPRUNG_FIELDS},
+    **{name: ("vehicle", name) for name in BOGIE_FIELDS},
     "dip_depth": ("rail", "dip_depth"),
     "dip_length": ("rail", "dip_length"),
     "dip_at": ("rail", "dip_at"),
@@ -80,7 +77,7 @@ CASE_FIELDS: dict[str, tuple[str, str]] = {
 CASE_PARAMETERS = tuple(CASE_FIELDS)
 MAIN_PARAMETERS = ("p", "v_ratio", "lt", "M", "direction", "structure_length")
 # what a vehicle preset sets (solver.presets): the wheel, its load, the stages
-VEHICLE_PARAMETERS = ("M", "Q0", "C_H", *SPRUNG_FIELDS)
+VEHICLE_PARAMETERS = ("M", "Q0", "C_H", *SPRUNG_FIELDS, *BOGIE_FIELDS)
 CUSTOM_VEHICLE = "custom"
 ADVANCED_PARAMETERS = tuple(p for p in CASE_PARAMETERS if p not in MAIN_PARAMETERS)
 URL_PARAMETERS = (*CASE_PARAMETERS, "load")
@@ -178,6 +175,21 @@ class CaseControls(param.Parameterized):
     k_primary = param.Number(0.0, doc="Primary suspension stiffness k_p [N/m].")
     c_primary = param.Number(0.0, doc="Primary suspension damping c_p [N s/m].")
     m_body = param.Number(0.0, doc="Car body share over the wheel m_body [kg].")
+    wheelbase = param.Number(
+        0.0,
+        doc="Distance between a bogie's two wheels [m]; 0: one wheel (a bogie "
+        "has both on the rail).",
+    )
+    I_bogie = param.Number(
+        0.0, doc="Pitch inertia of the bogie frame's share on the rail [kg m^2]."
+    )
+    bogie_distance = param.Number(
+        0.0,
+        doc="Distance between the centres of a car's two bogies [m]; 0: one bogie.",
+    )
+    I_body = param.Number(
+        0.0, doc="Pitch inertia of the car body's share on the rail [kg m^2]."
+    )
     k_secondary = param.Number(0.0, doc="Secondary suspension stiffness k_s [N/m].")
     c_secondary = param.Number(0.0, doc="Secondary suspension damping c_s [N s/m].")
     dip_depth = param.Number(
