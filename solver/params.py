@@ -257,7 +257,7 @@ SPRUNG_FIELDS = {
     "k_secondary": ("N/m", 1e13),
     "c_secondary": ("N s/m", 1e9),
 }
-# A bogie's two wheels (`Vehicle`): their fields, units and ranges.
+# A bogie's and a car's fields (`Vehicle`), their units and ranges.
 BOGIE_FIELDS = {
     "wheelbase": ("m", 10.0),
     "I_bogie": ("kg m^2", 1e6),

@@ -214,7 +214,7 @@ def wheels_response(
         numerics.f_max, t[-1], numerics.period_factor, numerics.sigma
     )
     J = len(offsets)
-    w_ic1 = np.zeros((J, J, nt + 1))  # zero for the pairs left out
+    w_ic1 = np.zeros((J, J, nt + 1))
     w_ic1_t = np.zeros_like(w_ic1)
     paths = [start[i] * h + v * t for i in range(J)]
     for j in range(J):

@@ -593,7 +593,7 @@ def make_figures(sources: dict[str, ColumnDataSource], **kw) -> dict[str, figure
         ("Q_const_ratio", "moving constant load Q0"),
         [
             *(
-                (f"Q_ratio_{i}", f"wheel {i} (a bogie's, a car's)", f"wheel_{i}", 1.2)
+                (f"Q_ratio_{i}", f"wheel {i} of the bogie or car", f"wheel_{i}", 1.2)
                 for i in FURTHER_WHEELS
             ),
             ("Q_ratio", "wheel (oscillator) Q", "oscillator", 1.5),
