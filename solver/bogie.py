@@ -40,10 +40,10 @@ def _merge(intervals) -> list:
     return out
 
 
-def _vehicle_summary(susp, wr, P_const_end: float) -> tuple[dict, dict]:
+def _vehicle_summary(susp, wr, freqs, P_const_end: float) -> tuple[dict, dict]:
     """({name: (y, a)} of the DOFs above the wheels, and the summary's
     'vehicle' entry, as `simulate._sprung_histories` gives them for one wheel:
-    DOF names, natural frequencies with the wheels held [Hz], the largest
+    DOF names, natural frequencies with the wheels held [Hz] (freqs), the largest
     |acceleration| of each DOF [m/s^2 or rad/s^2], the energy the dashpots
     dissipated [J], and `energy_tail` [J], how much the energy difference may
     still change while the sprung masses ring after the run (their vibration
@@ -67,7 +67,6 @@ def _vehicle_summary(susp, wr, P_const_end: float) -> tuple[dict, dict]:
     m_b = susp.mass[frame, frame]
     Q0 = float(np.mean(wr.summary["Q0"]))
     delta = (np.sqrt(2 * e_vib * k_p) + c_p * np.sqrt(2 * e_vib / m_b)) / Q0
-    freqs = natural_frequencies(susp)
     tail = 2.0 * abs(P_const_end) * delta / (2.0 * np.pi * freqs[0])
     return sprung_report(susp, y, yd, wr.acc, dt, freqs, e_vib, tail)
 
@@ -125,7 +124,7 @@ def wheels_result(
         )
         per_wheel.append(arrays)
     P_const_end = sum(float(a["P_const"][-1]) for a in per_wheel)
-    sprung, vehicle_summary = _vehicle_summary(susp, wr, P_const_end)
+    sprung, vehicle_summary = _vehicle_summary(susp, wr, freqs, P_const_end)
     worst = min(range(len(checks)), key=lambda i: SEVERITY.index(checks[i][0]))
     if checks[worst][0] == checks[0][0]:
         worst = 0  # the leading wheel's message when it is as bad as any

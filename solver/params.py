@@ -352,14 +352,12 @@ class Vehicle:
                     "distance between a bogie's two wheels).",
                     "wheelbase",
                 )
-            for name, unit in (("m_bogie", "kg"), ("I_bogie", "kg m^2")):
-                if getattr(self, name) <= 0:
-                    raise ParameterError(
-                        f"`{name}` must be > 0 {unit} when `wheelbase` = "
-                        f"{self.wheelbase!r} m > 0 (the frame that carries the "
-                        "bogie's two wheels).",
-                        name,
-                    )
+            self._require(
+                ("m_bogie", "kg"),
+                ("I_bogie", "kg m^2"),
+                by="wheelbase",
+                what="the frame that carries the bogie's two wheels",
+            )
         if self.bogie_distance > 0:
             if self.wheelbase == 0 or self.bogie_distance <= self.wheelbase:
                 raise ParameterError(
@@ -370,14 +368,23 @@ class Vehicle:
                     "the centres of a car's two bogies).",
                     "bogie_distance",
                 )
-            for name, unit in (("m_body", "kg"), ("I_body", "kg m^2")):
-                if getattr(self, name) <= 0:
-                    raise ParameterError(
-                        f"`{name}` must be > 0 {unit} when `bogie_distance` = "
-                        f"{self.bogie_distance!r} m > 0 (the car body that "
-                        "carries the two bogies).",
-                        name,
-                    )
+            self._require(
+                ("m_body", "kg"),
+                ("I_body", "kg m^2"),
+                by="bogie_distance",
+                what="the car body that carries the two bogies",
+            )
+
+    def _require(self, *fields, by: str, what: str) -> None:
+        """ParameterError naming the first of `fields` ((name, unit) pairs)
+        that is not > 0, which the field `by` [m] > 0 needs (`what` it is)."""
+        for name, unit in fields:
+            if getattr(self, name) <= 0:
+                raise ParameterError(
+                    f"`{name}` must be > 0 {unit} when `{by}` = "
+                    f"{getattr(self, by)!r} m > 0 ({what}).",
+                    name,
+                )
 
     @property
     def n_wheels(self) -> int:

@@ -198,32 +198,26 @@ def suspension(vehicle: Vehicle) -> Suspension:
     and the body (`bogie_model`), for a car (bogie_distance > 0) its four
     wheels, two bogies and the body's bounce and pitch (`car_model`; the
     shares as `params.Vehicle` defines them)."""
-    if vehicle.bogie_distance > 0:
-        return car_model(
-            vehicle.M,
-            2.0 * vehicle.m_bogie,
-            vehicle.I_bogie,
-            4.0 * vehicle.m_body,
-            vehicle.I_body,
-            vehicle.k_primary,
-            vehicle.c_primary,
-            2.0 * vehicle.k_secondary,
-            2.0 * vehicle.c_secondary,
-            vehicle.wheelbase / 2.0,
-            vehicle.bogie_distance / 2.0,
-        )
     if vehicle.wheelbase > 0:
-        return bogie_model(
-            vehicle.M,
-            2.0 * vehicle.m_bogie,
-            vehicle.I_bogie,
-            2.0 * vehicle.m_body,
-            vehicle.k_primary,
-            vehicle.c_primary,
-            2.0 * vehicle.k_secondary,
-            2.0 * vehicle.c_secondary,
-            vehicle.wheelbase / 2.0,
+        # the frame's share on this rail carries two wheels' shares, the body's
+        # (its secondaries) a bogie's two or a car's four
+        body = 4.0 if vehicle.bogie_distance > 0 else 2.0
+        shares = dict(
+            m_w=vehicle.M,
+            m_b=2.0 * vehicle.m_bogie,
+            I_b=vehicle.I_bogie,
+            m_c=body * vehicle.m_body,
+            k_p=vehicle.k_primary,
+            c_p=vehicle.c_primary,
+            k_s=2.0 * vehicle.k_secondary,
+            c_s=2.0 * vehicle.c_secondary,
+            a=vehicle.wheelbase / 2.0,
         )
+        if vehicle.bogie_distance > 0:
+            return car_model(
+                **shares, I_c=vehicle.I_body, b=vehicle.bogie_distance / 2.0
+            )
+        return bogie_model(**shares)
     masses, springs, dashpots = [vehicle.M], [], []
     names = ["wheel"]
     for (mass, k, c), name in zip(STAGES, ("bogie", "body"), strict=True):

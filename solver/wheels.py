@@ -172,7 +172,7 @@ def wheels_response(
                 M if lead == 0 else lags_kept(numerics, track, found, v, nt, lead)
             )
     lags = {(i, j): cut[offsets[j] - offsets[i]] for i, j in pairs}
-    extra = max(lags.values()) - M
+    longest = max(lags.values())
     geoms = [
         PathGeometry(
             h=h,
@@ -186,11 +186,11 @@ def wheels_response(
         )
         for i, j in pairs
     ]
-    ggrid = green_grid(numerics, M + extra)  # made for the longest lag window
+    ggrid = green_grid(numerics, longest)  # made for the longest lag window
     t0 = time.perf_counter()
     sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
     tables = green_paths(op, ggrid, geoms, EI, progress)
-    width = M + extra + 2  # every pair's weights on the longest lag window
+    width = longest + 2  # every pair's weights on the longest lag window
     Cs = np.zeros((len(pairs), nt + 1, width))
     Cts = np.zeros_like(Cs)
     widths = []
@@ -204,7 +204,7 @@ def wheels_response(
             ct = march_coefficients(Gt, dt)
         Cs[k, :, : c.shape[1]], Cts[k, :, : c.shape[1]] = c, ct
         widths.append(c.shape[1])
-    M += extra
+    M = longest
     t_green = time.perf_counter() - t0
 
     t0 = time.perf_counter()
