@@ -300,8 +300,9 @@ def _case_figures(sprung: bool = False, rail: bool = False) -> tuple[str, ...]:
 CASE_FIELD_OFFSETS = (-5.0, 0.0, 2.0, 5.0)
 
 
-def case_field_figure(x, t, W, v, width=560, height=320):
-    """`fig_field`: w(x, t) [mm] at the snapshot times, one line per time."""
+def case_field_figure(x, t, W, v, width=560, height=320, wheel="wheel"):
+    """`fig_field`: w(x, t) [mm] at the snapshot times, one line per time (its
+    legend gives where the `wheel`, a bogie's or a car's leading one, is)."""
     from bokeh.plotting import figure
 
     fig = figure(
@@ -322,7 +323,7 @@ def case_field_figure(x, t, W, v, width=560, height=320):
             line_color=LINE_COLORS[i % len(LINE_COLORS)],
             line_dash=LINE_DASHES[i % len(LINE_DASHES)],
             line_width=1.6,
-            legend_label=f"t = {ti:.4f} s (wheel at {v * ti:.2f} m)",
+            legend_label=f"t = {ti:.4f} s ({wheel} at {v * ti:.2f} m)",
         )
     fig.legend.location = "bottom_right"
     fig.legend.label_text_font_size = "9pt"
@@ -370,22 +371,15 @@ def export_case(
     f, amp = result.power_spectrum()
     write_table(base / "case_spectrum.csv", {"f": f, "amp": amp})
     length, v = float(s["length"]), float(s["v"])
-    field_made = not result.wheels  # w(x, t) is computed for one wheel
-    if field_made:
-        xs = np.clip(float(s["x_tc"]) + np.asarray(CASE_FIELD_OFFSETS), 0.0, length)
-        x, t_used, W = result.field(np.unique(xs) / v)
-        cols = {"x": x}
-        cols.update({f"w_t={ti:.6f}": W[i] for i, ti in enumerate(t_used)})
-        write_table(base / "case_field.csv", cols)
-    else:
-        done.warnings.append(
-            "the field snapshots are for one wheel: case_field.csv and its "
-            "figure are left out for a bogie or a car"
-        )
+    # the leading wheel at the snapshots' offsets from the transition centre
+    xs = np.clip(float(s["x_tc"]) + np.asarray(CASE_FIELD_OFFSETS), 0.0, length)
+    x, t_used, W = result.field(np.unique(xs) / v)
+    cols = {"x": x}
+    cols.update({f"w_t={ti:.6f}": W[i] for i, ti in enumerate(t_used)})
+    write_table(base / "case_field.csv", cols)
     done.files += [
         str(base / n)
         for n in ("case.csv", "case.json", "case_spectrum.csv", "case_field.csv")
-        if field_made or n != "case_field.csv"
     ]
     if exporter is not None:
         figs = build_figures(
@@ -393,8 +387,8 @@ def export_case(
         )
         names = _case_figures(bool(result.sprung), result.r is not None)
         figs = {name: figs[name] for name in names}
-        if field_made:
-            figs["fig_field"] = case_field_figure(x, t_used, W, v, width, height)
+        wheel = "leading wheel" if result.wheels else "wheel"
+        figs["fig_field"] = case_field_figure(x, t_used, W, v, width, height, wheel)
         for name, fig in figs.items():
             path = base / f"case_{name[4:]}.png"
             size = exporter.png(fig, path, width, height)

@@ -208,4 +208,5 @@ def wheels_result(
         r=lead["r"],
         _rail=rail,
         wheels=per_wheel[1:],
+        _q_run_in=wr.q_run_in,
     )

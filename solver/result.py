@@ -24,8 +24,10 @@ from .response import TrackResponse
 # 0.3.4: + a bogie and a car (`Vehicle.wheelbase`, `bogie_distance`, the
 # summary's "wheels"); the resolution level reads the history mirrored at its
 # end (a sprung vehicle's status may change; the histories are bit for bit
-# 0.3.3's).
-SOLVER_VERSION = "0.3.4"
+# 0.3.3's). 0.3.5: a bogie's or a car's stored track response keeps its grid
+# (for the field w(x, t) under all its wheels); the results are 0.3.4's bit for
+# bit.
+SOLVER_VERSION = "0.3.5"
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,7 @@ class Result:
     # the automatic length the reference wheel decided (None: length given)
     domain: Domain | None = field(default=None, repr=False, compare=False)
     # the contact force during the run-in (before x = 0), for field snapshots
+    # (a bogie's or a car's: one row per wheel)
     _q_run_in: np.ndarray | None = field(default=None, repr=False, compare=False)
     # a sprung vehicle's DOFs above the wheel: name -> (displacement [m],
     # acceleration [m/s^2]) histories, from the wheel up ('bogie', 'body');
@@ -89,16 +92,22 @@ class Result:
     # empty for one wheel
     wheels: list = field(default_factory=list, repr=False, compare=False)
 
-    def track_response(self) -> TrackResponse:
-        """The vehicle-independent stage of this run (loaded on demand if cached)."""
+    def stage(self):
+        """The vehicle-independent stage of this run, loaded on demand if cached:
+        a `response.TrackResponse` for one wheel, a `wheels.WheelsResponse` for
+        a bogie or a car."""
         if self._response is None and self._loader is not None:
             self._response = self._loader()
         if self._response is None:
             raise RuntimeError("this result carries no track response")
-        if not isinstance(self._response, TrackResponse):
+        return self._response
+
+    def track_response(self) -> TrackResponse:
+        """The one-wheel track response of this run (loaded on demand if cached)."""
+        if not isinstance(self.stage(), TrackResponse):
             raise ValueError(
-                "a run on several wheels has no one-wheel track response: field "
-                "snapshots and the animation are for one wheel"
+                "a run on several wheels has no one-wheel track response "
+                "(`stage()` gives its wheels' response)"
             )
         return self._response
 

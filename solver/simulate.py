@@ -650,10 +650,9 @@ def with_mass(result: Result, M: float) -> Result:
     """Re-run only the march for another wheel mass M [kg] on the same track
     (and the same rail geometry); a bogie's wheels all take M."""
     if result.wheels:
-        resp = result._response
-        if resp is None and result._loader is not None:
-            resp = result._response = result._loader()
-        return wheels_result(resp, replace(result._vehicle, M=M), rail=result._rail)
+        return wheels_result(
+            result.stage(), replace(result._vehicle, M=M), rail=result._rail
+        )
     return vehicle_run(
         result.track_response(), replace(result._vehicle, M=M), rail=result._rail
     )

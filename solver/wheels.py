@@ -26,7 +26,7 @@ SI units outside the scaled operator.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -83,10 +83,70 @@ class WheelsResponse:
     we1: float
     meta: dict
     numerics: Numerics | None = None
+    # the track and the grid, for the field w(x, t) (`field.displacement_field`):
+    # node n at n dx - x0 - d_max in the leading wheel's coordinates, wheel i
+    # at starts[i] + v t [m] from node 0
+    track: Track | None = None
+    transition: Transition | None = None
+    k_nodes: np.ndarray | None = field(default=None, repr=False)
+    c_nodes: np.ndarray | None = field(default=None, repr=False)
+    starts: tuple = ()
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_cache"] = {}
+        return state
 
     @property
     def n_wheels(self) -> int:
         return len(self.offsets)
+
+    @property
+    def x_nodes(self) -> np.ndarray:
+        """Grid nodes [m] in the leading wheel's coordinates (x = 0 where its
+        report starts)."""
+        return (
+            np.arange(self.k_nodes.size) * self.numerics.dx
+            - self.x0
+            - max(self.offsets)
+        )
+
+    def operator(self):
+        """The finite-difference operator of the computational domain (scaled)."""
+        if "op" not in self._cache:
+            if self.k_nodes is None:
+                raise RuntimeError(
+                    "this wheels' response keeps no grid (made by an older solver)"
+                )
+            found = make_foundation(self.track, self.transition, self.meta["x_tc"])
+            self._cache["op"] = _operator(
+                self.track, self.k_nodes, self.c_nodes, self.numerics.dx, sides(found)
+            )
+        return self._cache["op"]
+
+    def initial(self, t_span: float, wheel: int, progress=None) -> InitialResponse:
+        """w^IC per newton of wheel `wheel`'s dead load (its eigenfield, the load
+        at starts[wheel] at t = 0) on a frequency grid covering t_span [s]."""
+        key = ("ic", round(t_span, 12), wheel)
+        if key not in self._cache:
+            num, EI = self.numerics, self.track.EI
+            grid = FrequencyGrid.for_span(
+                num.f_max, t_span, num.period_factor, num.sigma
+            )
+            found = make_foundation(self.track, self.transition, self.meta["x_tc"])
+            kl, _, cl, _ = sides(found)
+            ef1 = eigenfield(self.v, self.track.rho / EI, cl / EI, kl / EI, 1.0 / EI)
+            a_rate = 2 * np.pi * cutoff_frequency(self.track.rho, kl)
+            self._cache[key] = InitialResponse(
+                self.operator(),
+                grid,
+                ef1,
+                a_rate,
+                progress,
+                load_x=self.starts[wheel],
+            )
+        return self._cache[key]
 
     @property
     def C(self) -> dict:
@@ -262,6 +322,11 @@ def wheels_response(
         we1=float(ef1.w(0.0)),
         meta=meta,
         numerics=numerics,
+        track=track,
+        transition=transition,
+        k_nodes=k_nodes,
+        c_nodes=c_nodes,
+        starts=tuple(float(a * h) for a in start),
     )
 
 
@@ -275,7 +340,8 @@ class WheelsResult:
     straight); y (steps, DOFs) the vehicle's DOFs [m, rad], y_dot their rates
     and acc their accelerations [m/s^2, rad/s^2]; summary: per wheel
     q_max_ratio, q_min_ratio, contact_loss ([[t0, t1], ...]), and the sweeps
-    the coupled contact solve took at most."""
+    the coupled contact solve took at most; q_run_in (wheels, n0) [N] the
+    forces before the leading wheel's x = 0 (for the field)."""
 
     t: np.ndarray
     x: np.ndarray
@@ -292,6 +358,7 @@ class WheelsResult:
     w_const: np.ndarray | None = None
     w_dot_const: np.ndarray | None = None
     r: np.ndarray | None = None
+    q_run_in: np.ndarray | None = None  # (wheels, n0) [N]: Q before x = 0
 
 
 def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsResult:
@@ -370,6 +437,7 @@ def wheels_run(resp: WheelsResponse, susp, Q0, C_H: float, rail=None) -> WheelsR
         w_const=w_c[:, N0:],
         w_dot_const=w_dot_c[:, N0:],
         r=None if r is None else r[:, N0:],
+        q_run_in=mr.Q[:, :N0].copy(),
     )
 
 

@@ -9,6 +9,8 @@ that the file runs in seconds. Sign convention: w, u positive upward, Q >= 0
 pushes the beam down.
 """
 
+import csv
+import functools
 import json
 from dataclasses import replace
 
@@ -154,8 +156,9 @@ def test_a_new_wheel_mass_on_a_cached_bogie_track_only_marches(tmp_path):
     # the one-wheel coach on the same track is another response
     one = svc.solve(replace(case, vehicle=PRESETS["coach"].vehicle))
     assert one.summary["cache_layer"] is None and not one.wheels
-    with pytest.raises(ValueError, match="field snapshots"):
-        again.field([0.01])
+    # a stored result's field loads its wheels' response: the first run's
+    times = [0.0, 0.05]
+    assert np.array_equal(again.field(times)[2], first.field(times)[2])
 
 
 def test_resolution_level_ignores_a_history_that_ends_swinging():
@@ -287,10 +290,12 @@ def test_a_sweep_over_the_wheelbase_gives_the_direct_runs(tmp_path, capsys):
         )
 
 
-def test_case_export_of_a_bogie_leaves_out_the_field_and_says_so(tmp_path, capsys):
+def test_case_export_of_a_bogie_writes_both_wheels_field(tmp_path, capsys):
     """`transzone export --case --vehicle coach-bogie`: the histories (with Q_2
-    .. P_2) and the summary as `solve` writes them, no case_field.csv (the
-    field is for one wheel) and a warning naming it; no traceback."""
+    .. P_2) and the summary as `solve` writes them, and case_field.csv with the
+    field under both wheels: at each snapshot it is `Result.field`'s (1e-9),
+    and under each wheel the march's w (1e-3 of the peak, as below); no
+    warning of a missing file, no traceback."""
     out = tmp_path / "case"
     args = ["export", "--case", "--vehicle", "coach-bogie", "--dx", "0.1"]
     args += ["--f-max", "2000", "--x-tc", "19", "--length", "45", "--no-png"]
@@ -298,9 +303,22 @@ def test_case_export_of_a_bogie_leaves_out_the_field_and_says_so(tmp_path, capsy
     code = cli.main(args)
     printed = capsys.readouterr()
     assert code in (0, 3), printed.err
-    assert "Traceback" not in printed.err
-    assert "case_field.csv" in printed.err and "one wheel" in printed.err
-    assert not (out / "case_field.csv").exists()
+    assert "Traceback" not in printed.err and "case_field" not in printed.err
+    with (out / "case_field.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    table = np.array(rows[1:], dtype=float)
+    times = [float(c.split("=")[1]) for c in rows[0][1:]]
+    direct = simulate(Track(), FIG6, BOGIE, LOW)
+    x, t_used, W = direct.field(times)
+    assert np.allclose(table[:, 0], x, rtol=0, atol=1e-9)
+    assert np.allclose(table[:, 1:].T, W, rtol=1e-9, atol=1e-12 * np.abs(W).max())
+    # under each wheel, the beam's displacement that its march computed
+    peak = np.abs(direct.w).max()
+    for k, t in enumerate(t_used):
+        n = int(np.rint(t / direct.summary["dt"]))
+        for d, w in zip(BOGIE.offsets, (direct.w, direct.wheels[0]["w"]), strict=True):
+            got = _on_path(table[:, 0], table[:, k + 1], direct.x[n] - d)
+            assert abs(got - w[n]) <= 1e-3 * peak
     header = (out / "case.csv").read_text().splitlines()[0].split(",")
     assert header[-4:] == ["Q_2", "w_2", "u_2", "P_2"]
     doc = json.loads((out / "case.json").read_text())
@@ -308,3 +326,91 @@ def test_case_export_of_a_bogie_leaves_out_the_field_and_says_so(tmp_path, capsy
     assert doc["wheels"][1]["q_max_ratio"] == pytest.approx(
         direct.summary["wheels"][1]["q_max_ratio"], rel=1e-12
     )
+
+
+def _on_path(x, w, xi):
+    """w at xi from the grid values w(x) as the march reads it under a wheel:
+    linear between the nodes, less the curvature correction a (1 - a) / 2
+    w'' h^2 (`kernels.gather_path`'s rule)."""
+    h = x[1] - x[0]
+    j = int(np.floor((xi - x[0]) / h + 1e-9))
+    a = (xi - x[j]) / h
+    c = j if a < 0.5 else j + 1
+    return (
+        (1 - a) * w[j]
+        + a * w[j + 1]
+        - 0.5 * a * (1 - a) * (w[c + 1] - 2 * w[c] + w[c - 1])
+    )
+
+
+@pytest.mark.parametrize("name", ["coach-bogie", "coach-car"])
+def test_the_field_under_every_wheel_is_its_march(name):
+    """`Result.field` of a bogie and a car (all wheels' sources in one set of
+    banded solves, the superposed eigenfields of the dead loads) read under each
+    wheel at six snapshots equals the beam's displacement the march computed
+    there through the Green's-function tables (an independent route), within
+    1e-3 of the peak |w| at the draft resolution (measured 3.2e-4 and 5.2e-4;
+    one wheel 2.7e-4)."""
+    veh = PRESETS[name].vehicle
+    num = replace(LOW, length=45.0 + max(veh.offsets))
+    res = simulate(Track(), FIG6, veh, num)
+    idx = np.linspace(0, res.t.size - 1, 6).astype(int)
+    x, t_used, W = res.field(res.t[idx])
+    assert np.allclose(t_used, res.t[idx], atol=1e-12)
+    peak = np.abs(res.w).max()
+    marched = [res.w] + [w["w"] for w in res.wheels]
+    for k, n in enumerate(idx):
+        for i, d in enumerate(veh.offsets):
+            got = _on_path(x, W[k], res.x[n] - d)
+            assert abs(got - marched[i][n]) <= 1e-3 * peak, (k, i)
+
+
+FINE = replace(LOW, dx=0.05, f_max=4000.0)
+
+
+@functools.cache
+def _homogeneous_bogie(num):
+    return simulate(Track(), Transition(p=1.0, x_tc=19.0), BOGIE, num)
+
+
+def test_a_bogie_on_a_homogeneous_track_deflects_as_two_eigenfields():
+    """p = 1, the constant loads: the bogie's field is the superposition of the
+    two dead loads' eigenfields (Appendix A, the continuum beam), within 1.5 %
+    of its peak at the draft resolution, and the gap falls at the grid's second
+    order (dx 0.1 -> 0.05 m: measured 1.03e-2 -> 2.35e-3, ratio 4.4; one wheel
+    7.9e-3 -> 1.8e-3)."""
+    from solver.dispersion import eigenfield
+
+    track = Track()
+    EI, k = track.EI, track.k_soft
+    gaps = []
+    for num in (LOW, FINE):
+        res = _homogeneous_bogie(num)
+        v = res.summary["v"]
+        ef = eigenfield(
+            v, track.rho / EI, float(track.damping(k)) / EI, k / EI, BOGIE.Q0 / EI
+        )
+        x, t_used, W = res.field(res.t[[res.t.size // 3, -1]], load="constant")
+        gap = 0.0
+        for row, t in zip(W, t_used, strict=True):
+            exact = sum(ef.w(x - (v * t - d)) for d in BOGIE.offsets)
+            gap = max(gap, np.abs(row - exact).max() / np.abs(exact).max())
+        gaps.append(gap)
+    assert gaps[0] <= 0.015
+    assert gaps[0] / gaps[1] >= 3.5
+
+
+def test_a_bogie_pours_in_what_the_beam_dissipates():
+    """Steady state on a homogeneous track: the power both wheels put in,
+    sum_i Q_i (-dw/dt)_i, equals the foundation dashpots' dissipation
+    int c (dw/dt)^2 dx with dw/dt = -v dw/dx from a field snapshot (1 %, as for
+    one wheel in test_validation.py; measured 7.5e-4 at dx 0.05 m, one wheel
+    5.9e-3)."""
+    res = _homogeneous_bogie(FINE)
+    n = res.t.size // 2
+    x, _, W = res.field([res.t[n]])
+    w_dot = -res.summary["v"] * np.gradient(W[0], x)
+    c = res.stage().c_nodes
+    dissipated = np.trapezoid(c * w_dot**2, x)
+    p_in = res.P[n] + res.wheels[0]["P"][n]
+    assert p_in == pytest.approx(dissipated, rel=0.01)
