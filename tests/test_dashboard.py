@@ -3,7 +3,10 @@ figure builders and the session logic (worker thread, newest request wins)."""
 
 import gc
 import io
+import json
 import math
+import shutil
+import subprocess
 import threading
 import time
 import urllib.parse
@@ -530,17 +533,37 @@ def test_animation_frames_are_the_solvers_snapshots(fig8_result):
     assert (y.start, y.end) == (lo, hi) and lo < 1e3 * w.min() and hi > 1e3 * w.max()
 
 
-def test_frame_js_mirrors_frame_view():
-    """FRAME_JS (the browser side of show_frame) sets the same columns."""
-    view = figures.frame_view(
-        {"x": [0.0, 1.0], "w0": [1.0, 2.0]},
-        {"t": [0.0], "x": [0.0], "k_MN": [83.33], "w_mm": [1.0], "u_mm": [0.5]},
-        0,
+@pytest.mark.skipif(shutil.which("node") is None, reason="needs Node.js")
+@pytest.mark.parametrize("wheels", [1, 3])
+def test_frame_js_mirrors_frame_view(wheels):
+    """FRAME_JS (the browser side of show_frame), run by Node.js on a frame of
+    one wheel and of three, sets exactly the columns frame_view gives (the
+    same numbers), and the title."""
+    info = {"t": [0.0, 0.1], "x": [0.0, 4.0], "k_MN": [83.3, 83.3]}
+    info.update(w_mm=[1.0, 1.5], u_mm=[0.5, 0.7])
+    for k in range(2, wheels + 1):
+        info.update({f"x_{k}": [-k, 4.0 - k], f"t_{k}": [-k / 40, (4.0 - k) / 40]})
+        info.update({f"k_MN_{k}": [80.0 + k, 81.0 + k]})
+        info.update({f"w_mm_{k}": [0.1 * k, 0.2 * k], f"u_mm_{k}": [0.3 * k, k]})
+    frames = {"x": [0.0, 1.0], "w0": [1.0, 2.0], "w1": [3.0, 4.0]}
+    view = figures.frame_view(frames, info, 1)
+    script = (
+        "const cb_obj = {value: 1};"
+        f"const info = {{data: {json.dumps(info)}}};"
+        f"const frames = {{data: {json.dumps(frames)}}};"
+        "const field = {}, wheel_a = {}, wheel = {}, fig = {title: {}};"
+        f"(function () {{ {figures.FRAME_JS} }})();"
+        "console.log(JSON.stringify({src_frame: field.data,"
+        " src_frame_wheel: wheel_a.data, src_wheel: wheel.data,"
+        " title: fig.title.text}));"
     )
-    for name, cols in view.items():
-        target = {"src_frame": "field", "src_frame_wheel": "wheel_a"}.get(name, "wheel")
-        for col in cols:
-            assert f"{col}:" in figures.FRAME_JS.split(f"{target}.data =")[1][:120]
+    out = subprocess.run(
+        ["node", "-e", script], capture_output=True, text=True, check=True, timeout=30
+    )
+    got = json.loads(out.stdout)
+    assert got.pop("title") == figures.frame_title(0.1)
+    assert got == json.loads(json.dumps(view))
+    assert len(got["src_frame_wheel"]["x"]) == wheels
 
 
 def test_history_plots_against_time_or_position(fig8_result):
@@ -945,8 +968,10 @@ def test_a_car_shows_every_wheels_contact_force(tmp_path):
     """Choosing 'coach-car' solves the whole coach (the solver's car, the same
     numbers as `simulate`): the contact-force figure shows each further wheel's
     Q/Q0 (the result's, with its legend entry), the key figures list every
-    wheel, the CSV download carries Q_2 .. P_4, and the animation says it is
-    for one wheel; back to 'one-mass' hides the further wheels again."""
+    wheel, the CSV download carries Q_2 .. P_4, and the animation shows the
+    field under all four wheels (`Result.field`) with a marker at each
+    (x = v t - d_i, at its u); back to 'one-mass' hides the further wheels
+    again."""
     from solver.presets import PRESETS
     from solver.simulate import simulate
 
@@ -971,7 +996,20 @@ def test_a_car_shows_every_wheels_contact_force(tmp_path):
     assert "wheel 4 (22.4 m behind)" in dash._keys.object
     header = dash._csv().readline().strip().split(",")
     assert header[-4:] == ["Q_4", "w_4", "u_4", "P_4"]
-    assert "for one wheel" in dash.figures["fig_deflection"].title.text
+    # the animation: the field under all four wheels, each wheel on it
+    times = figures.frame_times(direct)
+    x, t_used, w = direct.field(times)
+    frames = dash.sources["src_frames"].data
+    assert np.allclose(frames["w5"], 1e3 * w[5], rtol=0, atol=1e-9)
+    assert dash.figures["fig_deflection"].x_range.start == -22.4
+    dash.show_frame(20)
+    wheel = dash.sources["src_frame_wheel"].data
+    x_lead = direct.summary["v"] * t_used[20]
+    assert wheel["x"] == pytest.approx([x_lead - d for d in car.offsets])
+    us = [direct.u] + [wh["u"] for wh in direct.wheels]
+    expect = [1e3 * np.interp(t_used[20], direct.t, u) for u in us]
+    assert wheel["u_mm"] == pytest.approx(expect)
+    assert len(dash.sources["src_wheel"].data["k_MN"]) == 4
     dash._vehicle.value = "one-mass"
     dash.wait()
     line = dash.figures["fig_force"].select_one({"name": "line_Q_ratio_2"})

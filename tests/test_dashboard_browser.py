@@ -756,6 +756,72 @@ def test_vehicle_selector_shows_the_coach_and_its_body(server, browser):
         s.close()
 
 
+def test_a_bogies_animation_carries_both_wheels(server, browser):
+    """'coach-bogie' in Chromium: the animation's frames are the solver's field
+    under both wheels (the same field solve, 1e-6 of its peak), and stepping
+    the player (FRAME_JS in the browser) puts a wheel marker at each wheel,
+    the trailing one the wheelbase behind, on the beam at its displacement u
+    and on the stiffness profile."""
+    from dataclasses import replace
+
+    from solver.presets import PRESETS
+
+    s = Session(browser, f"{server}/?{SMALL}")
+    try:
+        s.wait_ready()
+        s.page.locator(".tz-vehicle select").select_option("coach-bogie")
+        base = case()
+        bogie = replace(PRESETS["coach-bogie"].vehicle, v_ratio=base.vehicle.v_ratio)
+        res = SolverService().solve(replace(base, vehicle=bogie))
+        s.wait_for(res)
+        times = frame_times(res)
+        _, t_used, w = res.field(times)
+        w_mm = 1e3 * w
+        tol = 1e-6 * np.abs(w_mm).max()
+        s.wait_js(
+            "() => { const d = Bokeh.documents[0].get_model_by_name("
+            "'src_frame_times').data; return d.x_2 !== undefined && "
+            f"d.x_2.length === {len(times)}; }}",
+            "the bogie's frames never arrived",
+        )
+        slider = s.page.locator(".tz-player input[type=range]")
+        slider.focus()
+        slider.press("Home")
+        for _ in range(12):
+            slider.press("ArrowRight")
+        v, k = res.summary["v"], 12
+        deadline = time.monotonic() + TIMEOUT
+        got = None
+        while time.monotonic() < deadline:
+            got = s.page.evaluate(WHEELS)
+            if len(got["w"]) == w.shape[1] and np.allclose(
+                got["w"], w_mm[k], rtol=0, atol=tol
+            ):
+                break
+            time.sleep(0.1)
+        else:
+            s.fail(f"frame {k} of the bogie's snapshots was never shown: {got}")
+        x_lead = v * t_used[k]
+        assert got["x"] == [pytest.approx(x_lead), pytest.approx(x_lead - 2.5)]
+        u = [res.u, res.wheels[0]["u"]]
+        for i in range(2):
+            assert got["u"][i] == pytest.approx(1e3 * np.interp(t_used[k], res.t, u[i]))
+        assert got["x_k"] == got["x"]
+        s.assert_clean()
+    finally:
+        s.close()
+
+
+WHEELS = """() => {
+  const doc = Bokeh.documents[0];
+  const wheel = doc.get_model_by_name('src_frame_wheel').data;
+  const on_k = doc.get_model_by_name('src_wheel').data;
+  return {w: Array.from(doc.get_model_by_name('src_frame').data.w_mm || []),
+          x: Array.from(wheel.x || []), u: Array.from(wheel.u_mm || []),
+          x_k: Array.from(on_k.x || [])};
+}"""
+
+
 STIFFNESS = """() => {
   const src = Bokeh.documents[0].get_model_by_name('src_stiffness');
   const tr = Bokeh.documents[0].get_model_by_name('src_transition');

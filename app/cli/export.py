@@ -42,7 +42,8 @@ What is written (in --out DIR, created if missing):
                        their statuses) and, for Figs. 10-15, figNN.nc (NetCDF).
   --case               case.csv (the histories, columns as `{PROG} solve`),
                        case.json (summary), case_spectrum.csv (f [Hz], amp [J]),
-                       case_field.csv (x [m], w [m] at four wheel positions), and
+                       case_field.csv (x [m], w [m] at four wheel positions;
+                       a bogie's or a car's under all its wheels), and
                        case_force/displacement/velocity/power/spectrum/
                        stiffness/field.png.
   --sweep FILE         <stem>.csv and <stem>.nc (the cells), and per metric

@@ -247,43 +247,65 @@ def frames_data(result, case, times=None, field=None) -> dict[str, dict]:
     """w(x, t) [mm] at `times` (default `frame_times`) for src_frames (columns x,
     w0, w1, ...) and the wheel at those times for src_frame_times (position [m],
     stiffness under it [MN/m^2], beam and wheel displacement [mm] at the contact
-    point). `field` is (x, t, w) as `Result.field` returns it, if already
-    computed. Runs the field solves: call it in a worker thread."""
+    point; a bogie's or a car's further wheels i = 2, 3, ... in the columns
+    x_i, t_i (x_i / v), k_MN_i, w_mm_i, u_mm_i). `field` is (x, t, w) as
+    `Result.field` returns it, if already computed. Runs the field solves: call
+    it in a worker thread."""
     if field is None:
         times = frame_times(result) if times is None else times
         field = result.field(times)
     x_nodes, t_used, w = field
     s = result.summary
+    v, length = float(s["v"]), float(s["length"])
     found = make_foundation(case.track, case.transition, s["x_tc"])
-    x_wheel = np.minimum(float(s["v"]) * t_used, float(s["length"]))
     frames = {"x": np.asarray(x_nodes, dtype=float)}
     for i, row in enumerate(w):
         frames[f"w{i}"] = row * 1e3
-    info = {
-        "t": np.asarray(t_used, dtype=float),
-        "x": x_wheel,
-        "k_MN": np.asarray(found.k(x_wheel), dtype=float) * 1e-6,
-        "w_mm": np.interp(t_used, result.t, result.w) * 1e3,
-        "u_mm": np.interp(t_used, result.t, result.u) * 1e3,
-    }
+    t_used = np.asarray(t_used, dtype=float)
+    info = {"t": t_used}
+    wheels = [(0.0, result.w, result.u)]
+    wheels += [(wh["offset"], wh["w"], wh["u"]) for wh in result.wheels]
+    for k, (d, w_k, u_k) in enumerate(wheels, start=1):
+        tag = "" if k == 1 else f"_{k}"
+        x_k = np.minimum(v * t_used - d, length)
+        if k > 1:
+            info[f"t{tag}"] = x_k / v
+        info[f"x{tag}"] = x_k
+        info[f"k_MN{tag}"] = np.asarray(found.k(x_k), dtype=float) * 1e-6
+        info[f"w_mm{tag}"] = np.interp(t_used, result.t, w_k) * 1e3
+        info[f"u_mm{tag}"] = np.interp(t_used, result.t, u_k) * 1e3
     return {"src_frames": frames, "src_frame_times": info}
 
 
+def frame_wheels(info: dict) -> int:
+    """How many wheels the frames of `frames_data` carry."""
+    k = 1
+    while f"x_{k + 1}" in info:
+        k += 1
+    return k
+
+
 def frame_view(frames: dict, info: dict, i: int) -> dict[str, dict]:
-    """The sources that show frame i of `frames_data`: the deflection, the wheel
-    on it and the wheel on the stiffness profile. FRAME_JS does the same in the
+    """The sources that show frame i of `frames_data`: the deflection, the
+    wheels on it and on the stiffness profile. FRAME_JS does the same in the
     browser (the animation's player runs there, without a round trip)."""
     i = int(min(max(i, 0), len(info["t"]) - 1))
-    x, t = float(info["x"][i]), float(info["t"][i])
+    tags = ["", *(f"_{k}" for k in range(2, frame_wheels(info) + 1))]
+    x = [float(info[f"x{tag}"][i]) for tag in tags]
+    t = [float(info["t"][i])] + [float(info[f"t{tag}"][i]) for tag in tags[1:]]
     return {
         "src_frame": {"x": frames["x"], "w_mm": frames[f"w{i}"]},
         "src_frame_wheel": {
-            "x": [x],
-            "t": [t],
-            "w_mm": [float(info["w_mm"][i])],
-            "u_mm": [float(info["u_mm"][i])],
+            "x": x,
+            "t": t,
+            "w_mm": [float(info[f"w_mm{tag}"][i]) for tag in tags],
+            "u_mm": [float(info[f"u_mm{tag}"][i]) for tag in tags],
         },
-        "src_wheel": {"x": [x], "t": [t], "k_MN": [float(info["k_MN"][i])]},
+        "src_wheel": {
+            "x": x,
+            "t": t,
+            "k_MN": [float(info[f"k_MN{tag}"][i]) for tag in tags],
+        },
     }
 
 
@@ -301,8 +323,14 @@ const I = info.data;
 const w = frames.data['w' + i];
 if (w === undefined) { return; }
 field.data = {x: frames.data.x, w_mm: w};
-wheel_a.data = {x: [I.x[i]], t: [I.t[i]], w_mm: [I.w_mm[i]], u_mm: [I.u_mm[i]]};
-wheel.data = {x: [I.x[i]], t: [I.t[i]], k_MN: [I.k_MN[i]]};
+const x = [I.x[i]], t = [I.t[i]], w_mm = [I.w_mm[i]], u_mm = [I.u_mm[i]];
+const k_MN = [I.k_MN[i]];
+for (let k = 2; I['x_' + k] !== undefined; k++) {
+  x.push(I['x_' + k][i]); t.push(I['t_' + k][i]); w_mm.push(I['w_mm_' + k][i]);
+  u_mm.push(I['u_mm_' + k][i]); k_MN.push(I['k_MN_' + k][i]);
+}
+wheel_a.data = {x: x, t: t, w_mm: w_mm, u_mm: u_mm};
+wheel.data = {x: x, t: t, k_MN: k_MN};
 fig.title.text = 'Beam deflection w(x, t) at t = ' + (1e3 * I.t[i]).toFixed(2)
   + ' ms (positive upward)';
 """

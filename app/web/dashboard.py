@@ -989,8 +989,7 @@ class Dashboard(pn.viewable.Viewer):
         # the snapshots start once the result is on the page: computed meanwhile,
         # they would hold the interpreter while the session thread serialises it
         shown.wait(FRAMES_AFTER_S)
-        if not result.wheels:  # w(x, t) is computed for one wheel
-            self._solve_frames(gen, case, result)
+        self._solve_frames(gen, case, result)
 
     def _solve_frames(self, gen: int, case, result) -> None:
         """Worker thread: the snapshots of w(x, t) for the animation, in one
@@ -1122,7 +1121,11 @@ class Dashboard(pn.viewable.Viewer):
         self.figures["fig_rail"].visible = result.r is not None
         show_wheels(self.figures, 1 + len(result.wheels))
         fit_abscissa(self.figures, self.sources)
-        self.figures["fig_deflection"].x_range.update(start=0.0, end=float(s["length"]))
+        # from where the last wheel starts (a bogie's or a car's behind x = 0)
+        start = -max(w["offset"] for w in s["wheels"]) if result.wheels else 0.0
+        self.figures["fig_deflection"].x_range.update(
+            start=start, end=float(s["length"])
+        )
         self._show_figures(self.figures)
         # the animation of the previous result is stale: hidden until the new
         # snapshots arrive (the wheel stands at the transition centre meanwhile)
@@ -1133,12 +1136,9 @@ class Dashboard(pn.viewable.Viewer):
             c: [] for c in ("x", "t", "w_mm", "u_mm")
         }
         self._player.disabled = True
-        self.figures["fig_deflection"].title.text = (
-            "Beam deflection w(x, t): computing the snapshots ..."
-            if not result.wheels
-            else "Beam deflection w(x, t): the animation is for one wheel (a "
-            "bogie's or a car's field is not computed yet)"
-        )
+        self.figures[
+            "fig_deflection"
+        ].title.text = "Beam deflection w(x, t): computing the snapshots ..."
         self.wall_s = wall
         self._keys.object = key_figures_markdown(result, wall)
         status = s.get("status", result.status)
