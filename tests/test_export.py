@@ -178,6 +178,22 @@ def test_fig5_one_mass_curves_are_the_fig10_sweep(draft):
         assert all(coach[lt] > one[lt] for lt in one)
 
 
+def test_fig5_car_is_its_leading_bogie_and_a_little_more(draft):
+    """Fig. 5's whole car (`coach-car`): its bogies run 19.9 m apart, so its
+    Q_max/Q0 is nearly the lone bogie's (`coach-bogie`, the same bogie and
+    half the body: the two bogies decouple as they move apart, test_bogie.py),
+    within 1.5 % at every l_t, speed and direction (measured -0.09 % to
+    +0.95 %, the most at 0.95 c_ph,min soft-to-stiff, where the trailing
+    bogie meets the leading one's wake on the rail)."""
+    facts = draft[5].facts
+    for direction, curves in facts.items():
+        for v in (0.5, 0.95):
+            car = curves[f"coach-car, v = {v:g} c_ph,min"]
+            bogie = curves[f"coach-bogie, v = {v:g} c_ph,min"]
+            for lt, q in car.items():
+                assert abs(q / bogie[lt] - 1) <= 0.015, (direction, v, lt)
+
+
 def test_paper_behaviour_visible_at_draft_resolution(draft):
     """Independent of the stored values: what the paper reports is there already
     at draft resolution (Fig. 6 / 8: soft-to-stiff Q_max well above stiff-to-

@@ -54,7 +54,7 @@ FIGURES = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
 # does not give; transzone's Fig. 5 answers it with the vehicle presets
 # (solver.presets: named vehicles with published values).
 NOT_REPRODUCED: dict[int, str] = {}
-FIG5_VEHICLES = ("one-mass", "coach", "high-speed", "coach-bogie")
+FIG5_VEHICLES = ("one-mass", "coach", "high-speed", "coach-bogie", "coach-car")
 FIG5_SPEEDS = (0.5, 0.95)
 DIRECTIONS = ("soft-to-stiff", "stiff-to-soft")
 
