@@ -14,6 +14,11 @@ Two layers on disk (diskcache, see `store.Store`):
 * ``results``: finished results keyed by the whole case, stored without their track
   response (which is fetched from the first layer when a field snapshot is asked for).
 
+In front of the responses, the newest ones stay in this process's memory (`memory.
+MemoryLRU`, TRANSZONE_CACHE_MEMORY_MB, default 512 MiB): a new wheel on a track
+just used skips the disk read (~0.1 s at the paper's resolution, more than its
+march).
+
 Keys are SHA-256 digests of the parameters' canonical JSON (sorted fields, floats as
 Python floats) plus the solver version, so a new solver version never reads old
 entries (`clear` removes them). Sizes are bounded (least-recently-used eviction):
@@ -45,10 +50,12 @@ from solver.response import track_response
 from solver.simulate import SOLVER_VERSION, Result, simulate
 from solver.wheels import wheels_response
 
+from .memory import MemoryLRU
 from .store import Store, WarnOnce
 
 DEFAULT_RESPONSES_MB = 4096
 DEFAULT_RESULTS_MB = 1024
+DEFAULT_MEMORY_MB = 512  # the newest track responses kept in memory (`memory`)
 
 
 def default_directory() -> Path:
@@ -216,7 +223,12 @@ class SolverService:
     """Cached access to the solver; safe to share one directory between processes."""
 
     def __init__(
-        self, directory=None, responses_mb=None, results_mb=None, enabled: bool = True
+        self,
+        directory=None,
+        responses_mb=None,
+        results_mb=None,
+        enabled: bool = True,
+        memory_mb=None,
     ):
         self.directory = (
             Path(directory) if directory is not None else default_directory()
@@ -227,6 +239,10 @@ class SolverService:
         if results_mb is None:
             results_mb = _env_mb("TRANSZONE_CACHE_RESULTS_MB", DEFAULT_RESULTS_MB)
         self.responses_mb, self.results_mb = float(responses_mb), float(results_mb)
+        if memory_mb is None:
+            memory_mb = _env_mb("TRANSZONE_CACHE_MEMORY_MB", DEFAULT_MEMORY_MB)
+        self.memory_mb = float(memory_mb)
+        self._memory = MemoryLRU(int(self.memory_mb * 2**20))
         self._responses = self._results = None
         self._lock = threading.Lock()
 
@@ -248,12 +264,23 @@ class SolverService:
     def __getstate__(self):  # picklable for process pools: stores reopen lazily
         state = self.__dict__.copy()
         state["_responses"] = state["_results"] = None
-        del state["_lock"]
+        del state["_lock"], state["_memory"]
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
         self._lock = threading.Lock()
+        self._memory = MemoryLRU(int(self.memory_mb * 2**20))
+
+    def response(self, responses, key: str, compute):
+        """(response, hit): the track response under key from memory, else from
+        the disk store (or computed and stored there), then kept in memory."""
+        resp = self._memory.get(key)
+        if resp is not None:
+            return resp, True
+        resp, hit = responses.get_or_compute(key, compute)
+        self._memory.put(key, resp)
+        return resp, hit
 
     def solve(self, case: Case, progress=None, stream=None, refine: int = 0) -> Result:
         """The result of `case`, refined up to `refine` times while 'unresolved'.
@@ -309,7 +336,7 @@ class SolverService:
         hits = []
 
         def cached(key, compute):
-            resp, hit = responses.get_or_compute(key, compute)
+            resp, hit = self.response(responses, key, compute)
             hits.append(hit)
             return resp
 
@@ -372,12 +399,14 @@ class SolverService:
             "solver_version": SOLVER_VERSION,
             "responses": responses.info(),
             "results": results.info(),
+            "memory": self._memory.info(),
         }
 
     def clear(self) -> int:
         responses, results = self._stores()
         if not self.enabled:
             return 0
+        self._memory.clear()
         return responses.clear() + results.clear()
 
 
@@ -399,7 +428,8 @@ class _ResponseLoader:
         args += (self.x_tc, self.length)
         if c.vehicle.n_wheels > 1:  # a bogie's response, on its wheels' paths
             offsets = c.vehicle.offsets
-            return responses.get_or_compute(
+            return self.service.response(
+                responses,
                 wheels_key(*args, offsets),
                 lambda: wheels_response(
                     c.track,
@@ -411,6 +441,6 @@ class _ResponseLoader:
                     offsets,
                 ),
             )[0]
-        return responses.get_or_compute(
-            response_key(*args), lambda: track_response(*args, self.v)
+        return self.service.response(
+            responses, response_key(*args), lambda: track_response(*args, self.v)
         )[0]

@@ -401,13 +401,17 @@ def test_unusable_directory_degrades_to_no_caching(unusable, calls):
         warnings.simplefilter("error")
         second = svc.solve(BASE)
         info = svc.info()
-    assert second.summary["cache_hit"] is False
-    assert second.summary["cache_layer"] is None
-    assert len(calls) == 2
+    # nothing on disk, but the track response stays in this process's memory:
+    # the second run only marches
+    assert second.summary["cache_layer"] == "response"
+    assert len(calls) == 1
     assert_same_arrays(second, first)
     assert info["responses"]["enabled"] is False
     assert info["results"]["enabled"] is False
+    assert info["memory"]["entries"] == 1
     assert svc.clear() == 0
+    third = svc.solve(BASE)  # clear() empties the memory too
+    assert third.summary["cache_layer"] is None and len(calls) == 2
 
 
 def test_unusable_directory_warns_once(unusable):
@@ -779,3 +783,66 @@ def test_pack_round_trip_shares_one_writable_buffer():
     assert unpack(buf)["C"][0, 0] == 99.0
     with pytest.raises(ValueError):
         unpack(bytes(buf[: len(buf) - 8]))
+
+
+# 7. the newest responses in memory ---------------------------------------------
+
+
+def test_a_new_wheel_on_a_track_just_used_skips_the_disk(cache_dir, calls):
+    """The service keeps the newest track responses in memory: with the disk
+    layer emptied behind its back, a new wheel mass is still only marched (the
+    same numbers as `with_mass` of the first run, bit for bit), while a second
+    service on the same directory (another process) has to compute the track."""
+    from solver.simulate import with_mass
+
+    svc = SolverService(cache_dir)
+    first = svc.solve(BASE)
+    with open_layer(cache_dir, "responses") as layer:
+        assert len(layer) >= 1
+        layer.clear()
+    heavy = svc.solve(BASE.replace(M=1200.0))
+    assert heavy.summary["cache_layer"] == "response" and len(calls) == 1
+    assert_same_arrays(heavy, with_mass(first, 1200.0))
+    other = SolverService(cache_dir).solve(BASE.replace(M=900.0))
+    assert other.summary["cache_layer"] is None and len(calls) == 2
+
+
+def test_the_memory_is_bounded_and_keeps_no_field_spectra(cache_dir, calls):
+    """A limit below one response keeps nothing (the disk serves the next
+    wheel); within the limit, a field snapshot computed on a memory-served
+    result fills that result's own spectra, not the kept response's (the
+    memory's bytes stay those of the response's arrays)."""
+    tiny = SolverService(cache_dir / "tiny", memory_mb=0.01)
+    tiny.solve(BASE)
+    assert tiny.info()["memory"]["entries"] == 0
+    assert tiny.solve(BASE.replace(M=1200.0)).summary["cache_layer"] == "response"
+    svc = SolverService(cache_dir)
+    svc.solve(BASE)
+    before = svc.info()["memory"]
+    res = svc.solve(BASE.replace(M=1200.0))
+    res.field([0.01, 0.02])
+    assert "op" in res.track_response()._cache  # the operator and spectra: its own
+    assert svc.info()["memory"] == before
+    again = svc.solve(BASE.replace(M=1300.0))
+    assert "op" not in again.track_response()._cache
+
+
+def test_memory_lru_evicts_the_least_recently_used():
+    """MemoryLRU by its arrays' bytes: three 1 MB entries in a 3.5 MB limit, a
+    fourth evicts the least recently used (the first, unless it was read)."""
+    from types import SimpleNamespace
+
+    from cache.memory import MemoryLRU
+
+    def entry():
+        return SimpleNamespace(a=np.zeros(2**17), meta={"x": 1})  # 1 MiB
+
+    mem = MemoryLRU(int(3.5 * 2**20))
+    for key in "abc":
+        assert mem.put(key, entry())
+    assert mem.get("a") is not None  # now the most recently used
+    mem.put("d", entry())
+    assert mem.get("b") is None and mem.get("a") is not None
+    assert mem.info() == {"entries": 3, "bytes": 3 * 2**20, "limit_bytes": mem.limit}
+    assert not mem.put("big", SimpleNamespace(a=np.zeros(2**19)))  # 4 MiB
+    assert mem.info()["entries"] == 3
