@@ -14,7 +14,8 @@ here homogeneous, not scaled by EI, and with a rail unevenness r:
 
 r(x) [m] the rail-top unevenness (elevation, positive upward: a dip has r < 0).
 Sign convention: w, u and r positive upward; Q >= 0 pushes the beam down. Time
-harmonics are e^{i omega t} throughout, omega [rad/s].
+harmonics are e^{i omega t} throughout, omega [rad/s]. The last sections extend the
+reference to a vehicle with several wheels on the same beam (a bogie, a car).
 
 Moving receptance
 -----------------
@@ -63,6 +64,30 @@ Static check (v = omega = c = 0): P = s^4 + 4, upper roots
 +-1 + i, sum 1/P' = -i/8, alpha = beta / (2 k) = 1 / (8 EI beta^3), the Winkler
 deflection F beta / (2 k) under a point load. alpha(-omega) = conj(alpha(omega)).
 
+Cross receptance
+----------------
+The same load observed elsewhere: W(dxi), dxi = xi_obs - xi_src the position of the
+observation point relative to the load (dxi > 0 ahead of it),
+
+    alpha(omega, dxi) = (1/2 pi) int e^{i kappa dxi} / D(kappa) dkappa     [m/N].
+
+e^{i beta s dxi} decays in the upper half-plane for dxi > 0 and in the lower one for
+dxi < 0, so the contour closes there (Jordan's lemma; 1/P = O(s^-4)):
+
+    dxi >= 0:  alpha = (4 beta / k) i sum_{Im s_j > 0} e^{i beta s_j dxi} / P'(s_j),
+    dxi <  0:  alpha = -(4 beta / k) i sum_{Im s_j < 0} e^{i beta s_j dxi} / P'(s_j),
+
+the minus sign from the clockwise contour; the "lower" roots are the two the
+selection above leaves (for c = 0 a real root counted "above" radiates ahead of the
+load, one counted "below" behind it, |e^{i beta s dxi}| = 1). At dxi = 0 the
+upper sum is `moving_receptance`'s, term by term (the same numbers: identical),
+and the two sums agree there since the four residues of 1/P add up to zero.
+Each exponential is evaluated only on the side where it decays (no overflow).
+Checks: v = omega = 0 gives the Winkler line P = s^4 + 4, roots +-1 +- i,
+alpha(0, x) = beta / (2 k) e^{-beta |x|} (cos beta x + sin beta |x|);
+alpha(-omega, dxi) = conj(alpha(omega, dxi)); mirroring x gives
+alpha(omega, dxi; v) = alpha(omega, -dxi; -v) (symmetric in dxi when v = 0).
+
 Linear contact force
 --------------------
 About the static state (penetration d0 = (Q0/C_H)^(2/3), constant under a load
@@ -96,6 +121,67 @@ sup_{|j| > P} |g_j| * ||s||_1. P is chosen a priori as the larger of
 (every wave of the Kelvin beam decays like exp(-c t / (2 rho)) when zeta < 1), and
 checked a posteriori: the result for L is compared with the one for 2 L (a longer
 padding), doubling until they agree to `tol` max|q|; the longer one is returned.
+
+Several wheels (`linear_contact_forces`, `contact_transfers`)
+-------------------------------------------------------------
+A vehicle with J wheels at xi_i = -d_i (d_0 = 0 the leading wheel, d_i >= 0 how far
+wheel i runs behind it), all on the same beam, each with the static load Q0 (the
+dead loads are in equilibrium on the static deflection, constant in the moving
+frame, so only perturbations enter). The vehicle is a linear n-DOF model about its
+static state, y positive upward,
+
+    mass y'' + damp y' + stiff y = B q,      B_{contacts[i], i} = 1 (n x J),
+
+(symmetric mass > 0, damp >= 0, stiff >= 0; stiff may be singular: free bounce and
+pitch). Per wheel the linearised Hertz law and the beam's displacement under wheel
+i from all J loads (q pushes down; xi_i - xi_j = d_j - d_i):
+
+    q^_i = k_H (w^_i + r^_i - u^_i),   u = B^T y,
+    w^_i = -sum_j A_ij q^_j,   A_ij = alpha(omega, d_j - d_i).
+
+With Z(omega) = stiff - omega^2 mass + i omega damp this is the block system
+
+    [[Z, -B], [k_H B^T, I + k_H A]] [y^; q^] = [0; k_H r^],
+
+solved here in the scaled form (both rows / k_H, q^ = k_H p^, all entries m/m)
+
+    [[Z / k_H, -B], [B^T, I + k_H A]] [y^; p^] = [0; r^],   H = k_H p^ / r^,
+
+for the J x J transfer q^ = H r^ (`contact_transfers`). It is regular at
+omega = 0 for a free vehicle: at omega = 0, Z = stiff, and a null vector has
+stiff y = B q, k_H B^T y = -(I + k_H A) q, so q^H B^T y = y^H stiff y >= 0 is real
+and 0 = k_H y^H stiff y + |q|^2 + k_H Re(q^H A q). The track's part is >= 0: by
+Parseval q^H A q = (1/2 pi) int |sum_j q_j e^{i kappa d_j}|^2 / D dkappa and at
+omega = 0, Re D = EI kappa^4 - rho v^2 kappa^2 + k > 0 for |v| < c_ph,min. Hence
+q = 0, stiff y = 0 and B^T y = 0: only a rigid-body mode moving no contact DOF
+makes it singular (checked: ValueError when its condition number exceeds
+SINGULAR_COND). Per frequency the track block is eliminated first, with
+S = (I + k_H A)^{-1} (the beam on the Hertz springs under wheels held still:
+damped, regular for c > 0 below the critical speed),
+
+    (Z / k_H + B S B^T) Y = B S,   H = k_H S (I - B^T Y),
+
+a Schur complement of the same matrix, whose Hermitian part at omega = 0 is
+stiff / k_H + B Herm(S) B^T: regular under the same condition (Herm(S) > 0 when
+Herm(I + k_H A) > 0).
+
+The discretisation is `linear_contact_force`'s, row by row: r[i, n] the elevation
+under wheel i at t_n (r(v t_n - d_i)), each row held at its end values, s the
+backward differences, q^ = G s^ with G = H / (1 - e^{-i omega dt}), the same a
+priori length and the doubling check on max over all wheels. G(0) is the limit:
+the vehicle must be statically determinate on its contacts (as many rigid-body
+modes as wheels, each contact pattern a rigid motion: bogie, car on two bogies,
+one-mass wheels): then the static solution is y0 = Y0 r (rigid, the springs
+unstretched) and H(0) = 0 (checked, STATIC_TOL; a statically indeterminate vehicle,
+e.g. three wheels on one rigid frame, has H(0) != 0 and a step response that never
+decays: ValueError). H = omega H1 + O(omega^2), the order-omega equations
+being the block system at omega = 0 with the right-hand side [-i damp Y0 / k_H; 0],
+so G(0) = H1 / (i dt): zero unless `damp` acts on a rigid-body motion (an absolute,
+"sky-hook" damper). For J = 1, n = 1 (mass [[M]], damp = stiff = 0) H is
+`contact_transfer`'s. Slowly decaying vehicle modes (a car body at 1 Hz) need long
+FFTs: the doubling check finds the length, at a cost; raise `tol` for speed.
+Undamped vehicle modes that move no contact DOF make Z - and the block system -
+singular at their frequencies; give them a little damping.
 """
 
 from __future__ import annotations
@@ -229,6 +315,40 @@ def _roots(a2, a1, a0):
     return s
 
 
+def _real_inputs(units, **arrays):
+    """The named array_likes as float arrays; ValueError when complex or not finite."""
+    out = [np.asarray(a) for a in arrays.values()]
+    names = [f"`{name}` ({unit})" for name, unit in zip(arrays, units, strict=True)]
+    names = ", ".join(names[:-1]) + " and " + names[-1] if names[1:] else names[0]
+    if any(np.iscomplexobj(a) for a in out):
+        raise ValueError(f"{names} must be real.")
+    out = [a.astype(float) for a in out]
+    if not all(np.all(np.isfinite(a)) for a in out):
+        raise ValueError(f"{names} must be finite.")
+    return out
+
+
+def _split_roots(om, vv, EI, rho, k, c):
+    """beta, the roots s (n, 4) and 1/P'(s), sorted: [:, 2:] above, [:, :2] below.
+
+    om, vv: 1-D float arrays of the same size. The selection of the module docstring
+    (the two roots of largest imaginary part; the radiation rule for real roots when
+    c = 0), each half in the order the residue sum of `moving_receptance` uses.
+    """
+    beta, a2, a1, a0 = _quartic(om, vv, EI, rho, k, c)
+    s = _roots(a2, a1, a0)
+    dp = (4.0 * s * s + 2.0 * a2[:, None]) * s + a1[:, None]
+    key = s.imag
+    if c == 0:
+        # a real root goes where a small damping would push it (radiation condition)
+        near = np.abs(s.imag) <= REAL_ROOT_TOL * (1.0 + np.abs(s))
+        doppler = om[:, None] - vv[:, None] * beta * s.real
+        up = doppler * dp.real < 0
+        key = np.where(near, np.where(up, 0.5, -0.5) * REAL_ROOT_TOL, s.imag)
+    order = np.argsort(key, axis=1)
+    return beta, np.take_along_axis(s, order, 1), np.take_along_axis(1.0 / dp, order, 1)
+
+
 def moving_receptance(omega, v, EI, rho, k, c):
     """Receptance alpha(omega) [m/N] at a unit upward load e^{i omega t} moving at v.
 
@@ -250,28 +370,62 @@ def moving_receptance(omega, v, EI, rho, k, c):
         over the upper-half-plane roots of the dispersion quartic (module docstring).
     """
     _check_track(EI, rho, k, c)
-    om, vv = np.asarray(omega), np.asarray(v)
-    if np.iscomplexobj(om) or np.iscomplexobj(vv):
-        raise ValueError("`omega` (rad/s) and `v` (m/s) must be real.")
-    om, vv = np.broadcast_arrays(om.astype(float), vv.astype(float))
+    om, vv = _real_inputs(("rad/s", "m/s"), omega=omega, v=v)
+    om, vv = np.broadcast_arrays(om, vv)
     shape = om.shape
-    om, vv = om.ravel(), vv.ravel()
-    if not (np.all(np.isfinite(om)) and np.all(np.isfinite(vv))):
-        raise ValueError("`omega` and `v` must be finite.")
-    beta, a2, a1, a0 = _quartic(om, vv, EI, rho, k, c)
-    s = _roots(a2, a1, a0)
-    dp = (4.0 * s * s + 2.0 * a2[:, None]) * s + a1[:, None]
-    key = s.imag
-    if c == 0:
-        # a real root goes where a small damping would push it (radiation condition)
-        near = np.abs(s.imag) <= REAL_ROOT_TOL * (1.0 + np.abs(s))
-        doppler = om[:, None] - vv[:, None] * beta * s.real
-        up = doppler * dp.real < 0
-        key = np.where(near, np.where(up, 0.5, -0.5) * REAL_ROOT_TOL, s.imag)
-    upper = np.argsort(key, axis=1)[:, 2:]
-    residues = np.take_along_axis(1.0 / dp, upper, axis=1).sum(axis=1)
-    alpha = (4.0 * beta / k) * 1j * residues
+    beta, _, inv_dp = _split_roots(om.ravel(), vv.ravel(), EI, rho, k, c)
+    alpha = (4.0 * beta / k) * 1j * inv_dp[:, 2:].sum(axis=1)
     return alpha.reshape(shape)
+
+
+def _cross_sum(beta, k, s, inv_dp, dxi, outer=False):
+    """alpha(omega_n, dxi) from the output of `_split_roots`.
+
+    dxi: (n,) paired with the n frequencies (result (n,)), or with outer=True any
+    (m,) separations for every frequency (result (n, m)). Each half of the roots
+    only meets the sign of dxi for which its exponentials decay (no overflow).
+    """
+    ahead = dxi >= 0
+    out = np.empty((s.shape[0], dxi.size) if outer else dxi.shape, dtype=complex)
+    # dxi >= 0: the upper roots, + i; dxi < 0: the lower roots, - i
+    for half, sign, pick in ((slice(2, None), 1, ahead), (slice(None, 2), -1, ~ahead)):
+        if not np.any(pick):
+            continue
+        if outer:
+            phase = np.exp(1j * beta * s[:, half, None] * dxi[pick])
+            out[:, pick] = sign * (inv_dp[:, half, None] * phase).sum(axis=1)
+        else:
+            phase = np.exp(1j * beta * s[pick, half] * dxi[pick, None])
+            out[pick] = sign * (inv_dp[pick, half] * phase).sum(axis=1)
+    return (4.0 * beta / k) * 1j * out
+
+
+def cross_receptance(omega, dxi, v, EI, rho, k, c):
+    """Cross receptance alpha(omega, dxi) [m/N] between two points of the moving frame.
+
+    Parameters
+    ----------
+    omega : array_like of float
+        Angular frequency [rad/s] in the moving frame; negative allowed.
+    dxi : array_like of float, broadcast with `omega` and `v`
+        xi_obs - xi_src [m]: where the displacement is observed, relative to the
+        unit upward load e^{i omega t} (> 0: ahead of the load, in the direction of
+        travel when v > 0).
+    v, EI, rho, k, c : as in `moving_receptance` (c = 0: the limit c -> 0+).
+
+    Returns
+    -------
+    alpha : ndarray of complex, the broadcast shape
+        (1/2 pi) int e^{i kappa dxi} / D(kappa) dkappa by residues: the upper roots
+        for dxi >= 0, the lower ones (with the opposite sign) for dxi < 0 (module
+        docstring). alpha(omega, 0) is `moving_receptance` (the same sum).
+    """
+    _check_track(EI, rho, k, c)
+    om, dx, vv = _real_inputs(("rad/s", "m", "m/s"), omega=omega, dxi=dxi, v=v)
+    om, dx, vv = np.broadcast_arrays(om, dx, vv)
+    shape = om.shape
+    beta, s, inv_dp = _split_roots(om.ravel(), vv.ravel(), EI, rho, k, c)
+    return _cross_sum(beta, k, s, inv_dp, dx.ravel()).reshape(shape)
 
 
 def point_receptance_quadrature(omega, v, EI, rho, k, c, epsrel=1e-12):
@@ -318,6 +472,15 @@ def contact_transfer(omega, v, EI, rho, k, c, M, Q0, C_H):
     alpha = moving_receptance(om, v, EI, rho, k, c)
     m_om2 = M * om**2
     return -k_h * m_om2 / (k_h - m_om2 * (1.0 + k_h * alpha))
+
+
+def _initial_length(n, dt, rho, c, pad_factor, tol):
+    """The a priori FFT length: N + P, P from `pad_factor` and the beam's decay."""
+    pad = (pad_factor - 1.0) * n
+    if c > 0:
+        pad = max(pad, math.log(1.0 / tol) * 2.0 * rho / c / dt)
+    # an even 5-smooth length, so that doubling it keeps the old grid's bins
+    return 2 * sfft.next_fast_len(int(math.ceil((n + pad) / 2)), real=True)
 
 
 def _kernel(n_fft, dt, previous, *params):
@@ -377,18 +540,28 @@ def linear_contact_force(
     _check_track(EI, rho, k, c)
     n = r.size
     s = np.diff(r, prepend=r[0])
-    pad = (pad_factor - 1.0) * n
-    if c > 0:
-        pad = max(pad, math.log(1.0 / tol) * 2.0 * rho / c / dt)
-    # an even 5-smooth length, so that doubling it keeps the old grid's bins
-    n_fft = 2 * sfft.next_fast_len(int(math.ceil((n + pad) / 2)), real=True)
+    n_fft = _initial_length(n, dt, rho, c, pad_factor, tol)
     params = (v, EI, rho, k, c, M, Q0, C_H)
-    g = _kernel(n_fft, dt, None, *params)
-    q = sfft.irfft(g * sfft.rfft(s, n_fft), n_fft)[:n]
+    return _doubled(
+        _kernel,
+        params,
+        lambda g, n_fft: sfft.irfft(g * sfft.rfft(s, n_fft), n_fft)[:n],
+        n_fft,
+        dt,
+        tol,
+    )
+
+
+def _doubled(kernel, params, apply, n_fft, dt, tol):
+    """apply(kernel on the FFT grid of n_fft, n_fft), the length doubled until
+    two successive results agree to tol * max|q| (the a posteriori padding
+    check); kernel(n_fft, dt, previous, *params) as `_kernel`."""
+    g = kernel(n_fft, dt, None, *params)
+    q = apply(g, n_fft)
     for _ in range(MAX_DOUBLINGS):
         n_fft *= 2
-        g = _kernel(n_fft, dt, g, *params)
-        q_long = sfft.irfft(g * sfft.rfft(s, n_fft), n_fft)[:n]
+        g = kernel(n_fft, dt, g, *params)
+        q_long = apply(g, n_fft)
         err = np.max(np.abs(q_long - q))
         q = q_long
         if err <= tol * np.max(np.abs(q)):
@@ -397,6 +570,295 @@ def linear_contact_force(
         f"the wrap-around error {err:.3g} N exceeds `tol` * max|q| after "
         f"{MAX_DOUBLINGS} doublings of the FFT length ({n_fft}); the response "
         "decays too slowly (little damping, or r not resolved at dt): raise `tol`."
+    )
+
+
+# --- several wheels ----------------------------------------------------------------
+
+SYMMETRY_TOL = 1e-12  # |A - A^T| / max|A| accepted for mass, damp and stiff
+STATIC_TOL = 1e-8  # max|H(0)| / k_H above which the vehicle is indeterminate
+SINGULAR_COND = 1e12  # condition number of the omega = 0 block system deemed singular
+SOLVE_CHUNK = 4096  # frequencies per batched block solve (bounds the memory)
+
+
+def _check_vehicle(offsets, mass, damp, stiff, contacts):
+    """Validated (offsets (J,), mass, damp, stiff (n, n), contacts (J,)) or
+    ValueError."""
+    d = np.asarray(offsets)
+    if np.iscomplexobj(d) or d.ndim != 1 or d.size < 1:
+        raise ValueError("`offsets` [m] must be a real 1-D array of J >= 1 values.")
+    d = d.astype(float)
+    if not np.all(np.isfinite(d)) or d[0] != 0 or np.any(d < 0):
+        raise ValueError(
+            "`offsets` [m] must be finite and >= 0 with offsets[0] == 0 (wheel i "
+            f"lies offsets[i] behind the leading wheel 0), got {d!r}."
+        )
+    mats = {}
+    for name, value in (("mass", mass), ("damp", damp), ("stiff", stiff)):
+        a = np.asarray(value)
+        if np.iscomplexobj(a) or a.ndim != 2 or a.shape[0] != a.shape[1]:
+            raise ValueError(f"`{name}` must be a real square (n, n) array.")
+        a = a.astype(float)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"`{name}` must be finite.")
+        if np.max(np.abs(a - a.T), initial=0) > SYMMETRY_TOL * np.max(
+            np.abs(a), initial=0
+        ):
+            raise ValueError(f"`{name}` must be symmetric.")
+        mats[name] = 0.5 * (a + a.T)
+    n = mats["mass"].shape[0]
+    if n < 1 or mats["damp"].shape != (n, n) or mats["stiff"].shape != (n, n):
+        raise ValueError(
+            "`mass`, `damp` and `stiff` must have the same shape (n, n), n >= 1, got "
+            f"{mats['mass'].shape}, {mats['damp'].shape} and {mats['stiff'].shape}."
+        )
+    try:
+        np.linalg.cholesky(mats["mass"])
+    except np.linalg.LinAlgError:
+        raise ValueError("`mass` [kg, kg m^2] must be positive definite.") from None
+    for name in ("damp", "stiff"):
+        eig = np.linalg.eigvalsh(mats[name])
+        if eig[0] < -SYMMETRY_TOL * max(abs(eig[-1]), abs(eig[0])):
+            raise ValueError(f"`{name}` must be positive semi-definite.")
+    idx = np.asarray(contacts)
+    if (
+        idx.shape != (d.size,)
+        or not np.issubdtype(idx.dtype, np.integer)
+        or np.any(idx < 0)
+        or np.any(idx >= n)
+        or np.unique(idx).size != idx.size
+    ):
+        raise ValueError(
+            f"`contacts` must hold J = {d.size} distinct integer DOF indices in "
+            f"[0, {n}) (one per wheel, as `offsets`), got {contacts!r}."
+        )
+    return d, mats["mass"], mats["damp"], mats["stiff"], idx.astype(np.intp)
+
+
+def _track_matrix(om, v, track, offsets):
+    """A (nf, J, J), A_ij = alpha(omega, d_j - d_i), from the distinct d_j - d_i."""
+    EI, rho, k, c = track
+    J = offsets.size
+    uniq, where = np.unique(offsets[None, :] - offsets[:, None], return_inverse=True)
+    beta, s, inv_dp = _split_roots(om, np.full(om.shape, float(v)), EI, rho, k, c)
+    return _cross_sum(beta, k, s, inv_dp, uniq, outer=True)[:, where.reshape(J, J)]
+
+
+def _block_matrix(omega, v, track, vehicle, k_h):
+    """The scaled block matrix (n + J, n + J) of the module docstring at one omega."""
+    d, mass, damp, stiff, contact = vehicle
+    n, J = mass.shape[0], d.size
+    sel = np.zeros((n, J))  # B
+    sel[contact, np.arange(J)] = 1.0
+    om = float(omega)
+    blk = np.zeros((n + J, n + J), dtype=complex)
+    blk[:n, :n] = (stiff - om * om * mass + 1j * om * damp) / k_h
+    blk[:n, n:] = -sel
+    blk[n:, :n] = sel.T
+    blk[n:, n:] = np.eye(J) + k_h * _track_matrix(np.array([om]), v, track, d)[0]
+    return blk
+
+
+def _solve_blocks(omega, v, track, vehicle, k_h):
+    """H (nf, J, J) [N/m] from the block system, the track block eliminated first.
+
+    With S = (I + k_H A)^-1: (Z / k_H + B S B^T) Y = B S, P = S (I - B^T Y),
+    H = k_H P (module docstring). The DOFs are reordered, the contact DOFs last.
+    """
+    d, mass, damp, stiff, contact = vehicle
+    n, J = mass.shape[0], d.size
+    order = np.concatenate([np.setdiff1d(np.arange(n), contact), contact])
+    perm = np.ix_(order, order)
+    m_s, c_s, k_s = mass[perm] / k_h, 1j * damp[perm] / k_h, stiff[perm] / k_h
+    om = np.asarray(omega, dtype=float).ravel()
+    h = np.empty((om.size, J, J), dtype=complex)
+    eye = np.eye(J)
+    for lo in range(0, om.size, SOLVE_CHUNK):
+        w = om[lo : lo + SOLVE_CHUNK]
+        inv_track = np.linalg.inv(eye + k_h * _track_matrix(w, v, track, d))
+        w = w[:, None, None]
+        z = k_s + w * (c_s - w * m_s)
+        z[:, n - J :, n - J :] += inv_track
+        rhs = np.zeros((w.shape[0], n, J), dtype=complex)
+        rhs[:, n - J :] = inv_track
+        y = np.linalg.solve(z, rhs)[:, n - J :]
+        h[lo : lo + SOLVE_CHUNK] = k_h * (inv_track - inv_track @ y)
+    return h
+
+
+def _regular_block(v, track, vehicle, k_h):
+    """The block matrix at omega = 0; ValueError when it is singular."""
+    blk = _block_matrix(0.0, v, track, vehicle, k_h)
+    if not np.linalg.cond(blk) < SINGULAR_COND:
+        raise ValueError(
+            "the vehicle (`mass`, `stiff`, `contacts`) has a rigid-body mode that "
+            "moves no contact DOF: the block system is singular at omega = 0."
+        )
+    return blk
+
+
+def _static_kernel(dt, v, track, vehicle, k_h):
+    """G(0) [N/m] (J, J), after checking that the omega = 0 block system is regular
+    and H(0) = 0; ValueError otherwise."""
+    d, mass, damp, stiff, contact = vehicle
+    n, J = mass.shape[0], d.size
+    blk = _regular_block(v, track, vehicle, k_h)
+    rhs = np.zeros((n + J, J))
+    rhs[n:] = np.eye(J)
+    x = np.linalg.solve(blk, rhs)  # [Y0; P0], P0 = H(0) / k_H
+    if np.max(np.abs(x[n:])) > STATIC_TOL:
+        raise ValueError(
+            "the vehicle (`stiff`, `contacts`) is statically indeterminate on its "
+            "contacts: a constant elevation under one wheel changes the static "
+            "loads (H(0) != 0, e.g. fewer rigid-body modes than wheels); not "
+            "supported."
+        )
+    # H = omega H1 + O(omega^2): [Y1; P1] solves the block system with the
+    # right-hand side [-i damp Y0 / k_H; 0] (P0 = 0), H1 = k_H P1 = -i k_H X, and
+    # G(0) = H1 / (i dt) = -k_H X / dt; X = 0 when `damp` spares the rigid motion
+    rhs1 = np.zeros((n + J, J), dtype=complex)
+    rhs1[:n] = damp @ x[:n] / k_h
+    x1 = np.linalg.solve(blk, rhs1)
+    return (-k_h * x1[n:] / dt).real
+
+
+def contact_transfers(
+    omega, offsets, v, EI, rho, k, c, mass, damp, stiff, contacts, Q0, C_H
+):
+    """H(omega) [N/m], shape omega.shape + (J, J): q^_i = sum_j H_ij r^_j.
+
+    The contact-force perturbations of a J-wheel linear vehicle per rail elevation
+    under each wheel (arguments as in `linear_contact_forces`), from the block system
+    of the module docstring solved per frequency (regular at omega = 0 for a
+    vehicle whose rigid-body modes all move a contact DOF).
+    """
+    _check_track(EI, rho, k, c)
+    (om,) = _real_inputs(("rad/s",), omega=omega)
+    if not math.isfinite(v):
+        raise ValueError(f"`v` must be finite (m/s), got {v!r}.")
+    for name, value in (("Q0", Q0), ("C_H", C_H)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"`{name}` must be finite and > 0, got {value!r}.")
+    vehicle = _check_vehicle(offsets, mass, damp, stiff, contacts)
+    k_h = contact_stiffness(Q0, C_H)
+    _regular_block(v, (EI, rho, k, c), vehicle, k_h)
+    h = _solve_blocks(om, v, (EI, rho, k, c), vehicle, k_h)
+    return h.reshape(om.shape + h.shape[1:])
+
+
+def _vehicle_kernel(n_fft, dt, previous, g0, v, track, vehicle, k_h):
+    """G (nf, J, J) on the rfft grid of length n_fft (`previous`: on n_fft / 2)."""
+    omega = 2.0 * math.pi * sfft.rfftfreq(n_fft, dt)
+    J = g0.shape[0]
+    g = np.zeros((omega.size, J, J), dtype=complex)
+    g[0] = g0
+    todo = np.arange(1, omega.size)
+    if previous is not None:  # the even bins are the coarser grid's: reuse them
+        g[::2] = previous
+        todo = todo[todo % 2 == 1]
+    h = _solve_blocks(omega[todo], v, track, vehicle, k_h)
+    g[todo] = h / (1.0 - np.exp(-1j * omega[todo] * dt))[:, None, None]
+    return g
+
+
+def _convolve(g, s_hat, n_fft, n):
+    """q (J, n) from G (nf, J, J) and the spectra of the differences (J, nf)."""
+    return sfft.irfft(np.einsum("fij,jf->if", g, s_hat), n_fft, axis=1)[:, :n]
+
+
+def linear_contact_forces(
+    r,
+    dt,
+    offsets,
+    v,
+    EI,
+    rho,
+    k,
+    c,
+    mass,
+    damp,
+    stiff,
+    contacts,
+    Q0,
+    C_H,
+    pad_factor=4.0,
+    tol=1e-10,
+):
+    """Q_i(t_n) - Q0 [N] of a linear J-wheel vehicle on the track over rail r.
+
+    Parameters
+    ----------
+    r : array_like of float, shape (J, N)
+        r[i, n] the rail elevation [m] under wheel i at t_n = n dt, i.e.
+        r(v t_n - offsets[i]), positive upward; each row held at its end values
+        outside the samples (as in `linear_contact_force`).
+    dt : float
+        Sampling step [s].
+    offsets : array_like of float, shape (J,)
+        d_i [m]: wheel i at xi = -d_i, d_0 = 0 the leading wheel, d_i >= 0.
+    v, EI, rho, k, c : float
+        Speed [m/s] and track (see `moving_receptance`).
+    mass, damp, stiff : array_like of float, shape (n, n)
+        The vehicle's symmetric mass (positive definite), damping and stiffness
+        (positive semi-definite) matrices in its n DOFs y (deviations from the static
+        state, positive upward; rigid-body modes allowed, see the module docstring).
+    contacts : sequence of int, length J
+        contacts[i] the index of the DOF that wheel i's contact force pushes up
+        (distinct).
+    Q0, C_H : float
+        Static load of each wheel [N] (the same for all) and Hertz constant
+        [N/m^1.5].
+    pad_factor, tol : float
+        As in `linear_contact_force` (tol relative to max|q| over all wheels).
+
+    Returns
+    -------
+    q : ndarray of float, shape (J, N)
+        Contact-force perturbations Q_i - Q0 [N]; the vehicle starts in its static
+        state. Linear in r (no loss of contact); exact H(omega) per frequency.
+    """
+    for name, value in (("dt", dt), ("v", v)):
+        if not math.isfinite(value):
+            raise ValueError(f"`{name}` must be finite, got {value!r}.")
+    if not dt > 0:
+        raise ValueError(f"`dt` must be finite and > 0 s, got {dt!r}.")
+    if not pad_factor >= 2:
+        raise ValueError(f"`pad_factor` must be >= 2, got {pad_factor!r}.")
+    if not 0 < tol < 1:
+        raise ValueError(f"`tol` must lie in (0, 1), got {tol!r}.")
+    for name, value in (("Q0", Q0), ("C_H", C_H)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"`{name}` must be finite and > 0, got {value!r}.")
+    _check_track(EI, rho, k, c)
+    vehicle = _check_vehicle(offsets, mass, damp, stiff, contacts)
+    J = vehicle[0].size
+    r = np.asarray(r)
+    if (
+        np.iscomplexobj(r)
+        or r.ndim != 2
+        or r.shape[0] != J
+        or r.shape[1] < 2
+        or not np.all(np.isfinite(r))
+    ):
+        raise ValueError(
+            f"`r` [m] must be a finite real array of shape (J, N) = ({J}, N), N >= 2 "
+            f"(one row per wheel, as `offsets`), got shape {r.shape}."
+        )
+    r = r.astype(float)
+    track = (EI, rho, k, c)
+    k_h = contact_stiffness(Q0, C_H)
+    g0 = _static_kernel(dt, v, track, vehicle, k_h)
+    n = r.shape[1]
+    s = np.diff(r, axis=1, prepend=r[:, :1])
+    n_fft = _initial_length(n, dt, rho, c, pad_factor, tol)
+    params = (g0, v, track, vehicle, k_h)
+    return _doubled(
+        _vehicle_kernel,
+        params,
+        lambda g, n_fft: _convolve(g, sfft.rfft(s, n_fft, axis=1), n_fft, n),
+        n_fft,
+        dt,
+        tol,
     )
 
 
