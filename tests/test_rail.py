@@ -236,6 +236,121 @@ def test_small_dips_match_the_exact_receptance_at_paper_resolution(v_ratio):
         assert np.abs(effect - lin).max() <= bound * np.abs(lin).max()
 
 
+def vehicle_matrices(veh: Vehicle):
+    """(mass, damp, stiff, contacts) of a bogie or a car as `params.Vehicle`
+    describes its shares on one rail, written out here from the model's
+    definition (docs/vehicles.md), not taken from `solver.suspension`: wheels
+    M; frames 2 m_bogie pitching with I_bogie, a primary (k_p, c_p) over each
+    wheel at +-wheelbase/2; the body 2 m_body on one secondary of 2 k_s at the
+    frame's centre (a bogie), or 4 m_body pitching with I_body on two, one
+    over each frame at +-bogie_distance/2 (a car). DOFs: the wheels first;
+    pitch nose up (the leading end rises)."""
+    a = veh.wheelbase / 2
+    car = veh.bogie_distance > 0
+    frames = (
+        [(0.0, (0, 1))]
+        if not car
+        else [
+            (veh.bogie_distance / 2, (0, 1)),
+            (-veh.bogie_distance / 2, (2, 3)),
+        ]
+    )
+    J = 2 * len(frames)
+    n = J + 2 * len(frames) + (2 if car else 1)
+    masses = [veh.M] * J
+    for _ in frames:
+        masses += [2 * veh.m_bogie, veh.I_bogie]
+    masses += [4 * veh.m_body, veh.I_body] if car else [2 * veh.m_body]
+    body = n - (2 if car else 1)
+    links = []
+    for f, (arm, (front, rear)) in enumerate(frames):
+        z, phi = J + 2 * f, J + 2 * f + 1
+        for wheel, lever in ((front, a), (rear, -a)):
+            stretch = np.zeros(n)
+            stretch[z], stretch[phi], stretch[wheel] = 1.0, lever, -1.0
+            links.append((veh.k_primary, veh.c_primary, stretch))
+        stretch = np.zeros(n)
+        stretch[body], stretch[z] = 1.0, -1.0
+        if car:
+            stretch[body + 1] = arm
+        links.append((2 * veh.k_secondary, 2 * veh.c_secondary, stretch))
+    stiff = sum(k * np.outer(stretch, stretch) for k, _, stretch in links)
+    damp = sum(c * np.outer(stretch, stretch) for _, c, stretch in links)
+    return np.diag(masses), damp, stiff, list(range(J))
+
+
+def several_wheels_against_the_receptance(name, numerics):
+    """(each wheel's gap between transzone's effect of a small 3 m dip, Q_dip -
+    Q_straight, and the linear continuum answer, over the largest effect;
+    that largest effect / Q0) for the vehicle preset `name` at 0.9 c_ph,min
+    on a homogeneous track."""
+    from dataclasses import replace
+
+    from solver.bogie import wheels_result
+    from solver.presets import PRESETS
+
+    veh = replace(PRESETS[name].vehicle, v_ratio=0.9)
+    num = replace(numerics, length=numerics.length + max(veh.offsets))
+    straight = simulate(TRACK, HOMOGENEOUS, veh, num)
+    rail = RailGeometry(dip_depth=9e-5, dip_length=3.0, dip_at=-5.0)
+    res = wheels_result(straight.stage(), veh, rail=rail)
+    effects = [res.Q - straight.Q] + [
+        w["Q"] - s["Q"] for w, s in zip(res.wheels, straight.wheels, strict=True)
+    ]
+    r = np.stack([res.r] + [w["r"] for w in res.wheels])
+    mass, damp, stiff, contacts = vehicle_matrices(veh)
+    lin = receptance.linear_contact_forces(
+        r,
+        num.dt,
+        veh.offsets,
+        res.summary["v"],
+        TRACK.EI,
+        TRACK.rho,
+        TRACK.k_soft,
+        TRACK.damping(TRACK.k_soft),
+        mass,
+        damp,
+        stiff,
+        contacts,
+        veh.Q0,
+        veh.C_H,
+    )
+    peak = np.abs(lin).max()
+    gaps = [
+        float(np.abs(e - q).max() / peak) for e, q in zip(effects, lin, strict=True)
+    ]
+    return gaps, peak / veh.Q0
+
+
+@pytest.mark.parametrize("name", ["coach-bogie", "coach-car"])
+def test_a_bogie_and_a_car_over_a_small_dip_match_the_exact_receptance(name):
+    """Several wheels on a homogeneous track, linearised: a small 3 m dip under
+    a bogie and a car at 0.9 c_ph,min against the linear continuum answer
+    (benchmarks/receptance.py, `linear_contact_forces`: the moving frame's cross
+    receptances between the wheels by residues, the vehicle's matrices written
+    out independently here, the linearised Hertz springs). Each wheel meets
+    the dip at its own time and its neighbours' dips through the rail (the
+    trailing wheel's effect is the largest, ~9 % Q0). Every wheel's whole
+    history within 5 % of the largest effect at the low resolution (measured
+    1.8 % for each bogie's leading wheel, 3.7 % for its trailing one, the car's
+    bogies alike; one wheel 1.7 %), the finite-difference beam's error: it
+    falls with the resolution (the slow test below)."""
+    gaps, peak = several_wheels_against_the_receptance(name, LOW)
+    assert peak > 0.05
+    assert max(gaps) <= 0.05, gaps
+
+
+@pytest.mark.slow
+def test_a_bogie_over_a_small_dip_converges_to_the_exact_receptance():
+    """As above at the paper's resolution (dx 0.05 m, f_max 8 kHz): within 2 %
+    (measured 0.55 % and 1.14 %; 0.57 % and 1.96 % at f_max 4 kHz), the gap
+    three times smaller than at the low resolution."""
+    gaps, _ = several_wheels_against_the_receptance("coach-bogie", PAPER)
+    assert max(gaps) <= 0.02, gaps
+    low, _ = several_wheels_against_the_receptance("coach-bogie", LOW)
+    assert max(gaps) <= max(low) / 3
+
+
 def dip_effect_on_both(direction, rail, v_ratio=0.5):
     """(transzone, FE) of the dip's effect Q_dip - Q_straight [N] over [0, 30] m
     on transzone's grid at the low resolution, and the two dip runs."""
