@@ -1136,3 +1136,23 @@ def test_derived_quantities_of_a_measured_profile():
     assert d["q"] == pytest.approx(6.0**0.75, rel=1e-14)
     assert d["f_stiff"] == pytest.approx(cutoff_frequency(c.rho, 6e8), rel=1e-14)
     assert d["v"] == pytest.approx(0.9 * d["c_soft"], rel=1e-14)
+
+
+def test_update_sources_leaves_unchanged_sources_alone():
+    """A source whose columns would not change is not reassigned (the page
+    neither receives nor redraws it); any changed value, NaN equal to NaN,
+    a new column or a new length is sent."""
+    src = {"s": ColumnDataSource(data={"x": [0.0, 1.0], "y": [np.nan, 2.0]})}
+    before = src["s"].data
+    figures.update_sources(src, {"s": {"x": np.array([0.0, 1.0]), "y": [np.nan, 2.0]}})
+    assert src["s"].data is before
+    for new in (
+        {"x": [0.0, 1.0], "y": [np.nan, 2.5]},
+        {"x": [0.0, 1.0], "y": [np.nan, 2.0], "z": [1, 2]},
+        {"x": [0.0, 1.0, 2.0], "y": [np.nan, 2.0, 3.0]},
+        {"x": ["a", "b"], "y": [np.nan, 2.0]},
+    ):
+        figures.update_sources(src, {"s": new})
+        assert list(src["s"].data["x"]) == list(new["x"])
+        assert src["s"].data is not before
+        before = src["s"].data

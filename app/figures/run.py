@@ -454,9 +454,31 @@ def make_sources(data: dict[str, dict] | None = None) -> dict[str, ColumnDataSou
 
 
 def update_sources(sources: dict[str, ColumnDataSource], data: dict[str, dict]):
-    """Replace the columns of the sources (call on the document's thread)."""
+    """Replace the columns of the sources (call on the document's thread); a
+    source whose columns would not change is left alone, so that the page
+    neither receives nor redraws it (a new wheel on the same track keeps its
+    stiffness profile, transition and rail)."""
     for name, cols in data.items():
-        sources[name].data = dict(cols)
+        if not same_columns(sources[name].data, cols):
+            sources[name].data = dict(cols)
+
+
+def same_columns(old, new) -> bool:
+    """True if two sources' columns hold the same names and values (NaN equal
+    to NaN)."""
+    if set(old) != set(new):
+        return False
+    for key, value in new.items():
+        a, b = np.asarray(old[key]), np.asarray(value)
+        if a.shape != b.shape:
+            return False
+        try:
+            if not np.array_equal(a, b, equal_nan=True):
+                return False
+        except TypeError:  # not numbers: strings, objects
+            if not np.array_equal(a, b):
+                return False
+    return True
 
 
 def _figure(name, title, y_label, x_range, x_label=X_LABEL, **kw):
