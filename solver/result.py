@@ -125,6 +125,8 @@ class Result:
         Returns (x [m], t_used [s], w of shape (len(t), N+1)). `load` is
         'oscillator' (the computed Q) or 'constant' (Q0). After the wheel has left
         the domain (t > L/v) the load continues in the right domain with Q0 (w^L).
+        A bogie's or a car's field is the beam under all its wheels (x and t the
+        leading wheel's; the grid starts behind the last wheel).
         progress("field", fraction), if given, is called as the computation goes
         (an exception it raises stops it).
         """
