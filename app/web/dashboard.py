@@ -84,6 +84,9 @@ TITLE = "transzone: a wheel crossing a track-stiffness transition"
 SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
 FRAMES_AFTER_S = 3.0  # longest wait for the result to be shown before the frames
 PROGRESS_INTERVAL_S = 0.1  # at most one progress update per stage per this long
+# a request still running this long says so above the figures: the notice moves
+# everything below it, so a new wheel (milliseconds) must not show and hide it
+NOTICE_AFTER_S = 0.5
 PLAYER_INTERVAL_MS = 150  # time between the animation's frames when playing
 LOAD_DELAY_MS = 100  # after the page has loaded, before results are shown
 # compact tables: the plots start higher on a laptop or projector screen
@@ -902,8 +905,18 @@ class Dashboard(pn.viewable.Viewer):
         self._march_pct = 0
         self._progress.param.update(value=0, active=True)
         self._stage.object = STAGES["queued"]
-        self._show_notice()
+        if self.result is None or self._notice.visible:  # (replacing a refusal)
+            self._show_notice()
+        else:  # the figures still show the previous case: said if it takes long
+            self._session.later(
+                partial(self._late_notice, gen), int(NOTICE_AFTER_S * 1e3)
+            )
         self._future = executor().submit(self._solve, gen, case)
+
+    def _late_notice(self, gen: int) -> None:
+        """Session thread: the running notice, if request gen still runs."""
+        if gen == self._generation and self.state == "running":
+            self._show_notice()
 
     def _sid(self) -> str:
         ctx = self._doc.session_context if self._doc is not None else None
