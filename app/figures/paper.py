@@ -164,14 +164,14 @@ CAPTIONS = {
     "transition at x_tc = 10 m, v = 0.95 c_ph,min, p = 5.",
     5: "Does the vehicle model matter? The paper's Fig. 5 question, answered with "
     "transzone's presets: Q_max/Q0 against the transition length l_t for the "
-    "paper's one-mass oscillator (750 kg under 80 kN) and two sprung wheels "
-    "(a double-deck coach, Deltares ROSE; a high-speed coach, AVE S-103 after "
+    "paper's one-mass oscillator (750 kg under 80 kN), two sprung wheels (a "
+    "double-deck coach, Deltares ROSE; a high-speed coach, AVE S-103 after "
     "Goicolea 2014: the wheel with its bogie and car body shares on their "
-    "suspensions) and the double-deck coach's bogie on both of its wheels 2.5 m "
-    "apart (Q_max of either), at v = 0.5 and 0.95 c_ph,min, p = 5, x_tc "
-    "automatic; (a) "
-    "soft-to-stiff, (b) stiff-to-soft. The paper's own three-mass vehicle is not "
-    "reproduced: its parameters are not given.",
+    "suspensions), the double-deck coach's bogie on both of its wheels 2.5 m "
+    "apart and the whole coach on its four wheels (Q_max of any wheel); p = 5, "
+    "x_tc automatic; soft-to-stiff at v = 0.5 (a) and 0.95 c_ph,min (b), "
+    "stiff-to-soft at 0.5 (c) and 0.95 c_ph,min (d). The paper's own three-mass "
+    "vehicle is not reproduced: its parameters are not given.",
     6: "Displacement of the mass (dashed) and of the beam at the contact point "
     "(solid), (a) and (b), and the normalised contact force, (c) and (d); l_t = "
     "0.1 m, v = 0.90 c_ph,min, p = 5; x_tc = 19 m soft-to-stiff (left), 11 m "
@@ -788,8 +788,8 @@ def fig05(resolution, service, progress=None, refine=0):
     lts = spec.x_values if RESOLUTIONS[resolution].full_grid else spec.x_draft
     facts: dict = {}
     for k, direction in enumerate(DIRECTIONS):
-        curves = []
         for i, v_ratio in enumerate(FIG5_SPEEDS):
+            curves = []
             for j, name in enumerate(FIG5_VEHICLES):
                 vehicle = replace(PRESETS[name].vehicle, v_ratio=v_ratio)
                 q = []
@@ -803,22 +803,21 @@ def fig05(resolution, service, progress=None, refine=0):
                     r = service.solve(case, progress=progress, refine=refine)
                     _run(fig, f"{name} {v_ratio:g} c_ph,min l_t {lt:g} {direction}", r)
                     q.append(float(r.summary["q_max_ratio"]))
-                label = f"{name}, v = {v_ratio:g} c_ph,min"
                 curves.append(
-                    Curve(label, np.asarray(lts), np.asarray(q), COLORS[j], DASHES[i])
+                    Curve(name, np.asarray(lts), np.asarray(q), COLORS[j], DASHES[j])
                 )
-                facts.setdefault(direction, {})[label] = dict(
-                    zip(map(str, lts), q, strict=True)
+                facts.setdefault(direction, {})[f"{name}, v = {v_ratio:g} c_ph,min"] = (
+                    dict(zip(map(str, lts), q, strict=True))
                 )
-        fig.panels.append(
-            Panel(
-                "ab"[k],
-                f"{direction}: maximum contact force",
-                "transition length l_t [m]",
-                "Q_max / Q0 [-]",
-                curves,
+            fig.panels.append(
+                Panel(
+                    "abcd"[2 * k + i],
+                    f"{direction}, v = {v_ratio:g} c_ph,min: maximum contact force",
+                    "transition length l_t [m]",
+                    "Q_max / Q0 [-]",
+                    curves,
+                )
             )
-        )
     fig.facts = facts
     return fig
 
