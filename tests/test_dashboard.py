@@ -688,6 +688,27 @@ def test_chunk_buffer_coalesces_restarts_and_drops():
     assert buf.pushes == 4
 
 
+def test_chunk_buffer_holds_a_generations_first_push():
+    """first = 0.3 s: a generation's first push waits 0.3 s after its first
+    chunk, so a run that finishes meanwhile (its result closes the generation)
+    pushes nothing; later chunks and the next generation follow the rules
+    above (the interval after a push, the first delay per generation)."""
+    now = [100.0]
+    buf = ChunkBuffer(interval=0.1, clock=lambda: now[0], first=0.3)
+    assert buf.put(1, 0, chunk(0, 3)) is True
+    assert buf.wait() == pytest.approx(0.3)
+    now[0] += 0.1
+    assert buf.wait() == pytest.approx(0.2)
+    buf.close(1)  # the result is shown first
+    assert buf.take() is None and buf.pushes == 0
+    assert buf.put(2, 0, chunk(0, 3)) is True
+    assert buf.wait() == pytest.approx(0.3)
+    now[0] += 0.3
+    assert buf.wait() == 0.0 and buf.take()[:2] == (2, True)
+    buf.put(2, 3, chunk(3, 3))
+    assert buf.wait() == pytest.approx(0.1)  # the interval, not the first delay
+
+
 class FakeDoc:
     """A served session's document: callbacks are queued, the test runs them."""
 

@@ -57,7 +57,7 @@ from app.figures.run import (
     update_sources,
 )
 from app.web.session_thread import SessionThread
-from app.web.streaming import ChunkBuffer, shared_pool
+from app.web.streaming import STREAM_FIRST_S, ChunkBuffer, shared_pool
 from app.web.sweep_view import SweepView
 from app.web.state import (
     ADVANCED_PARAMETERS,
@@ -397,7 +397,9 @@ class Dashboard(pn.viewable.Viewer):
         self.sources = make_sources()
         self.figures = make_figures(self.sources)
         show_wheels(self.figures, 1)
-        self._stream = ChunkBuffer()  # histories streamed while the march runs
+        # histories streamed while the march runs (a run done within
+        # STREAM_FIRST_S sends only its result)
+        self._stream = ChunkBuffer(first=STREAM_FIRST_S)
         self._march_pct = 0  # the newest request's march, per cent done
         self._build()
         self.controls.param.watch(

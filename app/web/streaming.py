@@ -25,6 +25,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 STREAM_INTERVAL_S = 0.1  # at most one push to the browser per this many seconds
+# a generation's first push no sooner than this after its first item: a run that
+# finishes meanwhile (a new wheel on a known track: milliseconds) sends only its
+# result, one redraw of the page instead of two (each ~0.3 s in the browser)
+STREAM_FIRST_S = 0.3
 
 _pools: dict[str, ThreadPoolExecutor] = {}
 _pools_lock = threading.Lock()
@@ -47,15 +51,20 @@ class Coalescer:
     put(gen, item) from the computing thread; wait() and take() -> (gen, restart,
     items) on the document thread. `restart` is True for the first take of a
     generation and after a put with restart=True (what was buffered is dropped).
+    first [s]: how long after a generation's first item its first take may come
+    (`wait` says so).
     """
 
     def __init__(
         self,
         interval: float = STREAM_INTERVAL_S,
         clock: Callable[[], float] = time.monotonic,
+        first: float = 0.0,
     ):
         self.interval = float(interval)
+        self.first = float(first)
         self._clock = clock
+        self._born = -math.inf  # clock of the newest generation's first item
         self._lock = threading.Lock()
         self._gen = None  # generation of the items held
         self._closed = None  # newest generation whose final result is shown
@@ -73,6 +82,7 @@ class Coalescer:
                 return False
             if self._gen is None or gen > self._gen:
                 self._gen, self._items, self._restart = gen, [], True
+                self._born = self._clock()
             elif gen < self._gen:
                 return False
             if restart:
@@ -86,7 +96,10 @@ class Coalescer:
     def wait(self) -> float:
         """Document thread: seconds to wait before the next push (0: push now)."""
         with self._lock:
-            return max(0.0, self._last + self.interval - self._clock())
+            now = self._clock()
+            return max(
+                0.0, self._last + self.interval - now, self._born + self.first - now
+            )
 
     def take(self):
         """Document thread: (gen, restart, items) of everything buffered, in
