@@ -17,6 +17,7 @@ that docs/status.md can quote them. Usage:
         [--quick]   # 4 cases, for a look (the full study takes ~1 h here)
     python3 benchmarks/status_study.py --rescore benchmarks/status_study.json
     python3 benchmarks/status_study.py --tracks   # bridges, slabs, steps, dips
+    python3 benchmarks/status_study.py --vehicles [draft] [paper]  # 'unsettled'
 
 --rescore re-reads a study and scores it with the current RESOLVE_TOL: the
 resolution check is the last of the checks and reads only the run's recorded
@@ -141,6 +142,102 @@ def run_tracks(out: Path) -> int:
     return write_study(rows, t_start, out)
 
 
+# Sprung vehicles (issue 14): does 'unsettled' say the truth? The claim is that
+# the force has not settled before x = L and a longer `length` changes the
+# results. --vehicles runs each case with the automatic length and again 100 m
+# longer, and calls the first run *settled* when the longer one moves Q_max/Q0
+# and min Q/Q0 by at most ACCURACY_Q and the energy difference by at most the
+# larger of ACCURACY_E (relative), ACCURACY_E_ABS and the run's own
+# `energy_tail` (what an 'ok' says may still move while the sprung masses ring).
+VEHICLE_PRESETS = ("coach", "high-speed", "coach-bogie")
+VEHICLE_CASES = [  # p, v_ratio, l_t, direction
+    (5.0, 0.9, 0.1, "soft-to-stiff"),
+    (5.0, 0.9, 0.1, "stiff-to-soft"),
+    (10.0, 0.5, 3.0, "soft-to-stiff"),
+    (2.0, 0.95, 0.1, "soft-to-stiff"),
+    (10.0, 0.8, 0.1, "stiff-to-soft"),
+    (5.0, 0.5, 0.1, "soft-to-stiff"),
+]
+
+
+def run_vehicles(out: Path, resolutions) -> int:
+    """VEHICLE_CASES x VEHICLE_PRESETS at `resolutions`: the status against the
+    same run 100 m longer (see VEHICLE_CASES)."""
+    from dataclasses import replace
+
+    from solver.presets import PRESETS
+
+    rows = []
+    t_start = time.perf_counter()
+    for name in VEHICLE_PRESETS:
+        for p, vr, lt, direction in VEHICLE_CASES:
+            vehicle = replace(PRESETS[name].vehicle, v_ratio=vr)
+            transition = Transition(p=p, lt=lt, direction=direction, x_tc=None)
+            for res in resolutions:
+                num = RESOLUTIONS[res]
+                first = simulate(Track(), transition, vehicle, num)
+                s = first.summary
+                longer = simulate(
+                    Track(),
+                    replace(transition, x_tc=s["x_tc"]),
+                    vehicle,
+                    replace(num, length=s["length"] + 100.0),
+                )
+                a, b = metrics(first), metrics(longer)
+                tail = float(s.get("vehicle", {}).get("energy_tail", 0.0))
+                err = {
+                    "q_max": abs(a["q_max_ratio"] - b["q_max_ratio"]),
+                    "q_min": abs(a["q_min_ratio"] - b["q_min_ratio"]),
+                    "energy": abs(a["energy_difference"] - b["energy_difference"]),
+                }
+                e_tol = max(
+                    ACCURACY_E * abs(b["energy_difference"]), ACCURACY_E_ABS, tail
+                )
+                settled = (
+                    err["q_max"] <= ACCURACY_Q
+                    and err["q_min"] <= ACCURACY_Q
+                    and err["energy"] <= e_tol
+                )
+                rows.append(
+                    dict(
+                        case=dict(
+                            vehicle=name, p=p, v_ratio=vr, lt=lt, direction=direction
+                        ),
+                        resolution=res,
+                        run=a,
+                        longer=b,
+                        energy_tail=tail,
+                        change=err,
+                        settled=settled,
+                    )
+                )
+                print(
+                    f"{name:12s} {direction:13s} p {p:4g} v {vr:4g} lt {lt:3g} {res:5s}"
+                    f" {a['status']:10s} settled={settled!s:5s}"
+                    f" dQmax={err['q_max']:.2e} dQmin={err['q_min']:.2e}"
+                    f" dE={err['energy']:.3g} J (tail {tail:.3g} J,"
+                    f" L {a['length']:.1f} m)",
+                    flush=True,
+                )
+    unsettled = [r for r in rows if r["run"]["status"] == "unsettled"]
+    ok = [r for r in rows if r["run"]["status"] == "ok"]
+    summary = {
+        "runs": len(rows),
+        "unsettled": len(unsettled),
+        "unsettled_but_settled": sum(r["settled"] for r in unsettled),
+        "ok": len(ok),
+        "ok_but_not_settled": sum(not r["settled"] for r in ok),
+        "statuses": {
+            st: sum(r["run"]["status"] == st for r in rows)
+            for st in sorted({r["run"]["status"] for r in rows})
+        },
+        "wall_s": time.perf_counter() - t_start,
+    }
+    print(json.dumps(summary, indent=2))
+    out.write_text(json.dumps({"summary": summary, "rows": rows}, indent=1))
+    return 0
+
+
 def write_study(rows, t_start: float, out: Path) -> int:
     """Score the rows, print the summary and write both to `out` (JSON)."""
     summary = score(rows)
@@ -198,7 +295,17 @@ def main(argv=None) -> int:
         action="store_true",
         help="run TRACK_CASES (bridges, slabs, steps, profiles, rail dips)",
     )
+    ap.add_argument(
+        "--vehicles",
+        nargs="*",
+        metavar="RESOLUTION",
+        help="sprung vehicles: is 'unsettled' right? (VEHICLE_CASES; default draft)",
+    )
     args = ap.parse_args(argv)
+    if args.vehicles is not None:
+        default = str(ROOT / "benchmarks" / "status_study.json")
+        out = args.out if args.out != default else default[:-5] + "_vehicles.json"
+        return run_vehicles(Path(out), args.vehicles or ["draft"])
     if args.tracks:
         default = str(ROOT / "benchmarks" / "status_study.json")
         out = args.out if args.out != default else default[:-5] + "_tracks.json"
