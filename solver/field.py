@@ -96,14 +96,9 @@ def displacement_field(result, times, load="oscillator", progress=None):
     # (the initial conditions' own stage reports no fraction of the field's)
     ic_progress = None if progress is None else (lambda *_: progress("field", 0.0))
 
-    def initial(span, j):
-        if result.wheels:
-            return resp.initial(span, j, ic_progress)
-        return resp.initial(span, ic_progress)
-
-    ics = [initial(t_end, j) for j in range(len(loads))]
+    ics = [resp.initial(t_end, ic_progress, load_x=x) for x, _, _ in loads]
     if t_max > ics[0].grid.period / 2.2:
-        ics = [initial(t_max, j) for j in range(len(loads))]
+        ics = [resp.initial(t_max, ic_progress, load_x=x) for x, _, _ in loads]
     grid = ics[0].grid
     last = np.minimum(steps, nt)
     # the sources of every path on the nodes and their quadrature weights of Q,

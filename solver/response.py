@@ -57,8 +57,60 @@ def boundary_margin(track: Track, k_right: float) -> float:
     return max(BOUNDARY_MARGIN_MIN, float(np.log(1.0 / BOUNDARY_TOL) / beta))
 
 
+class GridStage:
+    """The grid methods of a vehicle-independent stage (`TrackResponse`, and
+    `wheels.WheelsResponse` for several wheels): the operator and the initial
+    conditions rebuilt on demand from its track, transition, x_tc, v, numerics,
+    k_nodes and c_nodes, memoised in its `_cache`."""
+
+    def operator(self) -> BeamOperator:
+        """The finite-difference operator of the computational domain (scaled)."""
+        if "op" not in self._cache:
+            self._cache["op"] = _operator(
+                self.track, self.k_nodes, self.c_nodes, self.numerics.dx, self._sides()
+            )
+        return self._cache["op"]
+
+    def _sides(self):
+        """(k_left, k_right, c_left, c_right) [N/m^2, N s/m^2] of the sides."""
+        return sides(make_foundation(self.track, self.transition, self.x_tc))
+
+    def eigenfield(self, Q0: float):
+        """Eigenfield of the left domain for the dead load Q0 [N] (scaled inside)."""
+        EI = self.track.EI
+        kl, _, cl, _ = self._sides()
+        return eigenfield(self.v, self.track.rho / EI, cl / EI, kl / EI, Q0 / EI)
+
+    def initial(
+        self, t_span: float, progress=None, load_x: float = 0.0
+    ) -> InitialResponse:
+        """w^IC per newton of dead load on a frequency grid covering t_span [s];
+        the load stands at load_x [m] from node 0 at t = 0 (another wheel's).
+
+        progress('initial', fraction), if given, is called per chunk of
+        frequencies while it is computed (an exception it raises stops it, and
+        nothing is kept)."""
+        key = ("ic", round(t_span, 12), float(load_x))
+        if key not in self._cache:
+            num = self.numerics
+            grid = FrequencyGrid.for_span(
+                num.f_max, t_span, num.period_factor, num.sigma
+            )
+            kl = self._sides()[0]
+            a_rate = 2 * np.pi * cutoff_frequency(self.track.rho, kl)
+            self._cache[key] = InitialResponse(
+                self.operator(),
+                grid,
+                self.eigenfield(1.0),
+                a_rate,
+                progress,
+                load_x=load_x,
+            )
+        return self._cache[key]
+
+
 @dataclass
-class TrackResponse:
+class TrackResponse(GridStage):
     """Green's-function weights and unit initial-condition response along the path.
 
     SI units; C [m/N] and Ct [m/(N s)] per newton of contact force (w = w^IC - C*Q),
@@ -117,43 +169,6 @@ class TrackResponse:
             # weights of the lags beyond n are zero (causality): row sums
             self._cache["const"] = (self.C.sum(axis=1), self.Ct.sum(axis=1))
         return self._cache["const"]
-
-    def operator(self) -> BeamOperator:
-        """The finite-difference operator of the computational domain (scaled)."""
-        if "op" not in self._cache:
-            self._cache["op"] = _operator(
-                self.track, self.k_nodes, self.c_nodes, self.numerics.dx, self._sides()
-            )
-        return self._cache["op"]
-
-    def _sides(self):
-        """(k_left, k_right, c_left, c_right) [N/m^2, N s/m^2] of the sides."""
-        return sides(make_foundation(self.track, self.transition, self.x_tc))
-
-    def eigenfield(self, Q0: float):
-        """Eigenfield of the left domain for the dead load Q0 [N] (scaled inside)."""
-        EI = self.track.EI
-        kl, _, cl, _ = self._sides()
-        return eigenfield(self.v, self.track.rho / EI, cl / EI, kl / EI, Q0 / EI)
-
-    def initial(self, t_span: float, progress=None) -> InitialResponse:
-        """w^IC per newton of dead load on a frequency grid covering t_span [s].
-
-        progress('initial', fraction), if given, is called per chunk of
-        frequencies while it is computed (an exception it raises stops it, and
-        nothing is kept)."""
-        key = ("ic", round(t_span, 12))
-        if key not in self._cache:
-            num = self.numerics
-            grid = FrequencyGrid.for_span(
-                num.f_max, t_span, num.period_factor, num.sigma
-            )
-            kl = self._sides()[0]
-            a_rate = 2 * np.pi * cutoff_frequency(self.track.rho, kl)
-            self._cache[key] = InitialResponse(
-                self.operator(), grid, self.eigenfield(1.0), a_rate, progress
-            )
-        return self._cache[key]
 
 
 def sides(found) -> tuple:

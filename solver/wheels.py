@@ -39,6 +39,7 @@ from .inversion import FrequencyGrid
 from .params import Numerics, ParameterError, Track, Transition
 from .response import (
     RUN_IN,
+    GridStage,
     _operator,
     boundary_margin,
     green_grid,
@@ -49,7 +50,7 @@ from .response import (
 
 
 @dataclass
-class WheelsResponse:
+class WheelsResponse(GridStage):
     """Green's-function weights of every coupled pair of wheels, and every
     wheel's initial-condition response to every dead load (per newton).
 
@@ -83,9 +84,9 @@ class WheelsResponse:
     we1: float
     meta: dict
     numerics: Numerics | None = None
-    # the track and the grid, for the field w(x, t) (`field.displacement_field`):
-    # node n at n dx - x0 - d_max in the leading wheel's coordinates, wheel i
-    # at starts[i] + v t [m] from node 0
+    # the track and the grid, for the field w(x, t) (`field.displacement_field`;
+    # `response.GridStage`): node n at n dx - x0 - d_max in the leading wheel's
+    # coordinates, wheel i at starts[i] + v t [m] from node 0
     track: Track | None = None
     transition: Transition | None = None
     k_nodes: np.ndarray | None = field(default=None, repr=False)
@@ -112,41 +113,10 @@ class WheelsResponse:
             - max(self.offsets)
         )
 
-    def operator(self):
-        """The finite-difference operator of the computational domain (scaled)."""
-        if "op" not in self._cache:
-            if self.k_nodes is None:
-                raise RuntimeError(
-                    "this wheels' response keeps no grid (made by an older solver)"
-                )
-            found = make_foundation(self.track, self.transition, self.meta["x_tc"])
-            self._cache["op"] = _operator(
-                self.track, self.k_nodes, self.c_nodes, self.numerics.dx, sides(found)
-            )
-        return self._cache["op"]
-
-    def initial(self, t_span: float, wheel: int, progress=None) -> InitialResponse:
-        """w^IC per newton of wheel `wheel`'s dead load (its eigenfield, the load
-        at starts[wheel] at t = 0) on a frequency grid covering t_span [s]."""
-        key = ("ic", round(t_span, 12), wheel)
-        if key not in self._cache:
-            num, EI = self.numerics, self.track.EI
-            grid = FrequencyGrid.for_span(
-                num.f_max, t_span, num.period_factor, num.sigma
-            )
-            found = make_foundation(self.track, self.transition, self.meta["x_tc"])
-            kl, _, cl, _ = sides(found)
-            ef1 = eigenfield(self.v, self.track.rho / EI, cl / EI, kl / EI, 1.0 / EI)
-            a_rate = 2 * np.pi * cutoff_frequency(self.track.rho, kl)
-            self._cache[key] = InitialResponse(
-                self.operator(),
-                grid,
-                ef1,
-                a_rate,
-                progress,
-                load_x=self.starts[wheel],
-            )
-        return self._cache[key]
+    @property
+    def x_tc(self) -> float:
+        """The transition centre [m] in the leading wheel's coordinates."""
+        return self.meta["x_tc"]
 
     @property
     def C(self) -> dict:
