@@ -8,7 +8,6 @@ numerics on the histories: no solver stage is run here.
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 SETTLE_STRETCH = 0.1  # fraction of the run checked for settling
 # Resolution check: the part of Q - Q0 in the top band of frequencies [RESOLVE_BAND
@@ -83,6 +82,10 @@ def settling_deviation(Q, Q0, dt, slow_hz=None) -> np.ndarray:
     dev = np.asarray(Q, dtype=float) / Q0 - 1.0
     if not slow_hz:
         return dev
+    # scipy.signal (with the scipy.stats it imports: ~50 MiB and ~0.5 s) is loaded
+    # only when a sprung vehicle needs it, not by every process that imports solver
+    from scipy import signal
+
     corner = min(SPRUNG_SPLIT * slow_hz, 0.25 / dt)
     sos = signal.butter(SPRUNG_ORDER, corner, "highpass", fs=1.0 / dt, output="sos")
     pad = min(int(SPRUNG_PAD / (corner * dt)), dev.size - 1)

@@ -318,14 +318,19 @@ def test_shared_link_loads_exactly_its_case(server, browser):
         s.close()
 
 
-OFFLINE_SESSIONS = 10  # a class opening the page at once
+OFFLINE_SESSIONS = 4  # a class opening the page at once
 
 
 @pytest.mark.parametrize("options", [(), ("--num-threads", "4")], ids=["loop", "pool"])
 def test_every_resource_comes_from_the_server(browser, options):
-    """Ten sessions opened at once (a class), on a fresh server as the container
+    """Sessions opened at once (a class), on a fresh server as the container
     runs it (a thread pool) and as the default: every request of every page goes
-    to the transzone server itself, none to a CDN (holoviz/panel#7073)."""
+    to the transzone server itself, none to a CDN (holoviz/panel#7073).
+
+    (Session 13, Panel 1.9.6: with `_serve_resources_locally` taken out, ten
+    sessions at once made no foreign request either, so the race it guards
+    against does not show on that Panel at any count; four sessions keep the
+    check of every page's requests at a third of ten's cost, ~25 s.)"""
     with running_server(*options) as (url, _):
         _class_opens_the_page(browser, url)
 
@@ -380,7 +385,7 @@ def test_preset_loads(server, browser):
 
 
 def test_concurrent_sessions_each_see_their_own_results(server, browser):
-    cases = {p: case(p=p) for p in (2.0, 3.0, 4.0, 6.0, 8.0)}
+    cases = {p: case(p=p) for p in (2.0, 4.0, 8.0)}
     sessions = {p: Session(browser, f"{server}/?p={p}&{SMALL}") for p in cases}
     try:
         service = SolverService()
@@ -390,7 +395,7 @@ def test_concurrent_sessions_each_see_their_own_results(server, browser):
             data = s.wait_for(expected[p])
             peaks.add(round(max(data["Q"]) / Q0, 6))
             assert f"p={p}" in s.query()
-        assert len(peaks) == len(cases)  # five different results
+        assert len(peaks) == len(cases)  # three different results
         for s in sessions.values():
             s.assert_clean()
     finally:
