@@ -431,6 +431,30 @@ def test_a_typed_value_outside_a_slider_is_refused_with_a_message():
     dash.wait()
 
 
+def test_a_sliders_release_skips_panels_debounce():
+    """`dashboard.undebounced`: Panel handles a browser's change of a property in
+    a widget's `_priority_changes` at once, any other after `_debounce` (50 ms);
+    both still mean that in this Panel, every part of every slider that sends
+    the case's value lists value and value_throttled, and no other widget of
+    the class was changed."""
+    import inspect
+
+    import panel as pn
+    from panel.reactive import Syncable
+
+    assert Syncable._debounce > 0
+    source = inspect.getsource(Syncable._server_change)
+    assert "_priority_changes" in source and "_debounce" in source
+    dash = Dashboard(controls=CaseControls(**{**state.defaults(), **SMALL}))
+    for w in dash._sliders.values():
+        for part in dashboard.EDITABLE_PARTS:
+            changes = set(getattr(w, part)._priority_changes)
+            assert {"value", "value_throttled"} <= changes
+    assert "value" not in pn.widgets.FloatInput._priority_changes
+    assert "value" not in pn.widgets.FloatSlider._priority_changes
+    dash.wait()
+
+
 def test_url_errors_name_only_the_refused_values():
     controls = CaseControls(**{**state.defaults(), "x_tc": 8.0, "length": 20.0})
     text = dashboard.url_error_text({"x_tc": 8, "length": 20, "p": 50}, controls)

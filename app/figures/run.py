@@ -843,8 +843,11 @@ def show_wheels(figs: dict, n_wheels: int) -> None:
     """Show the contact force's curves (and their legend entries) of the first
     n_wheels wheels of a bogie or a car, hide the others' (one wheel: none)."""
     force = figs["fig_force"]
+    # (by the figure's own renderers: `select_one` walks every model the figure
+    # references, ~10 ms a line, and the dashboard calls this on every result)
+    lines = {r.name: r for r in force.renderers}
     for i in FURTHER_WHEELS:
-        line = force.select_one({"name": f"line_Q_ratio_{i}"})
+        line = lines[f"line_Q_ratio_{i}"]
         line.visible = i <= n_wheels
         for legend in force.legend:
             for item in legend.items:

@@ -439,6 +439,7 @@ class Dashboard(pn.viewable.Viewer):
                 sizing_mode="stretch_width",
                 css_classes=[f"tz-{name}"],
             )
+            undebounced(w)
             self._sliders[name] = w
             self._slider_errors[name] = pn.pane.Alert(
                 "",
@@ -1229,6 +1230,29 @@ class Dashboard(pn.viewable.Viewer):
             write_csv(buf, self.result.columns(self.controls.load))
         buf.seek(0)
         return buf
+
+
+# The parts of Panel's EditableFloatSlider that send a case's value, and the
+# value changes that start a solve.
+EDITABLE_PARTS = ("_slider", "_value_edit")
+UNDEBOUNCED = ["value", "value_throttled"]
+
+
+def undebounced(widget) -> None:
+    """Process a slider's release (or Enter in its box) at once on the server.
+
+    Panel holds every change a browser sends for `Syncable._debounce` (50 ms) to
+    batch a burst of them, unless the property is in the widget's
+    `_priority_changes`; a release waited those 50 ms before its solve started
+    (measured: 55-57 ms between Bokeh's patch and the watcher, a quarter of a new
+    wheel's time to the page). The value too, which comes with the release and
+    would otherwise be the change that sets the timer. A drag's steps are then
+    handled one by one (each only checks the range). Panel's own attributes: if
+    a Panel release renames them, `tests/test_dashboard.py` says so.
+    """
+    for part in EDITABLE_PARTS:
+        inner = getattr(widget, part)
+        inner._priority_changes = [*inner._priority_changes, *UNDEBOUNCED]
 
 
 def _serve_resources_locally(doc) -> None:
