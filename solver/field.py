@@ -28,6 +28,11 @@ from .inversion import chunks
 from .operator import SymmetricBandLU
 
 
+# Snapshots between two progress reports within a chunk of frequencies (a chunk
+# of a paper-resolution field takes ~0.3 s for 40 snapshots).
+PROGRESS_EVERY = 8
+
+
 def quadrature_weights(Q, dt):
     """q_j with int_0^{t_n} g Q dtau ~ sum_j g_j q_j (product-linear rule) [N s]."""
     Q = np.asarray(Q, dtype=float)
@@ -70,7 +75,8 @@ def displacement_field(result, times, load="oscillator", progress=None):
     the beam: their sources are summed in the same solves, and the initial
     conditions are the superposed eigenfields of their dead loads.
     progress("field", fraction), if given, is called after each chunk of
-    frequencies (an exception it raises stops the computation).
+    frequencies and every PROGRESS_EVERY snapshots within it (an exception it
+    raises stops the computation).
     """
     if load not in ("oscillator", "constant"):
         raise ValueError("`load` must be 'oscillator' or 'constant'")
@@ -163,6 +169,10 @@ def displacement_field(result, times, load="oscillator", progress=None):
             rhs += cos_sum * (amp * np.sin(om * tk))
             rhs -= sin_sum * (amp * np.cos(om * tk))
             ml[k] -= lu.solve(rhs.astype(complex)).imag.sum(axis=1)
+            if progress is not None and i % PROGRESS_EVERY == PROGRESS_EVERY - 1:
+                # (within the chunk too: a caller that stops on it waits less)
+                part = (i + 1) / (len(order) + 1)
+                progress("field", (sl.start + part * (sl.stop - sl.start)) / grid.n)
         for a, shift, Q0 in after:
             if a.any():
                 rhs_l = moving_on_rhs(op, s, v, L, Q0 / EI)
