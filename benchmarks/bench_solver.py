@@ -45,18 +45,21 @@ def cold_and_mass(length):
     t0 = time.perf_counter()
     res = simulate(track, tr, veh, Numerics(length=length))
     cold = time.perf_counter() - t0
+    # the stages of this run (the traced one below would overwrite them) and the
+    # process's peak so far: the imports, the warm-up and this run
+    stages = dict(
+        res.summary["timing"], **{"green." + k: v for k, v in green.LAST_TIMING.items()}
+    )
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     # memory in a second, traced run (tracing slows allocations, so not timed)
     tracemalloc.start()
     simulate(track, tr, veh, Numerics(length=length))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    stages = dict(
-        res.summary["timing"], **{"green." + k: v for k, v in green.LAST_TIMING.items()}
-    )
     t0 = time.perf_counter()
     res2 = with_mass(res, 500.0)
     remass = time.perf_counter() - t0
-    return res, res2, cold, remass, peak, stages
+    return res, res2, cold, remass, peak, stages, rss
 
 
 def production_vs_reference(n_freq):
@@ -94,7 +97,7 @@ def main():
     ap.add_argument("--quick", action="store_true", help="smaller reference subset")
     args = ap.parse_args()
     warm_up()
-    res, res2, cold, remass, peak, stages = cold_and_mass(50.0)
+    res, res2, cold, remass, peak, stages, rss = cold_and_mass(50.0)
     s = res.summary
     print("Fig. 6 soft-to-stiff, paper resolution (dx = 0.05 m, f_max = 8 kHz)")
     print(
@@ -119,10 +122,10 @@ def main():
     )
     print(
         f"  peak traced memory:                      {peak / 2**20:.0f} MiB; "
-        f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB "
+        f"max RSS {rss:.0f} MiB (the process: imports, warm-up, the cold run) "
         "[target <= 300 MiB]"
     )
-    res100, _, cold100, _, _, stages100 = cold_and_mass(100.0)
+    res100, _, cold100, _, _, stages100, _ = cold_and_mass(100.0)
     solver_50 = s["timing"]["green_s"] + s["timing"]["initial_s"]
     t100 = res100.summary["timing"]
     solver_100 = t100["green_s"] + t100["initial_s"]

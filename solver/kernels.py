@@ -198,69 +198,46 @@ def gather_path(
         nb1 = min(nb0 + GATHER_STEPS, n1)
         for m in range(min(nb1 - 1, n_lags) + 1):
             for n in range(max(nb0, m), nb1):
-                _gather_entry(
-                    Tg,
-                    Tt,
-                    rows,
-                    cols,
-                    D,
-                    delta,
-                    x_shift,
-                    xi_shift,
-                    last,
-                    scale,
-                    G,
-                    Gt,
-                    n,
-                    m,
-                )
+                x = min(max(n * delta + x_shift, 0.0), last * 1.0)
+                a0 = min(int(np.floor(x)), last - 1)
+                al = x - a0
+                ca = 0.5 * al * (1.0 - al)
+                xi = min(max((n - m) * delta + xi_shift, 0.0), last * 1.0)
+                b0 = min(int(np.floor(xi)), last - 1)
+                be = xi - b0
+                cb = 0.5 * be * (1.0 - be)
+                g = 0.0
+                gt = 0.0
+                for c in range(4):
+                    a = a0 + (c & 1)
+                    b = b0 + (c >> 1)
+                    wa = al if (c & 1) else 1.0 - al
+                    wb = be if (c >> 1) else 1.0 - be
+                    j = a - b - D[m] + 2
+                    j = min(max(j, 1), 4)
+                    val = _table_entry(Tg, rows, cols, D, a, b, m, j)
+                    valt = _table_entry(Tt, rows, cols, D, a, b, m, j)
+                    corr = 0.0
+                    corrt = 0.0
+                    if 0 < a < last:  # second difference in x: rows a -/+ 1
+                        up = _table_entry(Tg, rows, cols, D, a + 1, b, m, j + 1)
+                        dn = _table_entry(Tg, rows, cols, D, a - 1, b, m, j - 1)
+                        corr += ca * (up - 2.0 * val + dn)
+                        up = _table_entry(Tt, rows, cols, D, a + 1, b, m, j + 1)
+                        dn = _table_entry(Tt, rows, cols, D, a - 1, b, m, j - 1)
+                        corrt += ca * (up - 2.0 * valt + dn)
+                    if 0 < b < last:  # in xi: Z[a, b -/+ 1], offsets d +/- 1
+                        lo = _table_entry(Tg, rows, cols, D, a, b - 1, m, j + 1)
+                        hi = _table_entry(Tg, rows, cols, D, a, b + 1, m, j - 1)
+                        corr += cb * (lo - 2.0 * val + hi)
+                        lo = _table_entry(Tt, rows, cols, D, a, b - 1, m, j + 1)
+                        hi = _table_entry(Tt, rows, cols, D, a, b + 1, m, j - 1)
+                        corrt += cb * (lo - 2.0 * valt + hi)
+                    g += wa * wb * (val - corr)
+                    gt += wa * wb * (valt - corrt)
+                G[n, m] = scale * g
+                Gt[n, m] = scale * gt
     return G
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _gather_entry(
-    Tg, Tt, rows, cols, D, delta, x_shift, xi_shift, last, scale, G, Gt, n, m
-):
-    """G[n, m] and Gt[n, m] of `gather_path`."""
-    x = min(max(n * delta + x_shift, 0.0), last * 1.0)
-    a0 = min(int(np.floor(x)), last - 1)
-    al = x - a0
-    ca = 0.5 * al * (1.0 - al)
-    xi = min(max((n - m) * delta + xi_shift, 0.0), last * 1.0)
-    b0 = min(int(np.floor(xi)), last - 1)
-    be = xi - b0
-    cb = 0.5 * be * (1.0 - be)
-    g = 0.0
-    gt = 0.0
-    for c in range(4):
-        a = a0 + (c & 1)
-        b = b0 + (c >> 1)
-        wa = al if (c & 1) else 1.0 - al
-        wb = be if (c >> 1) else 1.0 - be
-        j = a - b - D[m] + 2
-        j = min(max(j, 1), 4)
-        val = _table_entry(Tg, rows, cols, D, a, b, m, j)
-        valt = _table_entry(Tt, rows, cols, D, a, b, m, j)
-        corr = 0.0
-        corrt = 0.0
-        if 0 < a < last:  # second difference in x: rows a -/+ 1
-            up = _table_entry(Tg, rows, cols, D, a + 1, b, m, j + 1)
-            dn = _table_entry(Tg, rows, cols, D, a - 1, b, m, j - 1)
-            corr += ca * (up - 2.0 * val + dn)
-            up = _table_entry(Tt, rows, cols, D, a + 1, b, m, j + 1)
-            dn = _table_entry(Tt, rows, cols, D, a - 1, b, m, j - 1)
-            corrt += ca * (up - 2.0 * valt + dn)
-        if 0 < b < last:  # in xi: Z[a, b -/+ 1], offsets d +/- 1
-            lo = _table_entry(Tg, rows, cols, D, a, b - 1, m, j + 1)
-            hi = _table_entry(Tg, rows, cols, D, a, b + 1, m, j - 1)
-            corr += cb * (lo - 2.0 * val + hi)
-            lo = _table_entry(Tt, rows, cols, D, a, b - 1, m, j + 1)
-            hi = _table_entry(Tt, rows, cols, D, a, b + 1, m, j - 1)
-            corrt += cb * (lo - 2.0 * valt + hi)
-        g += wa * wb * (val - corr)
-        gt += wa * wb * (valt - corrt)
-    G[n, m] = scale * g
-    Gt[n, m] = scale * gt
 
 
 @numba.njit(cache=True, nogil=True)
