@@ -143,23 +143,23 @@ class TrackResponse(GridStage):
     def __post_init__(self):
         # C * 1 and Ct * 1, the moving unit load's part of w and dw/dt along the
         # whole march [m/N, m/(N s)]: every wheel's constant-load reference is Q0
-        # times w_ic1 - C*1. Made once per response (made or read from the
-        # store), not in `_cache`: the memory layer's copies of a response share
-        # it, but not their `_cache` (cache.memory.detached), and a new wheel
-        # would sum its 28 MB of weights again (~9 ms). convolve(C, 1)[n] is the
-        # sum over the lags m <= n of C[n, m], and the weights of the lags beyond
-        # n are zero (causality): row sums.
+        # times w_ic1 - C*1. Made once per response and kept with it (in its
+        # pickle, and in its copies), not in `_cache`: the memory layer's copies
+        # of a response do not share their `_cache` (cache.memory.detached), and
+        # a new wheel would sum its 28 MB of weights again (~9 ms).
+        # convolve(C, 1)[n] is the sum over the lags m <= n of C[n, m], and the
+        # weights of the lags beyond n are zero (causality): row sums.
         self._const = (self.C.sum(axis=1), self.Ct.sum(axis=1))
 
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_cache"] = {}
-        state.pop("_const", None)
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
-        self.__post_init__()
+        if "_const" not in state:  # stored before the sums were kept
+            self.__post_init__()
 
     @property
     def t(self) -> np.ndarray:

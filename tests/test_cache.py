@@ -827,6 +827,32 @@ def test_the_memory_is_bounded_and_keeps_no_field_spectra(cache_dir, calls):
     assert "op" not in again.track_response()._cache
 
 
+def test_a_responses_constant_load_sums_travel_with_it(cache_dir, calls):
+    """The constant-load row sums C*1, Ct*1 of a track response are made once:
+    the memory layer's copies share them (a new wheel does not sum the weights
+    again), its pickle carries them, and a pickle stored without them gets them
+    back; every one equals the row sums of the response's own weights."""
+    import pickle
+
+    from cache.memory import detached
+
+    svc = SolverService(cache_dir)
+    resp = svc.solve(BASE).track_response()
+    sums = (resp.C.sum(axis=1), resp.Ct.sum(axis=1))
+    copy = detached(resp)
+    assert all(a is b for a, b in zip(copy._const, resp._const, strict=True))
+    again = svc.solve(BASE.replace(M=1200.0)).track_response()
+    assert all(a is b for a, b in zip(again._const, resp._const, strict=True))
+    state = resp.__getstate__()
+    old = dict(state)
+    del old["_const"]  # as an entry stored by solver 0.3.5 before session 13
+    for r in (pickle.loads(pickle.dumps(resp)), type(resp).__new__(type(resp))):
+        if "_const" not in vars(r):
+            r.__setstate__(old)
+        for got, want in zip(r.unit_constant_load(), sums, strict=True):
+            np.testing.assert_array_equal(got, want)
+
+
 def test_memory_lru_evicts_the_least_recently_used():
     """MemoryLRU by its arrays' bytes: three 1 MB entries in a 3.5 MB limit, a
     fourth evicts the least recently used (the first, unless it was read)."""
