@@ -81,6 +81,11 @@ class GridStage:
         kl, _, cl, _ = self._sides()
         return eigenfield(self.v, self.track.rho / EI, cl / EI, kl / EI, Q0 / EI)
 
+    @staticmethod
+    def initial_key(t_span: float, load_x: float = 0.0) -> tuple:
+        """The `_cache` key of `initial(t_span, load_x=load_x)`."""
+        return ("ic", round(float(t_span), 12), float(load_x))
+
     def initial(
         self, t_span: float, progress=None, load_x: float = 0.0
     ) -> InitialResponse:
@@ -90,7 +95,7 @@ class GridStage:
         progress('initial', fraction), if given, is called per chunk of
         frequencies while it is computed (an exception it raises stops it, and
         nothing is kept)."""
-        key = ("ic", round(t_span, 12), float(load_x))
+        key = self.initial_key(t_span, load_x)
         if key not in self._cache:
             num = self.numerics
             grid = FrequencyGrid.for_span(
@@ -379,5 +384,5 @@ def track_response(
     )
     resp._cache["op"] = op
     if ic.span is None:  # the field snapshots can reuse it (`field.py`)
-        resp._cache[("ic", round(float(t[-1]), 12))] = ic
+        resp._cache[resp.initial_key(t[-1])] = ic
     return resp

@@ -227,6 +227,29 @@ def test_field_progress_reports_and_stops_it(homogeneous_quick):
     np.testing.assert_array_equal(w1, w2)
 
 
+def test_the_field_reuses_the_marchs_initial_conditions():
+    """A result's field takes the initial-condition spectra its track stage made
+    for the march (`track_response` keeps them under `GridStage.initial_key`),
+    and gives the field it gives when they are computed again."""
+    r = simulate(
+        TRACK,
+        Transition(p=5.0, lt=0.1, x_tc=8.0),
+        Vehicle(),
+        Numerics(dx=0.1, f_max=2000.0, length=20.0),
+    )
+    resp = r.track_response()
+    key = resp.initial_key(resp.t[-1])
+    kept = resp._cache[key]
+    times = [0.0, 0.01, 0.02]
+    _, _, w = r.field(times)
+    assert resp._cache[key] is kept
+    assert [k for k in resp._cache if k[0] == "ic"] == [key]
+    del resp._cache[key]
+    _, _, w_again = r.field(times)
+    assert resp._cache[key] is not kept
+    np.testing.assert_array_equal(w, w_again)
+
+
 def test_static_limit_winkler():
     """A slow load on a homogeneous track: w = -Q0 beta/(2 k), beta = (k/4EI)^(1/4)."""
     r = simulate(
