@@ -138,6 +138,7 @@ AXIS_INFO: dict[str, tuple[str, str]] = {
     "settle_tol": ("1", "allowed |Q/Q0 - 1| at the end of the run"),
     "period_factor": ("1", "period of the frequency grid / lag span"),
     "substeps": ("1", "time steps per Nyquist step"),
+    "lag_taper": ("cycles", "periods of a frequency kept along the lags (0: all)"),
 }
 # a field added to the parameter classes later is sweepable too (without units)
 for _cls in (Track, Transition, Vehicle, Numerics, RailGeometry):

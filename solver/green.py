@@ -140,6 +140,7 @@ def _tables_key(op, grid, geom, W, reach, tol, EI) -> str | None:
         float(grid.d_omega),
         int(grid.n),
         float(grid.sigma),
+        float(grid.taper),
         *map(float, reach),
         float(tol),
         float(EI),
@@ -274,6 +275,9 @@ def sine_kernels(grid: FrequencyGrid, lags, sl=slice(None)):
     Kc = (grid.weights[sl][:, None] * np.exp(grid.sigma * lags)[None, :]) * np.cos(
         om * lags[None, :]
     )
+    taper = grid.lag_weights(lags, sl)
+    if taper is not None:
+        Kc *= taper
     return Kg, grid.sigma * Kg + om * Kc
 
 
@@ -382,6 +386,7 @@ def _band_chunks(
     else:
         n_cols, first = sub.n + 2, window.lo - window.start
     side_col = first + nwin
+    groups = ((plan, starts, stops, order, lags, Tg, Tt), *more)
     buffers = {}
     done = 0
     for sl in chunks(grid.n, size):
@@ -390,6 +395,18 @@ def _band_chunks(
             buffers[s.size] = np.zeros((n_cols, W + 3, s.size), dtype=BAND_DTYPE)
         band = buffers[s.size]
         t0 = time.perf_counter()
+        # the sine kernels of every set, and the band rows they need in this chunk
+        # (with a lag taper, the high frequencies only the short lags' rows)
+        kernels, W_c = [], 2
+        for g_plan, _, _, g_order, g_lags, _, _ in groups:
+            Kg, Kt = sine_kernels(grid, g_lags, sl)
+            Kplan = np.concatenate([Kg.T, Kt.T])[g_order].astype(BAND_DTYPE, copy=False)
+            active = _active_rows(g_plan, grid.lag_weights(g_lags, sl))
+            W_c = max([W_c, *(band_row(g_plan[i][0]) - 2 for i in active)])
+            kernels.append((Kplan, active))
+        W_c = min(W_c, W)
+        timing["band_rows"] = timing.get("band_rows", 0) + (W_c + 3) * s.size
+        timing["band_rows_full"] = timing.get("band_rows_full", 0) + (W + 3) * s.size
         # the sides' infinite-beam bands, rows d + 2, d = -2..W: (W + 3, F) each
         offsets = np.arange(-2, W + 1)
         g_l, g_r = (infinite_inverse(offsets, lam, op.h) for lam in op.side_lam(s))
@@ -402,28 +419,26 @@ def _band_chunks(
                 start = np.zeros((2, W + 1, s.size), dtype=complex)
             else:
                 p_stop = window.hi + 1 - window.start
-                start = np.broadcast_to(g_r[2:], (2, W + 1, s.size)).copy()
+                start = np.broadcast_to(g_r[2 : W_c + 3], (2, W_c + 1, s.size)).copy()
+            # rows d <= W_c of the band need no row beyond W_c (band_inverse_imag)
             in_blocks(
-                band_inverse_imag, s.size, lu.l1, lu.l2, lu.u0, W, band, p_stop, start
+                band_inverse_imag, s.size, lu.l1, lu.l2, lu.u0, W_c, band, p_stop, start
             )
         band[side_col] = g_l.imag
         band[side_col + 1] = g_r.imag
         ImE = band[first : side_col + 2]  # (window + 2 sides, W + 3, F), a view
         t1 = time.perf_counter()
-        for g_plan, g_starts, g_stops, g_order, g_lags, g_Tg, g_Tt in (
-            (plan, starts, stops, order, lags, Tg, Tt),
-            *more,
+        for (g_plan, g_starts, g_stops, _, _, g_Tg, g_Tt), (Kplan, active) in zip(
+            groups, kernels, strict=True
         ):
-            Kg, Kt = sine_kernels(grid, g_lags, sl)
-            Kplan = np.concatenate([Kg.T, Kt.T])[g_order].astype(BAND_DTYPE, copy=False)
             # one product per band row; the rows' table slices are disjoint, so
             # blocks of band rows run on several threads (BLAS releases the GIL)
             in_blocks(
                 _sine_sums,
-                len(g_plan),
-                g_plan,
-                g_starts,
-                g_stops,
+                len(active),
+                [g_plan[i] for i in active],
+                g_starts[active],
+                g_stops[active],
                 Kplan,
                 ImE,
                 g_Tg,
@@ -434,6 +449,17 @@ def _band_chunks(
         done += s.size
         if progress is not None:
             progress("green", done / grid.n)
+
+
+def _active_rows(plan, taper) -> np.ndarray:
+    """Indices of the plan's band rows whose kernels are not all zero in a chunk
+    (taper: the chunk's lag weights, (F, lags), or None: every row)."""
+    if taper is None:
+        return np.arange(len(plan))
+    used = taper.any(axis=0)
+    return np.array(
+        [i for i, (_, _, ms) in enumerate(plan) if used[ms].any()], dtype=np.int64
+    )
 
 
 def _sine_sums(plan, starts, stops, Kplan, ImE, Tg, Tt, lo, hi):

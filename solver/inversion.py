@@ -18,21 +18,46 @@ from dataclasses import dataclass
 import numpy as np
 
 
+# The lag taper (`FrequencyGrid.taper`): frequency f is kept up to the lag
+# tau_cut(f) = max(taper (TAPER_F_REF/f)^TAPER_EXPONENT, TAPER_MIN_CYCLES) / f and
+# faded out by a cos^2 ramp up to (1 + TAPER_RAMP) tau_cut(f).
+TAPER_F_REF = 1000.0  # Hz
+TAPER_EXPONENT = 1.0
+TAPER_MIN_CYCLES = 4.0
+TAPER_RAMP = 2.0
+
+
 @dataclass(frozen=True)
 class FrequencyGrid:
-    """omega_f = f d_omega, f = 0..n (rad/s) with trapezoid weights, and s_f."""
+    """omega_f = f d_omega, f = 0..n (rad/s) with trapezoid weights, and s_f.
+
+    taper [cycles]: 0 for the plain truncated inversion; otherwise every kernel
+    fades frequency f out after the lag tau_cut(f) (see `lag_weights`): a smooth,
+    lag-dependent low-pass for functions whose high frequencies have cancelled at
+    long lags (the Green's function along the path, docs/method.md section 2).
+    """
 
     d_omega: float
     n: int
     sigma: float
+    taper: float = 0.0
 
     @classmethod
-    def for_span(cls, f_max: float, t_span: float, period_factor: float, sigma: float):
+    def for_span(
+        cls,
+        f_max: float,
+        t_span: float,
+        period_factor: float,
+        sigma: float,
+        taper: float = 0.0,
+    ):
         """Grid up to f_max [Hz] whose period 2 pi/d_omega is period_factor * t_span."""
         period = period_factor * t_span
         d_omega = 2 * np.pi / period
         n = max(int(np.ceil(2 * np.pi * f_max / d_omega)), 8)
-        return cls(d_omega=2 * np.pi * f_max / n, n=n, sigma=float(sigma))
+        return cls(
+            d_omega=2 * np.pi * f_max / n, n=n, sigma=float(sigma), taper=float(taper)
+        )
 
     @property
     def omega(self) -> np.ndarray:
@@ -54,13 +79,36 @@ class FrequencyGrid:
     def period(self) -> float:
         return 2 * np.pi / self.d_omega
 
+    def cut_lag(self, sl=slice(None)) -> np.ndarray:
+        """tau_cut [s] of the frequencies in sl (inf without a taper)."""
+        f = self.omega[sl] / (2 * np.pi)
+        if not self.taper:
+            return np.full(f.shape, np.inf)
+        cycles = np.maximum(
+            self.taper * (TAPER_F_REF / f) ** TAPER_EXPONENT, TAPER_MIN_CYCLES
+        )
+        return cycles / f
+
+    def lag_weights(self, t, sl=slice(None)) -> np.ndarray | None:
+        """The taper's weights (F, J) of the lags t [s], frequencies in sl: 1 up to
+        tau_cut(f), a cos^2 ramp to 0 at (1 + TAPER_RAMP) tau_cut(f); None without
+        a taper."""
+        if not self.taper:
+            return None
+        t = np.asarray(t, dtype=float)
+        x = (t[None, :] / self.cut_lag(sl)[:, None] - 1.0) / TAPER_RAMP
+        return np.where(x < 1.0, np.cos(0.5 * np.pi * np.clip(x, 0.0, 1.0)) ** 2, 0.0)
+
     def kernel(self, t, sl=slice(None)) -> np.ndarray:
-        """K[f, j] = weight_f e^{sigma t_j} sin(omega_f t_j), frequencies in sl."""
+        """K[f, j] = weight_f e^{sigma t_j} sin(omega_f t_j) (times the taper's
+        weight), frequencies in sl."""
         t = np.asarray(t, dtype=float)
         om = self.omega[sl]
-        return (self.weights[sl][:, None] * np.exp(self.sigma * t)[None, :]) * np.sin(
+        K = (self.weights[sl][:, None] * np.exp(self.sigma * t)[None, :]) * np.sin(
             np.multiply.outer(om, t)
         )
+        taper = self.lag_weights(t, sl)
+        return K if taper is None else K * taper
 
 
 def invert(F_imag, grid: FrequencyGrid, t) -> np.ndarray:

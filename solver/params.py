@@ -548,6 +548,12 @@ class Numerics:
     over the last stretch before L when L is automatic; substeps [-] time steps per
     Nyquist step 1/(2 f_max); 1 is the paper's rule and enough at 8 kHz, 2 halves
     the error of the linear-in-step quadrature at low f_max (docs/method.md).
+    lag_taper [cycles]: the Green's function along the path keeps frequency f
+    for lag_taper (1 kHz/f) periods of f (at least 4) and fades it out over twice
+    that (`inversion.FrequencyGrid.lag_weights`): its high frequencies have
+    cancelled by then, and the band of A^-1 and the sine sums then need them
+    only at short lags (docs/method.md section 2); 0: every frequency at every
+    lag, as before solver 0.4.
     """
 
     dx: float = 0.05
@@ -560,6 +566,7 @@ class Numerics:
     settle_tol: float = 2e-3
     period_factor: float = 2.5
     substeps: int = 1
+    lag_taper: float = 50.0
 
     def __post_init__(self):
         _check("dx", self.dx, 1e-3, 1.0, "m")
@@ -577,6 +584,13 @@ class Numerics:
         _check("eigenfield_tol", self.eigenfield_tol, 1e-12, 0.1, "")
         _check("settle_tol", self.settle_tol, 1e-8, 0.5, "")
         _check("period_factor", self.period_factor, 2.0, 100.0, "")
+        _check("lag_taper", self.lag_taper, 0.0, 1e5, "cycles")
+        if 0.0 < float(self.lag_taper) < 1.0:
+            raise ParameterError(
+                f"`lag_taper` = {self.lag_taper!r} cycles must be 0 (no taper) or "
+                "in [1, 1e+05] cycles.",
+                "lag_taper",
+            )
         if not (
             isinstance(self.substeps, (int, np.integer)) and 1 <= self.substeps <= 8
         ):

@@ -234,10 +234,16 @@ def green_grid(numerics: Numerics, M: int) -> FrequencyGrid:
     """The Green's function's frequency grid for M lags (or numerics.df)."""
     if numerics.df is None:
         return FrequencyGrid.for_span(
-            numerics.f_max, M * numerics.dt, numerics.period_factor, numerics.sigma
+            numerics.f_max,
+            M * numerics.dt,
+            numerics.period_factor,
+            numerics.sigma,
+            numerics.lag_taper,
         )
     n = int(np.ceil(numerics.f_max / numerics.df))
-    return FrequencyGrid(2 * np.pi * numerics.f_max / n, n, numerics.sigma)
+    return FrequencyGrid(
+        2 * np.pi * numerics.f_max / n, n, numerics.sigma, numerics.lag_taper
+    )
 
 
 def side_meta(track: Track, kl: float, kr: float) -> dict:

@@ -26,8 +26,11 @@ from .response import TrackResponse
 # end (a sprung vehicle's status may change; the histories are bit for bit
 # 0.3.3's). 0.3.5: a bogie's or a car's stored track response keeps its grid
 # (for the field w(x, t) under all its wheels); the results are 0.3.4's bit for
-# bit.
-SOLVER_VERSION = "0.3.5"
+# bit. 0.4.0: the lag taper (`Numerics.lag_taper`, default 50 cycles): the
+# Green's function along the path keeps the high frequencies at short lags only
+# (Fig. 6 at the paper's resolution moves by 9e-6 Q0, the band of A^-1 is
+# computed on 40 % of its rows).
+SOLVER_VERSION = "0.4.0"
 
 
 @dataclass(frozen=True)

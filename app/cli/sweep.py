@@ -60,7 +60,7 @@ NAME=START:STOP:N) adds further axes, e.g. --axis mass=500,750,1000 or
 --axis direction=soft-to-stiff,stiff-to-soft. The dimensions of the result are
 (the --axis axes in order, then y, then x). NAME is a case field: EI, rho,
 k_soft, zeta, p, lt, direction, x_tc, v_ratio, M, Q0, C_H, dx, f_max, length,
-df, sigma, lag_tol, eigenfield_tol, settle_tol, period_factor, substeps
+df, sigma, lag_tol, eigenfield_tol, settle_tol, period_factor, substeps, lag_taper
 ('-' may stand for '_'; 'mass' is M). The case flags set the fields that are
 not swept. Cells on the same track (differing only in M, Q0, C_H) share one
 Green's function.
