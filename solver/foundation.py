@@ -89,9 +89,15 @@ class Foundation:
         """
         xg, wg = np.polynomial.legendre.leggauss(_GAUSS_POINTS)
         x_nodes = np.asarray(x_nodes, dtype=float)
-        out = np.empty_like(x_nodes)
-        bps = np.asarray(self.breakpoints, dtype=float)
-        for n, xn in enumerate(x_nodes):
+        bps = np.sort(np.asarray(self.breakpoints, dtype=float))
+        # the cells without a breakpoint inside: one evaluation for all of them
+        a, b = x_nodes - dx / 2, x_nodes + dx / 2
+        cut = np.searchsorted(bps, b, "left") > np.searchsorted(bps, a, "right")
+        xm, hw = 0.5 * (a + b), 0.5 * (b - a)
+        vals = func((xm[:, None] + hw[:, None] * xg[None, :]).ravel())
+        out = hw * (np.reshape(vals, (-1, _GAUSS_POINTS)) @ wg) / dx
+        for n in np.flatnonzero(cut):
+            xn = x_nodes[n]
             a, b = xn - dx / 2, xn + dx / 2
             cuts = np.concatenate(([a], bps[(bps > a) & (bps < b)], [b]))
             total = 0.0

@@ -387,6 +387,7 @@ def _band_chunks(
         n_cols, first = sub.n + 2, window.lo - window.start
     side_col = first + nwin
     groups = ((plan, starts, stops, order, lags, Tg, Tt), *more)
+    first_lags = [np.array([ms.min() for _, _, ms in g[0]]) for g in groups]
     buffers = {}
     done = 0
     for sl in chunks(grid.n, size):
@@ -398,10 +399,16 @@ def _band_chunks(
         # the sine kernels of every set, and the band rows they need in this chunk
         # (with a lag taper, the high frequencies only the short lags' rows)
         kernels, W_c = [], 2
-        for g_plan, _, _, g_order, g_lags, _, _ in groups:
-            Kg, Kt = sine_kernels(grid, g_lags, sl)
-            Kplan = np.concatenate([Kg.T, Kt.T])[g_order].astype(BAND_DTYPE, copy=False)
-            active = _active_rows(g_plan, grid.lag_weights(g_lags, sl))
+        for (g_plan, _, _, g_order, g_lags, _, _), lag0 in zip(
+            groups, first_lags, strict=True
+        ):
+            # the lags [0, kept) that keep some frequency of the chunk, in order
+            kept = int(np.searchsorted(g_lags, grid.last_lag(sl), "left"))
+            K = np.zeros((2, len(g_lags), s.size))
+            Kg, Kt = sine_kernels(grid, g_lags[:kept], sl)
+            K[0, :kept], K[1, :kept] = Kg.T, Kt.T
+            Kplan = K.reshape(-1, s.size)[g_order].astype(BAND_DTYPE, copy=False)
+            active = np.flatnonzero(lag0 < kept)
             W_c = max([W_c, *(band_row(g_plan[i][0]) - 2 for i in active)])
             kernels.append((Kplan, active))
         W_c = min(W_c, W)
@@ -449,17 +456,6 @@ def _band_chunks(
         done += s.size
         if progress is not None:
             progress("green", done / grid.n)
-
-
-def _active_rows(plan, taper) -> np.ndarray:
-    """Indices of the plan's band rows whose kernels are not all zero in a chunk
-    (taper: the chunk's lag weights, (F, lags), or None: every row)."""
-    if taper is None:
-        return np.arange(len(plan))
-    used = taper.any(axis=0)
-    return np.array(
-        [i for i, (_, _, ms) in enumerate(plan) if used[ms].any()], dtype=np.int64
-    )
 
 
 def _sine_sums(plan, starts, stops, Kplan, ImE, Tg, Tt, lo, hi):
@@ -820,9 +816,12 @@ class SingularRate:
         c = 1.0 / (rho_bar * np.sqrt(2 * np.pi * a))
         b = 5.0 / (n_lags * dt)
         lags = np.arange(n_lags + 1) * dt
-        _, Kt = sine_kernels(grid, lags)
         gs_hat = c * (np.sqrt(np.pi) / 2) * (grid.s + b) ** -1.5
-        numeric = gs_hat.imag @ Kt
+        numeric = np.zeros(n_lags + 1)
+        for sl in chunks(grid.n, 64):  # only the lags the taper keeps
+            kept = int(np.searchsorted(lags, grid.last_lag(sl), "left"))
+            _, Kt = sine_kernels(grid, lags[:kept], sl)
+            numeric[:kept] += gs_hat[sl].imag @ Kt
 
         def rate_times_sqrt(t):  # dG_s/dt * sqrt(t), smooth
             return c * np.exp(-b * t) * (0.5 - b * t)
@@ -830,32 +829,28 @@ class SingularRate:
         xg, wg = np.polynomial.legendre.leggauss(12)
         w_right = np.zeros(n_lags + 2)
         w_left = np.zeros(n_lags + 2)
-        for m in range(n_lags + 2):
-            t0 = m * dt
-            if m == 0:
-                w_right[0] = quad(
-                    lambda t: rate_times_sqrt(t) * (1 - t / dt),
-                    0,
-                    dt,
-                    weight="alg",
-                    wvar=(-0.5, 0.0),
-                )[0]
-                continue
-            if m == 1:
-                w_left[1] = quad(
-                    lambda t: rate_times_sqrt(t) * (t / dt),
-                    0,
-                    dt,
-                    weight="alg",
-                    wvar=(-0.5, 0.0),
-                )[0]
-            else:
-                t = t0 - dt + 0.5 * dt * (xg + 1)
-                f = rate_times_sqrt(t) / np.sqrt(t) * (t - (t0 - dt)) / dt
-                w_left[m] = 0.5 * dt * np.dot(wg, f)
-            t = t0 + 0.5 * dt * (xg + 1)
-            f = rate_times_sqrt(t) / np.sqrt(t) * (1 - (t - t0) / dt)
-            w_right[m] = 0.5 * dt * np.dot(wg, f)
+        # the first step's integrals carry the 1/sqrt(t) singularity (quad's
+        # algebraic weight); every other is smooth (12-point Gauss, all at once)
+        w_right[0] = quad(
+            lambda t: rate_times_sqrt(t) * (1 - t / dt),
+            0,
+            dt,
+            weight="alg",
+            wvar=(-0.5, 0.0),
+        )[0]
+        w_left[1] = quad(
+            lambda t: rate_times_sqrt(t) * (t / dt),
+            0,
+            dt,
+            weight="alg",
+            wvar=(-0.5, 0.0),
+        )[0]
+        u = 0.5 * (xg + 1)  # the Gauss points on [0, 1]
+        m = np.arange(1, n_lags + 2)[:, None]  # [m dt, (m + 1) dt], m >= 1
+        t = (m + u[None, :]) * dt
+        w_right[1:] = 0.5 * dt * ((rate_times_sqrt(t) / np.sqrt(t) * (1 - u)) @ wg)
+        t = t[1:] - dt  # [(m - 1) dt, m dt], m >= 2
+        w_left[2:] = 0.5 * dt * ((rate_times_sqrt(t) / np.sqrt(t) * u) @ wg)
         return cls(numeric=numeric, w_right=w_right, w_left=w_left)
 
     def coefficients(self, C_regular: np.ndarray) -> np.ndarray:

@@ -89,6 +89,11 @@ class FrequencyGrid:
         )
         return cycles / f
 
+    def last_lag(self, sl=slice(None)) -> float:
+        """The lag [s] from which the taper drops every frequency in sl: (1 +
+        TAPER_RAMP) tau_cut of the lowest (inf without a taper)."""
+        return float(np.max((1.0 + TAPER_RAMP) * self.cut_lag(sl)))
+
     def lag_weights(self, t, sl=slice(None)) -> np.ndarray | None:
         """The taper's weights (F, J) of the lags t [s], frequencies in sl: 1 up to
         tau_cut(f), a cos^2 ramp to 0 at (1 + TAPER_RAMP) tau_cut(f); None without
