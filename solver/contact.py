@@ -33,25 +33,28 @@ from .kernels import march_sprung_steps, march_steps, march_wheels_steps
 
 NEWTON_RTOL = 1e-13
 NEWTON_MAXITER = 60
+MARCH_ROWS = 256  # rows per block of `march_coefficients`
 
 
 def march_coefficients(G: np.ndarray, dt: float) -> np.ndarray:
     """C[n, m] (m = 0..M+1) of the product-linear quadrature from G[n, m] (m = 0..M)."""
     nt, M1 = G.shape
-    Gp = np.zeros((nt, M1 + 2))
-    Gp[:, 1 : M1 + 1] = G  # Gp[:, m + 1] = G[:, m]; zero beyond the lag cut
-    m = np.arange(M1 + 1)
-    n = np.arange(nt)[:, None]
-    C = dt * (
-        2.0 / 3.0 * Gp[:, 1:] + (Gp[:, :-1] + np.pad(Gp[:, 2:], ((0, 0), (0, 1)))) / 6.0
-    )
-    C[:, 0] = dt * G[:, 1] / 6.0 if M1 > 1 else 0.0
-    # first step's weights at m = n (the start of the history, tau = 0)
-    end = n[:, 0]
-    inside = end <= M1
-    idx = end[inside]
-    C[inside, idx] = dt * (Gp[inside, idx + 1] / 3.0 + Gp[inside, idx] / 6.0)
-    C[m[None, :] > n] = 0.0
+    C = np.empty((nt, M1 + 1))
+    for r0 in range(0, nt, MARCH_ROWS):  # in blocks of rows: small temporaries
+        r1 = min(nt, r0 + MARCH_ROWS)
+        Gp = np.zeros((r1 - r0, M1 + 2))
+        Gp[:, 1 : M1 + 1] = G[r0:r1]  # Gp[:, m + 1] = G[:, m]; zero beyond the cut
+        C[r0:r1] = dt * (
+            2.0 / 3.0 * Gp[:, 1:]
+            + (Gp[:, :-1] + np.pad(Gp[:, 2:], ((0, 0), (0, 1)))) / 6.0
+        )
+        C[r0:r1, 0] = dt * G[r0:r1, 1] / 6.0 if M1 > 1 else 0.0
+        # first step's weights at m = n (the start of the history, tau = 0)
+        n = np.arange(r0, r1)
+        inside = n <= M1
+        idx = n[inside]
+        C[idx, idx] = dt * (Gp[inside, idx + 1] / 3.0 + Gp[inside, idx] / 6.0)
+        C[r0:r1][np.arange(M1 + 1)[None, :] > n[:, None]] = 0.0
     return C
 
 

@@ -30,14 +30,19 @@ from threadpoolctl import ThreadpoolController
 
 from .dispersion import wavenumber
 from .closure import infinite_inverse
-from .inversion import FrequencyGrid, chunks
+from .inversion import TAPER_RAMP, FrequencyGrid, chunks
 from .kernels import band_inverse_imag, gather_path, in_blocks
 from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched factorisation: bounds the band buffer (and the factors)
-# to ~25 MB (larger chunks were measured no faster).
+# to ~25 MB (larger chunks were measured no faster), but at least MIN_CHUNK
+# frequencies, over which the compiled loops run innermost. At the paper's
+# resolution the window's band takes 2.3 MB per frequency: 14 frequencies hold
+# the process's peak at ~300 MiB (32: 360 MiB) for the same speed; where the lag
+# taper lets the frequencies keep fewer band rows, a chunk takes more of them in
+# the same buffer (`_chunks_by_width`).
 CHUNK_BYTES = 25e6
-MIN_CHUNK = 32  # frequencies: the compiled loops run over them innermost
+MIN_CHUNK = 14
 # Lag-cut estimate: lags subsampled every LAG_STRIDE steps, frequencies up to
 # LAG_F_MAX (the tail of |g| along the path is dominated by low frequencies).
 LAG_STRIDE = 8
@@ -388,13 +393,18 @@ def _band_chunks(
     side_col = first + nwin
     groups = ((plan, starts, stops, order, lags, Tg, Tt), *more)
     first_lags = [np.array([ms.min() for _, _, ms in g[0]]) for g in groups]
-    buffers = {}
+    item = np.dtype(BAND_DTYPE).itemsize
+    pieces = _chunks_by_width(grid, groups, first_lags, W, n_cols * item, size)
+    # one buffer for every chunk: each takes its own (columns, rows, F) view
+    flat = np.empty(max(n_cols * (w + 3) * (sl.stop - sl.start) for sl, w in pieces))
     done = 0
-    for sl in chunks(grid.n, size):
+    for sl, W_need in pieces:
         s = grid.s[sl]
-        if s.size not in buffers:
-            buffers[s.size] = np.zeros((n_cols, W + 3, s.size), dtype=BAND_DTYPE)
-        band = buffers[s.size]
+        band = flat[: n_cols * (W_need + 3) * s.size].reshape(n_cols, W_need + 3, -1)
+        # the offsets above the first two columns' (Z[-2, 0], Z[-1, 0], Z[-1, 1]),
+        # which no recursion writes: outside the domain, nil
+        band[0, :2] = 0.0
+        band[1, 0] = 0.0
         t0 = time.perf_counter()
         # the sine kernels of every set, and the band rows they need in this chunk
         # (with a lag taper, the high frequencies only the short lags' rows)
@@ -412,6 +422,7 @@ def _band_chunks(
             W_c = max([W_c, *(band_row(g_plan[i][0]) - 2 for i in active)])
             kernels.append((Kplan, active))
         W_c = min(W_c, W)
+        assert W_c <= W_need  # (`_chunks_by_width` made the buffer that wide)
         timing["band_rows"] = timing.get("band_rows", 0) + (W_c + 3) * s.size
         timing["band_rows_full"] = timing.get("band_rows_full", 0) + (W + 3) * s.size
         # the sides' infinite-beam bands, rows d + 2, d = -2..W: (W + 3, F) each
@@ -431,8 +442,8 @@ def _band_chunks(
             in_blocks(
                 band_inverse_imag, s.size, lu.l1, lu.l2, lu.u0, W_c, band, p_stop, start
             )
-        band[side_col] = g_l.imag
-        band[side_col + 1] = g_r.imag
+        band[side_col] = g_l.imag[: W_need + 3]
+        band[side_col + 1] = g_r.imag[: W_need + 3]
         ImE = band[first : side_col + 2]  # (window + 2 sides, W + 3, F), a view
         t1 = time.perf_counter()
         for (g_plan, g_starts, g_stops, _, _, g_Tg, g_Tt), (Kplan, active) in zip(
@@ -538,6 +549,32 @@ def _table_plan(geom: PathGeometry):
     order = np.concatenate([np.concatenate([ms, ms + M1]) for _, _, ms in plan])
     row_offsets = np.concatenate([np.full(len(ms), abs(e - 2)) for e, _, ms in plan])
     return D, plan, starts, stops, order, lags, row_offsets
+
+
+def _chunks_by_width(grid, groups, first_lags, W, col_bytes, size):
+    """[(slice of frequencies, band width W' they need)]: consecutive chunks of
+    `size` frequencies where every frequency needs the whole width W, larger
+    ones (up to 4 size) where the taper lets the high frequencies keep only the
+    short lags' rows, each chunk's band buffer (col_bytes per row and frequency)
+    within what `size` frequencies of the full width take."""
+    budget = col_bytes * (W + 3) * size
+    # W'(f) per frequency: the widest band row of a row whose first lag it keeps
+    need = np.full(grid.n, 2)
+    for (g_plan, _, _, _, g_lags, _, _), lag0 in zip(groups, first_lags, strict=True):
+        rows = np.array([band_row(e) - 2 for e, _, _ in g_plan])
+        widest = np.full(len(g_lags) + 1, 2)  # widest[k]: rows with first lag < k
+        np.maximum.at(widest, lag0 + 1, rows)
+        widest = np.maximum.accumulate(widest)
+        last = (1.0 + TAPER_RAMP) * grid.cut_lag()  # per frequency (inf: none)
+        need = np.maximum(need, widest[np.searchsorted(g_lags, last, "left")])
+    need = np.minimum(need, W)
+    out, a = [], 0
+    while a < grid.n:
+        w = int(need[a])  # the widest of the chunk (W' falls with f)
+        b = min(grid.n, a + max(size, min(4 * size, budget // (col_bytes * (w + 3)))))
+        out.append((slice(a, b), w))
+        a = b
+    return out
 
 
 def _chunk_size(grid, W: int, window: Window) -> int:
@@ -854,13 +891,14 @@ class SingularRate:
         return cls(numeric=numeric, w_right=w_right, w_left=w_left)
 
     def coefficients(self, C_regular: np.ndarray) -> np.ndarray:
-        """Quadrature weights of the rate: regular part plus exact singular part."""
-        C = C_regular.copy()
+        """Quadrature weights of the rate: regular part plus exact singular part
+        (added to C_regular in place, which is returned)."""
+        C = C_regular  # in place (the caller's regular part is not kept)
         nt, M2 = C.shape
         full = self.w_left[:M2] + self.w_right[:M2]
         n = np.arange(nt)[:, None]
         m = np.arange(M2)[None, :]
-        C += np.where(m < n, full[None, :], 0.0)
+        np.add(C, full[None, :], out=C, where=m < n)
         C[:, 0] += np.where(np.arange(nt) > 0, self.w_right[0] - full[0], 0.0)
         ends = np.arange(1, min(nt, M2))
         C[ends, ends] += self.w_left[ends]

@@ -302,9 +302,11 @@ def track_response(
     t0 = time.perf_counter()
     G, Gt = green_path(op, ggrid, geom, EI, progress)
     C = march_coefficients(G, dt)
+    del G
     sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
-    Ct = sing.coefficients(march_coefficients(Gt - sing.numeric[None, :], dt))
-    del G, Gt
+    Gt -= sing.numeric[None, :]
+    Ct = sing.coefficients(march_coefficients(Gt, dt))
+    del Gt
     t_green = time.perf_counter() - t0
 
     t0 = time.perf_counter()
