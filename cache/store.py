@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import io
 import logging
 import os
 import pickle
@@ -186,7 +187,12 @@ class Store:
             return False
         payload = pack(obj)
         try:
-            self._cache.set(key, payload, tag=checksum(payload), retry=True)
+            # as a file-like value: diskcache then writes it in 4 MiB chunks (a
+            # bytes value it iterates as io.BytesIO, line by line: 350 000 writes
+            # for a 60 MB track response, 0.2 s)
+            self._cache.set(
+                key, io.BytesIO(payload), read=True, tag=checksum(payload), retry=True
+            )
             self._evict(keep=key)
             return True
         except Exception as exc:
