@@ -36,8 +36,9 @@ NEWTON_MAXITER = 60
 MARCH_ROWS = 256  # rows per block of `march_coefficients`
 
 
-def march_coefficients(G: np.ndarray, dt: float) -> np.ndarray:
-    """C[n, m] (m = 0..M+1) of the product-linear quadrature from G[n, m] (m = 0..M)."""
+def march_coefficients(G: np.ndarray, dt: float, n0: int = 0) -> np.ndarray:
+    """C[n, m] (m = 0..M+1) of the product-linear quadrature from G[n, m] (m = 0..M);
+    the rows of G are the steps n0, n0 + 1, ... (0: the whole march)."""
     nt, M1 = G.shape
     C = np.empty((nt, M1 + 1))
     for r0 in range(0, nt, MARCH_ROWS):  # in blocks of rows: small temporaries
@@ -50,10 +51,11 @@ def march_coefficients(G: np.ndarray, dt: float) -> np.ndarray:
         )
         C[r0:r1, 0] = dt * G[r0:r1, 1] / 6.0 if M1 > 1 else 0.0
         # first step's weights at m = n (the start of the history, tau = 0)
-        n = np.arange(r0, r1)
+        n = np.arange(n0 + r0, n0 + r1)
         inside = n <= M1
         idx = n[inside]
-        C[idx, idx] = dt * (Gp[inside, idx + 1] / 3.0 + Gp[inside, idx] / 6.0)
+        local = np.arange(r0, r1)[inside]
+        C[local, idx] = dt * (Gp[inside, idx + 1] / 3.0 + Gp[inside, idx] / 6.0)
         C[r0:r1][np.arange(M1 + 1)[None, :] > n[:, None]] = 0.0
     return C
 

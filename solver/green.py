@@ -508,6 +508,7 @@ def green_path(
     progress=None,
     reach: float | None | str = "auto",
     tol: float | None = None,
+    first_step: int = 0,
 ):
     """Production G[n, m], Gt[n, m] (m per N s, and m/s per N s) for the march.
 
@@ -525,12 +526,18 @@ def green_path(
     peak, that side's reach doubles and the stage runs again. reach: 'auto'
     (WINDOW_REACH),
     a distance [m], or None: every column exactly (the reference the window is
-    tested against); tol: the edge tolerance (None: WINDOW_TOL).
+    tested against); tol: the edge tolerance (None: WINDOW_TOL). first_step:
+    only the rows n >= first_step are gathered (the others stay zero; an
+    extended domain's first rows are the shorter one's, `response`), if the
+    tables were the shorter domain's (`reuse_tables`); LAST_TIMING['first_step']
+    says which.
     """
     tables = _path_tables(op, grid, geom, EI, progress, reach, tol)
-    G, Gt = _gather(tables, op, geom, EI)
+    # the first rows are another length's only if these tables are its own
+    first_step = first_step if tables.timing.get("reused") else 0
+    G, Gt = _gather(tables, op, geom, EI, first_step)
     LAST_TIMING.clear()
-    LAST_TIMING.update(tables.timing)
+    LAST_TIMING.update(tables.timing, first_step=first_step)
     return G, Gt
 
 
@@ -677,8 +684,9 @@ class _Tables:
     timing: dict
 
 
-def _gather(tables: _Tables, op, geom: PathGeometry, EI: float):
-    """G, Gt along geom's paths from its offset's tables (`kernels.gather_path`)."""
+def _gather(tables: _Tables, op, geom: PathGeometry, EI: float, first_step: int = 0):
+    """G, Gt along geom's paths from its offset's tables (`kernels.gather_path`),
+    the rows from first_step on (the others zero)."""
     # the gather reads the tables as accumulated: the row of each (j, m) and the
     # column of each grid node (the left side, the window's own, the right side)
     nb, window, timing = op.n, tables.window, tables.timing
@@ -695,9 +703,17 @@ def _gather(tables: _Tables, op, geom: PathGeometry, EI: float):
     shifts = (float(geom.x_shift), float(geom.xi_shift))
     args = (tables.Tg, tables.Tt, rows, cols, tables.D, geom.delta, *shifts)
     args += (geom.n_lags, nb, 1.0 / (EI * op.h))
-    in_blocks(gather_path, geom.n_steps + 1, *args, G, Gt)
+    n0 = int(first_step)
+    in_blocks(_gather_rows, geom.n_steps + 1 - n0, n0, *args, G, Gt)
     timing["gather"] = timing.get("gather", 0.0) + time.perf_counter() - t0
     return G, Gt
+
+
+def _gather_rows(n0, *args):
+    """`kernels.gather_path` for the steps n0 + lo .. n0 + hi - 1 (`in_blocks`
+    passes lo, hi last)."""
+    *args, lo, hi = args
+    gather_path(*args, n0 + lo, n0 + hi)
 
 
 def green_paths(op, grid, geoms, EI: float, progress=None):
@@ -890,16 +906,18 @@ class SingularRate:
         w_left[2:] = 0.5 * dt * ((rate_times_sqrt(t) / np.sqrt(t) * u) @ wg)
         return cls(numeric=numeric, w_right=w_right, w_left=w_left)
 
-    def coefficients(self, C_regular: np.ndarray) -> np.ndarray:
+    def coefficients(self, C_regular: np.ndarray, n0: int = 0) -> np.ndarray:
         """Quadrature weights of the rate: regular part plus exact singular part
-        (added to C_regular in place, which is returned)."""
+        (added to C_regular in place, which is returned); its rows are the steps
+        n0, n0 + 1, ..."""
         C = C_regular  # in place (the caller's regular part is not kept)
         nt, M2 = C.shape
         full = self.w_left[:M2] + self.w_right[:M2]
-        n = np.arange(nt)[:, None]
+        steps = np.arange(n0, n0 + nt)
+        n = steps[:, None]
         m = np.arange(M2)[None, :]
         np.add(C, full[None, :], out=C, where=m < n)
-        C[:, 0] += np.where(np.arange(nt) > 0, self.w_right[0] - full[0], 0.0)
-        ends = np.arange(1, min(nt, M2))
-        C[ends, ends] += self.w_left[ends]
+        C[:, 0] += np.where(steps > 0, self.w_right[0] - full[0], 0.0)
+        ends = np.arange(max(1, n0), min(n0 + nt, M2))
+        C[ends - n0, ends] += self.w_left[ends]
         return C

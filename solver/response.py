@@ -20,6 +20,7 @@ import numpy as np
 from .contact import march_coefficients
 from .dispersion import c_ph_min, cutoff_frequency, eigenfield
 from .foundation import grid_foundation, make_foundation
+from .green import LAST_TIMING as GREEN_TIMING
 from .green import (
     PathGeometry,
     SingularRate,
@@ -300,13 +301,36 @@ def track_response(
     geom = PathGeometry(h=h, v=v, dt=dt, n_steps=nt, n_lags=M, n_nodes=N + 1)
     ggrid = green_grid(numerics, M)
     t0 = time.perf_counter()
-    G, Gt = green_path(op, ggrid, geom, EI, progress)
-    C = march_coefficients(G, dt)
+    # Within `reuse_tables`, an extended domain's first rows of the march's
+    # weights are the shorter domain's (the same tables, the same path): only the
+    # new steps are gathered and weighted, when the lag window lies behind them.
+    memo = reused("weights")
+    wkey = None
+    if memo is not None:
+        wkey = fingerprint(
+            float(h), float(v), float(dt), int(M), float(EI), float(track.rho),
+            float(ggrid.d_omega), int(ggrid.n), float(ggrid.sigma),
+            float(ggrid.taper), float(x0), *map(float, (*op.left, *op.right)),
+            arrays=(op.k[: homogeneous_extent(op)[1] + 1],),
+        )  # fmt: skip
+    shorter = memo.get(wkey) if wkey is not None else None
+    first = 0
+    if shorter is not None and M + 1 < shorter[0] + 1 <= nt:
+        first = shorter[0] + 1
+    G, Gt = green_path(op, ggrid, geom, EI, progress, first_step=first)
+    first = GREEN_TIMING["first_step"]
+    C = march_coefficients(G[first:], dt, first)
     del G
     sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
     Gt -= sing.numeric[None, :]
-    Ct = sing.coefficients(march_coefficients(Gt, dt))
+    Ct = sing.coefficients(march_coefficients(Gt[first:], dt, first), first)
     del Gt
+    if first:
+        C = np.concatenate([shorter[1][:first], C])
+        Ct = np.concatenate([shorter[2][:first], Ct])
+    if wkey is not None:
+        memo.clear()
+        memo[wkey] = (nt, C, Ct)
     t_green = time.perf_counter() - t0
 
     t0 = time.perf_counter()

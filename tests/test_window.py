@@ -136,18 +136,26 @@ def test_single_precision_band_changes_the_force_by_less_than_1e_5_q0(monkeypatc
 def test_an_extended_domain_reuses_the_lag_tables_exactly():
     """The automatic length of p = 10 (draft resolution, x_tc 8 m) is extended
     twice; the extended domains reuse the first one's lag tables (only the
-    gather along the longer path is new), and the result is bit for bit the
-    independent run at the decided length, whose tables are its own."""
+    gather along the longer path is new) and the shorter domain's march weights
+    (only the new steps' rows are gathered and weighted), and the result is bit
+    for bit the independent run at the decided length, whose tables and weights
+    are its own."""
     case = (TRACK, Transition(p=10.0, lt=0.1, x_tc=8.0), Vehicle())
     auto = simulate(*case, Numerics(dx=0.1, f_max=2000.0))
     assert auto.summary["length_extensions"] >= 1
     assert green.LAST_TIMING.get("reused") is True
+    assert green.LAST_TIMING["first_step"] > auto.summary["n_lags"] + 1
     length = auto.summary["length"]
     direct = simulate(*case, Numerics(dx=0.1, f_max=2000.0, length=length))
     assert "reused" not in green.LAST_TIMING  # outside simulate's own block
+    assert green.LAST_TIMING["first_step"] == 0
     assert direct.summary["length"] == length
     np.testing.assert_array_equal(auto.Q, direct.Q)
     np.testing.assert_array_equal(auto.w, direct.w)
+    np.testing.assert_array_equal(auto.P, direct.P)
+    ra, rd = auto.track_response(), direct.track_response()
+    np.testing.assert_array_equal(ra.C, rd.C)
+    np.testing.assert_array_equal(ra.Ct, rd.Ct)
 
 
 def test_tables_are_not_reused_for_another_track_or_outside_simulate():
