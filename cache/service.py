@@ -34,6 +34,7 @@ import json
 import math
 import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -229,11 +230,20 @@ class SolverService:
         results_mb=None,
         enabled: bool = True,
         memory_mb=None,
+        write_behind: bool = False,
     ):
         self.directory = (
             Path(directory) if directory is not None else default_directory()
         )
         self.enabled = bool(enabled)
+        # write_behind: a computed track response is returned before it is
+        # written to disk (one writer thread; `flush` waits for it), for a
+        # long-lived process such as the dashboard, whose next solve then does
+        # not wait for 60 MB to be written (a process that exits right after a
+        # solve, as the command line does, writes at once)
+        self.write_behind = bool(write_behind)
+        self._writer = None
+        self._pending: list = []
         if responses_mb is None:
             responses_mb = _env_mb("TRANSZONE_CACHE_SIZE_MB", DEFAULT_RESPONSES_MB)
         if results_mb is None:
@@ -264,6 +274,7 @@ class SolverService:
     def __getstate__(self):  # picklable for process pools: stores reopen lazily
         state = self.__dict__.copy()
         state["_responses"] = state["_results"] = None
+        state["_writer"], state["_pending"] = None, []
         del state["_lock"], state["_memory"]
         return state
 
@@ -272,13 +283,30 @@ class SolverService:
         self._lock = threading.Lock()
         self._memory = MemoryLRU(int(self.memory_mb * 2**20))
 
+    def _behind(self, fn, *args) -> None:
+        """Run fn(*args) on the writer thread (`write_behind`)."""
+        with self._lock:
+            if self._writer is None:
+                self._writer = ThreadPoolExecutor(1, thread_name_prefix="tz-write")
+            self._pending = [f for f in self._pending if not f.done()]
+            self._pending.append(self._writer.submit(fn, *args))
+
+    def flush(self) -> None:
+        """Wait until every response handed to the writer thread is on disk."""
+        with self._lock:
+            pending, self._pending = self._pending, []
+        for fut in pending:
+            fut.result()
+
     def response(self, responses, key: str, compute):
         """(response, hit): the track response under key from memory, else from
-        the disk store (or computed and stored there), then kept in memory."""
+        the disk store (or computed and stored there, at once or by the writer
+        thread: `write_behind`), then kept in memory."""
         resp = self._memory.get(key)
         if resp is not None:
             return resp, True
-        resp, hit = responses.get_or_compute(key, compute)
+        behind = self._behind if self.write_behind else None
+        resp, hit = responses.get_or_compute(key, compute, behind=behind)
         self._memory.put(key, resp)
         return resp, hit
 

@@ -219,8 +219,14 @@ class Store:
         except Exception:  # the entry may be gone already
             pass
 
-    def get_or_compute(self, key: str, compute: Callable[[], object]):
-        """(object, hit): read the entry, or compute it once across processes."""
+    def get_or_compute(self, key: str, compute: Callable[[], object], behind=None):
+        """(object, hit): read the entry, or compute it once across processes.
+
+        behind: None to store a computed object before returning it; or a
+        callable that runs a function later (a thread pool's submit): the
+        object is then returned at once, and the entry is written, and the
+        lock released, there. Until then another caller of this key waits for
+        the lock and then reads the entry."""
         obj = self.get(key)
         if obj is not None:
             return obj, True
@@ -238,10 +244,22 @@ class Store:
             if obj is not None:
                 return obj, True
             obj = compute()
-            self.set(key, obj)
+            if behind is None:
+                self.set(key, obj)
+            else:
+                behind(self._set_and_release, key, obj, fd)
+                fd = None  # the writer releases the lock
             return obj, False
         finally:
-            os.close(fd)  # releases the lock
+            if fd is not None:
+                os.close(fd)  # releases the lock
+
+    def _set_and_release(self, key: str, obj, fd: int) -> None:
+        """Store obj under key, then release the lock fd (`get_or_compute`)."""
+        try:
+            self.set(key, obj)
+        finally:
+            os.close(fd)
 
     def info(self) -> dict:
         if self._cache is None:

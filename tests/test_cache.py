@@ -117,6 +117,55 @@ def test_cold_then_result_hit(cache_dir, calls):
     assert first.summary["compute_s"] == first.summary["elapsed_s"]
 
 
+def test_a_response_written_behind_is_on_disk_after_flush(cache_dir, calls):
+    """write_behind (the dashboard's service): the solve returns the same result,
+    the track response reaches the disk on the writer thread (`flush` waits),
+    and a new service on the directory (no memory layer) computes nothing."""
+    behind = SolverService(cache_dir, write_behind=True)
+    new_wheel = BASE.replace(M=500.0)
+    first = behind.solve(BASE)
+    import threading
+
+    assert any(t.name.startswith("tz-write") for t in threading.enumerate())
+    behind.flush()
+    assert len(calls) == 1
+    assert_same_arrays(first, reference(BASE))
+    other = SolverService(cache_dir, memory_mb=0).solve(new_wheel)
+    assert other.summary["cache_layer"] == "response"
+    assert len(calls) == 1  # read from disk, not computed
+    assert_same_arrays(other, reference(new_wheel))
+
+
+def test_a_second_caller_waits_for_the_entry_written_behind(cache_dir):
+    """Store.get_or_compute with behind=: the object comes back at once, the
+    lock stays held until the (here 0.5 s late) writer has stored the entry; a
+    second caller meanwhile waits for the lock and then reads the entry instead
+    of computing it."""
+    import threading
+
+    from cache.store import Store
+
+    store = Store(str(cache_dir / "responses"), 2**30)
+    written = threading.Event()
+
+    def late(fn, *args):
+        def run():
+            fn(*args)
+            written.set()
+
+        threading.Timer(0.5, run).start()
+
+    t0 = time.perf_counter()
+    obj, hit = store.get_or_compute("k", lambda: {"a": np.arange(5.0)}, behind=late)
+    assert not hit and time.perf_counter() - t0 < 0.4 and not written.is_set()
+    computed = []
+    again, hit2 = Store(str(cache_dir / "responses"), 2**30).get_or_compute(
+        "k", lambda: computed.append(1)
+    )
+    assert written.is_set() and hit2 and not computed
+    np.testing.assert_array_equal(again["a"], obj["a"])
+
+
 @pytest.mark.parametrize(
     "change", [{"M": 500.0}, {"Q0": 60e3}, {"C_H": 0.9e11}], ids=lambda c: [*c][0]
 )

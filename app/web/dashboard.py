@@ -174,11 +174,12 @@ def executor():
 
 
 def default_service() -> SolverService:
-    """One cached solver service per cache directory (TRANSZONE_CACHE_DIR)."""
+    """One cached solver service per cache directory (TRANSZONE_CACHE_DIR); a new
+    track response is written to disk behind the result (`write_behind`)."""
     directory = str(default_directory())
     with _services_lock:
         if directory not in _services:
-            _services[directory] = SolverService(directory=directory)
+            _services[directory] = SolverService(directory=directory, write_behind=True)
         return _services[directory]
 
 
