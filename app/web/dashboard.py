@@ -83,7 +83,10 @@ log = logging.getLogger(__name__)
 TITLE = "transzone: a wheel crossing a track-stiffness transition"
 SOLVER_THREADS = 2  # the machine's cores (the compiled kernels release the GIL)
 FRAMES_AFTER_S = 3.0  # longest wait for the result to be shown before the frames
-PROGRESS_INTERVAL_S = 0.1  # at most one progress update per stage per this long
+# At most one progress update per stage per this long: each re-lays out the page
+# in the browser, on the cores the solve runs on (0.1 s: a new track 2.16 s to
+# the plotted result, 0.5 s: 1.90 s, benchmarks/bench_dashboard.py --idle).
+PROGRESS_INTERVAL_S = 0.5
 # a request still running this long says so above the figures: the notice moves
 # everything below it, so a new wheel (milliseconds) must not show and hide it
 NOTICE_AFTER_S = 0.5
