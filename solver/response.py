@@ -307,11 +307,14 @@ def track_response(
     memo = reused("weights")
     wkey = None
     if memo is not None:
+        head = slice(
+            0, homogeneous_extent(op)[1] + 1
+        )  # the nodes before the right side
         wkey = fingerprint(
             float(h), float(v), float(dt), int(M), float(EI), float(track.rho),
             float(ggrid.d_omega), int(ggrid.n), float(ggrid.sigma),
             float(ggrid.taper), float(x0), *map(float, (*op.left, *op.right)),
-            arrays=(op.k[: homogeneous_extent(op)[1] + 1],),
+            arrays=(op.k[head], op.c[head]),
         )  # fmt: skip
     shorter = memo.get(wkey) if wkey is not None else None
     first = 0
