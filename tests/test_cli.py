@@ -174,6 +174,8 @@ def test_solve_subprocess_default_output(tmp_path, reference):
         (["--q0", "-5"], "`--q0` = -5.0 N is outside its valid range"),
         (["--dx", "2"], "`--dx` = 2.0 m is outside its valid range [0.001, 1] m"),
         (["--f-max", "10"], "`--f-max` = 10.0 Hz is outside its valid range"),
+        (["--lag-taper", "0.5"], "`--lag-taper` = 0.5 cycles must be 0 (no taper)"),
+        (["--lag-taper", "-3"], "`--lag-taper` = -3.0 cycles is outside its valid"),
         (["--x-tc", "0.01", "--lt", "1"], "`--x-tc` = 0.01 m must exceed `--lt`/2"),
         (["--x-tc", "19", "--length", "10"], "`--length` = 10 m must exceed"),
         (["--direction", "sideways"], "--direction"),

@@ -72,6 +72,7 @@ FIELD_FLAGS = {
     "length": "--length",
     "f_max": "--f-max",
     "dx": "--dx",
+    "lag_taper": "--lag-taper",
     "dip_depth": "--dip-depth",
     "dip_length": "--dip-length",
     "dip_at": "--dip-at",
@@ -273,6 +274,15 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
         metavar="M",
         help="grid step [m]",
     )
+    n.add_argument(
+        "--lag-taper",
+        type=number,
+        default=50.0,
+        metavar="CYCLES",
+        help="the Green's function along the path keeps frequency f for CYCLES "
+        "(1 kHz/f) of its periods (at least 4), then fades it out; 0: every "
+        "frequency at every lag, as before solver 0.4 (default: 50)",
+    )
 
 
 def case_from_args(args: argparse.Namespace):
@@ -315,7 +325,12 @@ def case_from_args(args: argparse.Namespace):
             profile=stiffness,
         ),
         vehicle=vehicle,
-        numerics=Numerics(dx=args.dx, f_max=args.f_max, length=args.length),
+        numerics=Numerics(
+            dx=args.dx,
+            f_max=args.f_max,
+            length=args.length,
+            lag_taper=getattr(args, "lag_taper", Numerics().lag_taper),
+        ),
         rail=RailGeometry(
             dip_depth=getattr(args, "dip_depth", 0.0),
             dip_length=getattr(args, "dip_length", 5.0),
