@@ -19,6 +19,7 @@ then the sine integral in loops; it is the test oracle.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import threading
 import time
@@ -211,6 +212,7 @@ class PathGeometry:
         return a, b, w, np.broadcast_to(m, w.shape[1:]), al, be
 
 
+@functools.lru_cache(maxsize=256)
 def lag_cut(rho, c, k, v, dt, f_max, sigma, tol, lead: float = 0.0) -> int:
     """Number of lags M beyond which |g(v t, v (t - tau), tau)| < tol * max.
 
@@ -220,7 +222,9 @@ def lag_cut(rho, c, k, v, dt, f_max, sigma, tol, lead: float = 0.0) -> int:
     behind it, another wheel of the vehicle), r = |v tau + lead|, and the cut is
     where its |g| stays below tol times the wheel's own path's largest |g| (an
     observer behind meets the source's wake when v tau = -lead, then the wake
-    decays as on the wheel's own path, from its older age).
+    decays as on the wheel's own path, from its older age). Kept per arguments:
+    the dashboard's new tracks on one soft side at one speed, and an automatic
+    length's extensions, ask again.
     """
     m = np.arange(0, int(LAG_T_MAX / dt) + 1, LAG_STRIDE)
     tau = m * dt
@@ -698,8 +702,9 @@ def _gather(tables: _Tables, op, geom: PathGeometry, EI: float, first_step: int 
     cols[window.lo : window.lo + nwin] = np.arange(nwin)
     cols[window.lo + nwin :] = nwin + 1
     t0 = time.perf_counter()
+    # np.zeros, not zeros_like: fresh zeroed pages from the system, not a fill
     G = np.zeros((geom.n_steps + 1, geom.n_lags + 1))
-    Gt = np.zeros_like(G)
+    Gt = np.zeros((geom.n_steps + 1, geom.n_lags + 1))
     shifts = (float(geom.x_shift), float(geom.xi_shift))
     args = (tables.Tg, tables.Tt, rows, cols, tables.D, geom.delta, *shifts)
     args += (geom.n_lags, nb, 1.0 / (EI * op.h))
