@@ -513,6 +513,7 @@ def green_path(
     reach: float | None | str = "auto",
     tol: float | None = None,
     first_step: int = 0,
+    info: dict | None = None,
 ):
     """Production G[n, m], Gt[n, m] (m per N s, and m/s per N s) for the march.
 
@@ -533,13 +534,16 @@ def green_path(
     tested against); tol: the edge tolerance (None: WINDOW_TOL). first_step:
     only the rows n >= first_step are gathered (the others stay zero; an
     extended domain's first rows are the shorter one's, `response`), if the
-    tables were the shorter domain's (`reuse_tables`); LAST_TIMING['first_step']
-    says which.
+    tables were the shorter domain's (`reuse_tables`); info, if given, receives
+    the first row gathered under 'first_step' (per call: LAST_TIMING is the
+    last call's of any thread, for benchmarks only).
     """
     tables = _path_tables(op, grid, geom, EI, progress, reach, tol)
     # the first rows are another length's only if these tables are its own
     first_step = first_step if tables.timing.get("reused") else 0
     G, Gt = _gather(tables, op, geom, EI, first_step)
+    if info is not None:
+        info["first_step"] = first_step
     LAST_TIMING.clear()
     LAST_TIMING.update(tables.timing, first_step=first_step)
     return G, Gt

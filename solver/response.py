@@ -20,7 +20,6 @@ import numpy as np
 from .contact import march_coefficients
 from .dispersion import c_ph_min, cutoff_frequency, eigenfield
 from .foundation import grid_foundation, make_foundation
-from .green import LAST_TIMING as GREEN_TIMING
 from .green import (
     PathGeometry,
     SingularRate,
@@ -307,9 +306,7 @@ def track_response(
     memo = reused("weights")
     wkey = None
     if memo is not None:
-        head = slice(
-            0, homogeneous_extent(op)[1] + 1
-        )  # the nodes before the right side
+        head = slice(0, homogeneous_extent(op)[1] + 1)  # before the right side
         wkey = fingerprint(
             float(h), float(v), float(dt), int(M), float(EI), float(track.rho),
             float(ggrid.d_omega), int(ggrid.n), float(ggrid.sigma),
@@ -320,8 +317,9 @@ def track_response(
     first = 0
     if shorter is not None and M + 1 < shorter[0] + 1 <= nt:
         first = shorter[0] + 1
-    G, Gt = green_path(op, ggrid, geom, EI, progress, first_step=first)
-    first = GREEN_TIMING["first_step"]
+    gathered: dict = {}
+    G, Gt = green_path(op, ggrid, geom, EI, progress, first_step=first, info=gathered)
+    first = gathered["first_step"]
     C = march_coefficients(G[first:], dt, first)
     del G
     sing = SingularRate.build(EI, track.rho, ggrid, dt, M)
