@@ -141,7 +141,12 @@ class SymmetricBandLU:
         in_blocks(band_factor, F, d2, d1, d0, l1, l2, u0, u1)
         self.n, self.F = n, F
         self.u0, self.u1, self.u2, self.l1, self.l2 = u0, u1, d2, l1, l2
-        self.pivot_ratio = float(np.min(np.abs(u0) / np.abs(d0)))
+        self._d0 = d0
+
+    @property
+    def pivot_ratio(self) -> float:
+        """The smallest |u0| / |A_ii| (computed when asked: a diagnostic)."""
+        return float(np.min(np.abs(self.u0) / np.abs(self._d0)))
 
     def solve(self, b):
         """Solve A x = b for b of shape (N+1, F) (one right-hand side per frequency)."""
