@@ -43,7 +43,7 @@ def test_weights_keep_each_frequency_until_its_cut_and_drop_it_after_three():
 @pytest.mark.parametrize(
     "numerics, q_tol, rows_at_most",
     [
-        # measured: 5.6e-5 / 5.2e-5 Q0 (draft); 9.2e-6 / 8.7e-6 Q0 (paper)
+        # measured: 5.6e-5 / 2.7e-5 Q0 (draft); 9.2e-6 / 8.7e-6 Q0 (paper)
         (Numerics(dx=0.1, f_max=2000.0, length=50.0), 1e-4, 1.0),
         (Numerics(length=50.0), 2e-5, 0.45),  # measured 0.40 of the band rows
     ],
