@@ -31,7 +31,7 @@ from threadpoolctl import ThreadpoolController
 
 from .dispersion import wavenumber
 from .closure import infinite_inverse
-from .inversion import TAPER_RAMP, FrequencyGrid, chunks
+from .inversion import FrequencyGrid, chunks
 from .kernels import band_inverse_imag, gather_path, in_blocks
 from .operator import BeamOperator, SymmetricBandLU
 
@@ -412,22 +412,18 @@ def _band_chunks(
         t0 = time.perf_counter()
         # the sine kernels of every set, and the band rows they need in this chunk
         # (with a lag taper, the high frequencies only the short lags' rows)
-        kernels, W_c = [], 2
-        for (g_plan, _, _, g_order, g_lags, _, _), lag0 in zip(
+        kernels = []
+        for (_, _, _, g_order, g_lags, _, _), lag0 in zip(
             groups, first_lags, strict=True
         ):
             # the lags [0, kept) that keep some frequency of the chunk, in order
-            kept = int(np.searchsorted(g_lags, grid.last_lag(sl), "left"))
+            kept = grid.kept_lags(g_lags, sl)
             K = np.zeros((2, len(g_lags), s.size))
             Kg, Kt = sine_kernels(grid, g_lags[:kept], sl)
             K[0, :kept], K[1, :kept] = Kg.T, Kt.T
             Kplan = K.reshape(-1, s.size)[g_order].astype(BAND_DTYPE, copy=False)
-            active = np.flatnonzero(lag0 < kept)
-            W_c = max([W_c, *(band_row(g_plan[i][0]) - 2 for i in active)])
-            kernels.append((Kplan, active))
-        W_c = min(W_c, W)
-        assert W_c <= W_need  # (`_chunks_by_width` made the buffer that wide)
-        timing["band_rows"] = timing.get("band_rows", 0) + (W_c + 3) * s.size
+            kernels.append((Kplan, np.flatnonzero(lag0 < kept)))
+        timing["band_rows"] = timing.get("band_rows", 0) + (W_need + 3) * s.size
         timing["band_rows_full"] = timing.get("band_rows_full", 0) + (W + 3) * s.size
         # the sides' infinite-beam bands, rows d + 2, d = -2..W: (W + 3, F) each
         offsets = np.arange(-2, W + 1)
@@ -441,10 +437,20 @@ def _band_chunks(
                 start = np.zeros((2, W + 1, s.size), dtype=complex)
             else:
                 p_stop = window.hi + 1 - window.start
-                start = np.broadcast_to(g_r[2 : W_c + 3], (2, W_c + 1, s.size)).copy()
-            # rows d <= W_c of the band need no row beyond W_c (band_inverse_imag)
+                start = np.broadcast_to(
+                    g_r[2 : W_need + 3], (2, W_need + 1, s.size)
+                ).copy()
+            # rows d <= W_need of the band need no row beyond W_need (band_inverse_imag)
             in_blocks(
-                band_inverse_imag, s.size, lu.l1, lu.l2, lu.u0, W_c, band, p_stop, start
+                band_inverse_imag,
+                s.size,
+                lu.l1,
+                lu.l2,
+                lu.u0,
+                W_need,
+                band,
+                p_stop,
+                start,
             )
         band[side_col] = g_l.imag[: W_need + 3]
         band[side_col + 1] = g_r.imag[: W_need + 3]
@@ -575,13 +581,13 @@ def _chunks_by_width(grid, groups, first_lags, W, col_bytes, size):
     budget = col_bytes * (W + 3) * size
     # W'(f) per frequency: the widest band row of a row whose first lag it keeps
     need = np.full(grid.n, 2)
+    every = np.arange(grid.n)
     for (g_plan, _, _, _, g_lags, _, _), lag0 in zip(groups, first_lags, strict=True):
         rows = np.array([band_row(e) - 2 for e, _, _ in g_plan])
         widest = np.full(len(g_lags) + 1, 2)  # widest[k]: rows with first lag < k
         np.maximum.at(widest, lag0 + 1, rows)
         widest = np.maximum.accumulate(widest)
-        last = (1.0 + TAPER_RAMP) * grid.cut_lag()  # per frequency (inf: none)
-        need = np.maximum(need, widest[np.searchsorted(g_lags, last, "left")])
+        need = np.maximum(need, widest[grid.kept_lags(g_lags, every)])
     need = np.minimum(need, W)
     out, a = [], 0
     while a < grid.n:
@@ -881,7 +887,7 @@ class SingularRate:
         gs_hat = c * (np.sqrt(np.pi) / 2) * (grid.s + b) ** -1.5
         numeric = np.zeros(n_lags + 1)
         for sl in chunks(grid.n, 64):  # only the lags the taper keeps
-            kept = int(np.searchsorted(lags, grid.last_lag(sl), "left"))
+            kept = grid.kept_lags(lags, sl)
             _, Kt = sine_kernels(grid, lags[:kept], sl)
             numeric[:kept] += gs_hat[sl].imag @ Kt
 

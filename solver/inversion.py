@@ -89,10 +89,14 @@ class FrequencyGrid:
         )
         return cycles / f
 
-    def last_lag(self, sl=slice(None)) -> float:
-        """The lag [s] from which the taper drops every frequency in sl: (1 +
-        TAPER_RAMP) tau_cut of the lowest (inf without a taper)."""
-        return float(np.max((1.0 + TAPER_RAMP) * self.cut_lag(sl)))
+    def kept_lags(self, t, sl=slice(None)):
+        """How many of the ascending lags t [s] keep some frequency of sl (the
+        taper drops every one from (1 + TAPER_RAMP) tau_cut of the lowest on);
+        sl an int array of frequencies: that count for each one's own cut."""
+        last = (1.0 + TAPER_RAMP) * self.cut_lag(sl)  # inf without a taper
+        if isinstance(sl, slice):
+            return int(np.searchsorted(t, np.max(last), "left"))
+        return np.searchsorted(t, last, "left")
 
     def lag_weights(self, t, sl=slice(None)) -> np.ndarray | None:
         """The taper's weights (F, J) of the lags t [s], frequencies in sl: 1 up to
