@@ -138,7 +138,7 @@ def test_a_response_written_behind_is_on_disk_after_flush(cache_dir, calls):
 
 def test_a_second_caller_waits_for_the_entry_written_behind(cache_dir):
     """Store.get_or_compute with behind=: the object comes back at once, the
-    lock stays held until the (here 0.5 s late) writer has stored the entry; a
+    lock stays held until the (here held back) writer has stored the entry; a
     second caller meanwhile waits for the lock and then reads the entry instead
     of computing it."""
     import threading
@@ -146,24 +146,35 @@ def test_a_second_caller_waits_for_the_entry_written_behind(cache_dir):
     from cache.store import Store
 
     store = Store(str(cache_dir / "responses"), 2**30)
-    written = threading.Event()
+    go, written = threading.Event(), threading.Event()
 
-    def late(fn, *args):
+    def held_back(fn, *args):
         def run():
+            go.wait()
             fn(*args)
             written.set()
 
-        threading.Timer(0.5, run).start()
+        threading.Thread(target=run).start()
 
-    t0 = time.perf_counter()
-    obj, hit = store.get_or_compute("k", lambda: {"a": np.arange(5.0)}, behind=late)
-    assert not hit and time.perf_counter() - t0 < 0.4 and not written.is_set()
-    computed = []
-    again, hit2 = Store(str(cache_dir / "responses"), 2**30).get_or_compute(
-        "k", lambda: computed.append(1)
+    obj, hit = store.get_or_compute(
+        "k", lambda: {"a": np.arange(5.0)}, behind=held_back
     )
-    assert written.is_set() and hit2 and not computed
-    np.testing.assert_array_equal(again["a"], obj["a"])
+    assert not hit and not written.is_set()  # returned before the write
+    computed, got = [], []
+    second = threading.Thread(
+        target=lambda: got.append(
+            Store(str(cache_dir / "responses"), 2**30).get_or_compute(
+                "k", lambda: computed.append(1)
+            )
+        )
+    )
+    second.start()
+    second.join(0.3)
+    assert second.is_alive() and not got  # waits for the writer's lock
+    go.set()
+    second.join(30)
+    assert got and got[0][1] and not computed and written.wait(30)
+    np.testing.assert_array_equal(got[0][0]["a"], obj["a"])
 
 
 @pytest.mark.parametrize(
