@@ -412,17 +412,20 @@ def _band_chunks(
         t0 = time.perf_counter()
         # the sine kernels of every set, and the band rows they need in this chunk
         # (with a lag taper, the high frequencies only the short lags' rows)
+        # (every set's lags are m dt, m = 0, 1, ...: the kernels of the longest
+        # set's kept lags serve them all)
+        kept = [grid.kept_lags(g[4], sl) for g in groups]
+        longest = max(range(len(groups)), key=lambda i: kept[i])
+        Kg_all, Kt_all = sine_kernels(grid, groups[longest][4][: kept[longest]], sl)
         kernels = []
-        for (_, _, _, g_order, g_lags, _, _), lag0 in zip(
-            groups, first_lags, strict=True
+        for (_, _, _, g_order, g_lags, _, _), lag0, g_kept in zip(
+            groups, first_lags, kept, strict=True
         ):
             # the lags [0, kept) that keep some frequency of the chunk, in order
-            kept = grid.kept_lags(g_lags, sl)
             K = np.zeros((2, len(g_lags), s.size))
-            Kg, Kt = sine_kernels(grid, g_lags[:kept], sl)
-            K[0, :kept], K[1, :kept] = Kg.T, Kt.T
+            K[0, :g_kept], K[1, :g_kept] = Kg_all[:, :g_kept].T, Kt_all[:, :g_kept].T
             Kplan = K.reshape(-1, s.size)[g_order].astype(BAND_DTYPE, copy=False)
-            kernels.append((Kplan, np.flatnonzero(lag0 < kept)))
+            kernels.append((Kplan, np.flatnonzero(lag0 < g_kept)))
         timing["band_rows"] = timing.get("band_rows", 0) + (W_need + 3) * s.size
         timing["band_rows_full"] = timing.get("band_rows_full", 0) + (W + 3) * s.size
         # the sides' infinite-beam bands, rows d + 2, d = -2..W: (W + 3, F) each
