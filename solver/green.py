@@ -147,6 +147,8 @@ def _tables_key(op, grid, geom, W, reach, tol, EI) -> str | None:
         int(grid.n),
         float(grid.sigma),
         float(grid.taper),
+        float(grid.stretch),
+        float(grid.f_max),
         *map(float, reach),
         float(tol),
         float(EI),

@@ -231,7 +231,9 @@ def lags_kept(
 
 
 def green_grid(numerics: Numerics, M: int) -> FrequencyGrid:
-    """The Green's function's frequency grid for M lags (or numerics.df)."""
+    """The Green's function's frequency grid for M lags (or numerics.df): with a
+    lag taper, stretched (each frequency's step made for the lags that keep it,
+    `FrequencyGrid`); with a given df, uniform."""
     if numerics.df is None:
         return FrequencyGrid.for_span(
             numerics.f_max,
@@ -239,6 +241,7 @@ def green_grid(numerics: Numerics, M: int) -> FrequencyGrid:
             numerics.period_factor,
             numerics.sigma,
             numerics.lag_taper,
+            stretch=True,
         )
     n = int(np.ceil(numerics.f_max / numerics.df))
     return FrequencyGrid(
@@ -310,7 +313,8 @@ def track_response(
         wkey = fingerprint(
             float(h), float(v), float(dt), int(M), float(EI), float(track.rho),
             float(ggrid.d_omega), int(ggrid.n), float(ggrid.sigma),
-            float(ggrid.taper), float(x0), *map(float, (*op.left, *op.right)),
+            float(ggrid.taper), float(ggrid.stretch), float(ggrid.f_max), float(x0),
+            *map(float, (*op.left, *op.right)),
             arrays=(op.k[head], op.c[head]),
         )  # fmt: skip
     shorter = memo.get(wkey) if wkey is not None else None
