@@ -21,7 +21,7 @@ from scipy import sparse
 
 from .closure import exponential_particular, hat_transform
 from .dispersion import Eigenfield
-from .inversion import TAPER_RAMP, FrequencyGrid, chunks
+from .inversion import FrequencyGrid, chunks
 from .operator import BeamOperator, SymmetricBandLU
 
 # Frequencies per batched solve of the single-right-hand-side problems.
@@ -39,17 +39,6 @@ IC_TAIL_TOL = 1e-6
 # The nodes more than IC_PAD [m] ahead of where the wheel is at that time (and
 # beyond the foundation's last change) are left out of the solve.
 IC_PAD = 10.0
-# Along the path the initial field's high frequencies cancel as the Green's
-# function's do (t is the lag since the load's start), so the march's w^IC takes
-# a lag taper too, on a stretched grid (`inversion.FrequencyGrid`): of
-# IC_TAPER_FACTOR times lag_taper cycles, every frequency kept for at least
-# IC_TAPER_FLOOR [s] (the initial field spreads some 20 m behind the load, and
-# its high frequencies reach the wheel from there within a few ms). Fig. 6 at
-# the paper's resolution: 2682 -> 1129 frequencies, the contact force within
-# 4.6e-6 Q0 of the untapered grid's (3.0e-5 with the Green's function's own 50
-# cycles and no floor; 5.6e-6 with 50 cycles and the floor); the draft's 4.4e-5.
-IC_TAPER_FACTOR = 2.0
-IC_TAPER_FLOOR = 0.01
 
 
 def free_decay_time(op: BeamOperator, tol: float = IC_DECAY_TOL) -> float:
@@ -186,7 +175,7 @@ class InitialResponse:
         omega cos) on the remainder (which starts from rest) and the exact rate of
         the analytic term.
         """
-        from .kernels import in_blocks, path_inversion, path_inversion_tapered
+        from .kernels import in_blocks, path_inversion
 
         t = np.ascontiguousarray(t, dtype=float)
         P = interpolation_matrix(x, self.op.h, self.op.n)
@@ -200,36 +189,19 @@ class InitialResponse:
             wl, rl = np.empty(live.size), np.empty(live.size)
         else:
             tl, wl, rl = t, w, rate
-        if grid.taper:  # any grid, the taper's weights per time
-            in_blocks(
-                path_inversion_tapered,
-                tl.size,
-                rows,
-                wts,
-                self.remainder_imag,
-                np.ascontiguousarray(grid.omega),
-                np.ascontiguousarray(grid.weights),
-                np.ascontiguousarray(grid.cut_lag()),
-                TAPER_RAMP,
-                grid.sigma,
-                tl,
-                wl,
-                rl,
-            )
-        else:
-            in_blocks(
-                path_inversion,
-                tl.size,
-                rows,
-                wts,
-                self.remainder_imag,
-                grid.d_omega,
-                np.ascontiguousarray(grid.weights),
-                grid.sigma,
-                tl,
-                wl,
-                rl,
-            )
+        in_blocks(
+            path_inversion,
+            tl.size,
+            rows,
+            wts,
+            self.remainder_imag,
+            grid.d_omega,
+            np.ascontiguousarray(grid.weights),
+            grid.sigma,
+            tl,
+            wl,
+            rl,
+        )
         if live is not None:
             w[live], rate[live] = wl, rl
         rem = w.copy() if remainder else None

@@ -38,16 +38,13 @@ class FrequencyGrid:
     functions whose high frequencies have cancelled at long lags (the Green's
     function along the path, docs/method.md section 2).
 
-    taper_floor [s]: tau_cut(f) is at least this long (every frequency kept that
-    long; the initial conditions', `initial.IC_TAPER_FLOOR`).
-
     stretch [s] (with a taper; 0: uniform): the lag span the uniform step d_omega
     was made for (2 pi/d_omega >= period_factor stretch). A frequency that the taper
     keeps only up to the lag last(f) = (1 + TAPER_RAMP) tau_cut(f) < stretch needs
     a period of only period_factor last(f): from the first frequency f_a whose
     last(f) falls below the span, the grid's points are spaced in proportion to
     1/last(f) (`_stretched_points`: the step grows like f^2 at the paper's 50
-    cycles; Fig. 6's 1040 frequencies become 395) up to f_max [Hz]; below f_a
+    cycles; Fig. 6's 1040 frequencies become 397) up to f_max [Hz]; below f_a
     they are the uniform grid's own points, bit for bit.
     """
 
@@ -57,7 +54,6 @@ class FrequencyGrid:
     taper: float = 0.0
     stretch: float = 0.0
     f_max: float = 0.0  # Hz, the stretched grid's last frequency
-    taper_floor: float = 0.0  # s, the shortest tau_cut(f)
 
     @classmethod
     def for_span(
@@ -68,7 +64,6 @@ class FrequencyGrid:
         sigma: float,
         taper: float = 0.0,
         stretch: bool = False,
-        taper_floor: float = 0.0,
     ):
         """Grid up to f_max [Hz] whose period 2 pi/d_omega is period_factor * t_span;
         stretch (with a taper): above f_a each frequency's step made for the lags
@@ -76,19 +71,14 @@ class FrequencyGrid:
         period = period_factor * t_span
         d_omega = 2 * np.pi / period
         n = max(int(np.ceil(2 * np.pi * f_max / d_omega)), 8)
-        floor = float(taper_floor) if taper else 0.0
         uniform = cls(
-            d_omega=2 * np.pi * f_max / n,
-            n=n,
-            sigma=float(sigma),
-            taper=float(taper),
-            taper_floor=floor,
+            d_omega=2 * np.pi * f_max / n, n=n, sigma=float(sigma), taper=float(taper)
         )
         if not (stretch and taper):
             return uniform
         df = uniform.d_omega / (2 * np.pi)
         n_low, m = _stretched_counts(
-            df, float(f_max), (float(taper), floor), float(t_span), float(period_factor)
+            df, float(f_max), float(taper), float(t_span), float(period_factor)
         )
         if n_low + m >= n:
             return uniform
@@ -99,7 +89,6 @@ class FrequencyGrid:
             taper=float(taper),
             stretch=float(t_span),
             f_max=float(f_max),
-            taper_floor=floor,
         )
 
     @property
@@ -115,7 +104,7 @@ class FrequencyGrid:
             return self.d_omega * np.arange(1, self.n + 1), w
         df = self.d_omega / (2 * np.pi)
         n_low, f_hi, w_hi, w_a = _stretched_points(
-            df, self.n, self.f_max, (self.taper, self.taper_floor), self.stretch
+            df, self.n, self.f_max, self.taper, self.stretch
         )
         # the uniform part exactly as the uniform grid's points and weights
         om = np.concatenate([self.d_omega * np.arange(1, n_low + 1), 2 * np.pi * f_hi])
@@ -149,7 +138,7 @@ class FrequencyGrid:
         f = self.omega[sl] / (2 * np.pi)
         if not self.taper:
             return np.full(f.shape, np.inf)
-        return _cut_lag(f, (self.taper, self.taper_floor))
+        return _cut_lag(f, self.taper)
 
     def kept_lags(self, t, sl=slice(None)):
         """How many of the ascending lags t [s] keep some frequency of sl (the
@@ -182,14 +171,13 @@ class FrequencyGrid:
         return K if taper is None else K * taper
 
 
-def _cut_lag(f, taper: tuple[float, float]) -> np.ndarray:
-    """tau_cut(f) [s] of the frequencies f [Hz] for taper = (cycles, floor [s])."""
-    cycles, floor = taper
-    n = np.maximum(cycles * (TAPER_F_REF / f) ** TAPER_EXPONENT, TAPER_MIN_CYCLES)
-    return np.maximum(n / f, floor)
+def _cut_lag(f, taper: float) -> np.ndarray:
+    """tau_cut(f) [s] of the frequencies f [Hz] for a taper of `taper` cycles."""
+    cycles = np.maximum(taper * (TAPER_F_REF / f) ** TAPER_EXPONENT, TAPER_MIN_CYCLES)
+    return cycles / f
 
 
-def _last_lag(f, taper: tuple[float, float]) -> np.ndarray:
+def _last_lag(f, taper: float) -> np.ndarray:
     """last(f) = (1 + TAPER_RAMP) tau_cut(f) [s]: the last lag that keeps f."""
     return (1.0 + TAPER_RAMP) * _cut_lag(np.asarray(f, dtype=float), taper)
 
@@ -214,7 +202,7 @@ def _stretched_counts(df, f_max, taper, span, period_factor) -> tuple[int, int]:
 
 
 @functools.lru_cache(maxsize=64)
-def _density_table(f_a: float, f_max: float, taper: tuple[float, float]):
+def _density_table(f_a: float, f_max: float, taper: float):
     """(f [Hz], the integral of last(f) df from f_a [s Hz]) on a fine grid of
     [f_a, f_max]."""
     f = np.linspace(f_a, f_max, DENSITY_SAMPLES + 1)
@@ -223,10 +211,10 @@ def _density_table(f_a: float, f_max: float, taper: tuple[float, float]):
     return f, cum * (f[1] - f[0])
 
 
-def _span_integral(f_a: float, f_max: float, taper: tuple[float, float]) -> float:
+def _span_integral(f_a: float, f_max: float, taper: float) -> float:
     """int_{f_a}^{f_max} last(f) df [s Hz]: the stretched part's point count over
     period_factor."""
-    return float(_density_table(float(f_a), float(f_max), taper)[1][-1])
+    return float(_density_table(float(f_a), float(f_max), float(taper))[1][-1])
 
 
 @functools.lru_cache(maxsize=64)

@@ -484,40 +484,6 @@ def band_solve(l1, l2, u0, u1, u2, b, x, f0, f1):
 
 
 @numba.njit(cache=True, nogil=True)
-def path_inversion_tapered(
-    rows, wts, spec, omega, weights, cut, ramp, sigma, t, out_w, out_rate, j0, j1
-):
-    """`path_inversion` on any grid omega_f (rad/s, f = 0..F-1) with a lag
-    taper: the term of frequency f at time t_j carries the weight 1 up to cut[f]
-    [s], cos^2 of pi/2 (t_j/cut[f] - 1)/ramp up to (1 + ramp) cut[f], 0 after
-    (`inversion.FrequencyGrid.lag_weights`); cut must be non-increasing in f (the
-    loop stops at the first frequency dropped)."""
-    K = rows.shape[1]
-    F = spec.shape[1]
-    for j in range(j0, j1):
-        tj = t[j]
-        s1 = 0.0
-        s2 = 0.0
-        for f in range(F):
-            x = (tj / cut[f] - 1.0) / ramp
-            if x >= 1.0:
-                break
-            tw = 1.0
-            if x > 0.0:
-                tw = np.cos(0.5 * np.pi * x) ** 2
-            r = 0.0
-            for k in range(K):
-                r += wts[j, k] * spec[rows[j, k], f]
-            c = weights[f] * r * tw
-            om = omega[f]
-            s1 += c * np.sin(om * tj)
-            s2 += c * om * np.cos(om * tj)
-        e = np.exp(sigma * tj)
-        out_w[j] = e * s1
-        out_rate[j] = e * (sigma * s1 + s2)
-
-
-@numba.njit(cache=True, nogil=True)
 def path_inversion(
     rows, wts, spec, d_omega, weights, sigma, t, out_w, out_rate, j0, j1
 ):

@@ -29,14 +29,7 @@ from .green import (
     lag_cut,
     reused,
 )
-from .initial import (
-    IC_PAD,
-    IC_TAIL_TOL,
-    IC_TAPER_FACTOR,
-    IC_TAPER_FLOOR,
-    InitialResponse,
-    free_decay_time,
-)
+from .initial import IC_PAD, IC_TAIL_TOL, InitialResponse, free_decay_time
 from .inversion import FrequencyGrid
 from .operator import BeamOperator
 from .params import Numerics, ParameterError, Track, Transition
@@ -360,17 +353,11 @@ def track_response(
         stop = min(N, max(reach, homogeneous_extent(op)[1] + 4))
         attempts.insert(0, (decay, op.nodes(0, stop)))
     for span, op_ic in attempts:
-        # along the path the initial field's high frequencies cancel as the
-        # Green's function's do (t the lag since the start): a lag taper, on a
-        # stretched grid (`initial.IC_TAPER_FACTOR`)
         igrid = FrequencyGrid.for_span(
             numerics.f_max,
             t[-1] if span is None else span,
             numerics.period_factor,
             numerics.sigma,
-            IC_TAPER_FACTOR * numerics.lag_taper,
-            stretch=True,
-            taper_floor=IC_TAPER_FLOOR,
         )
         # a sub-domain that ends before this one does (the decayed span) has the
         # same spectra in a longer domain: kept for an extension (`reused`)
@@ -384,10 +371,6 @@ def track_response(
                 float(igrid.d_omega),
                 int(igrid.n),
                 float(igrid.sigma),
-                float(igrid.taper),
-                float(igrid.taper_floor),
-                float(igrid.stretch),
-                float(igrid.f_max),
                 float(a_rate),
                 float(span),
                 float(ef1.v),
@@ -437,8 +420,6 @@ def track_response(
         n0=n0,
     )
     resp._cache["op"] = op
-    # the field snapshots (`field.py`, at fixed nodes) can reuse it if it has
-    # no taper (the taper holds along the path only)
-    if ic.span is None and not ic.grid.taper:
+    if ic.span is None:  # the field snapshots can reuse it (`field.py`)
         resp._cache[resp.initial_key(t[-1])] = ic
     return resp

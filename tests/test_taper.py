@@ -3,10 +3,9 @@ the Green's function along the path keeps frequency f only for the lags up to
 tau_cut(f) and fades it out by 3 tau_cut(f), so that the band of A^-1 and the
 sine sums of the high frequencies are needed at short lags only.
 
-The march's initial conditions along the path take a taper too (2 x the cycles,
-every frequency kept at least 10 ms). With the taper the frequency grid is
-stretched (`FrequencyGrid.stretch`, solver 0.5): a frequency kept only up to the
-lag last(f) = 3 tau_cut(f) needs a step of only 1/(period_factor last(f)).
+With the taper the frequency grid is stretched (`FrequencyGrid.stretch`, solver
+0.5): a frequency kept only up to the lag last(f) = 3 tau_cut(f) needs a step of
+only 1/(period_factor last(f)).
 
 References, independent of the taper: the same run with every frequency at
 every lag (lag_taper = 0, the plain truncated inversion of solver 0.3), the
@@ -22,8 +21,7 @@ import pytest
 from solver import green
 from solver.inversion import FrequencyGrid
 from solver.params import Numerics, ParameterError, Track, Transition, Vehicle
-from solver.response import track_response
-from solver.simulate import simulate, speed
+from solver.simulate import simulate
 
 
 def test_weights_keep_each_frequency_until_its_cut_and_drop_it_after_three():
@@ -135,7 +133,7 @@ def test_the_stretched_grid_steps_each_frequency_for_the_lags_that_keep_it():
 )
 def test_fig6_on_the_stretched_grid_is_the_run_on_the_uniform_grid(direction, x_tc):
     """Fig. 6 at the paper's resolution with the default taper: on the stretched
-    grid (the default, 395 frequencies) the contact force within 5e-6 Q0 of the
+    grid (the default, 397 frequencies) the contact force within 5e-6 Q0 of the
     same run on the uniform grid (df given: 1040 frequencies), and not equal to
     it; measured 1.5e-6 Q0 both ways."""
     case = (Track(), Transition(p=5.0, lt=0.1, x_tc=x_tc, direction=direction))
@@ -151,38 +149,3 @@ def test_fig6_on_the_stretched_grid_is_the_run_on_the_uniform_grid(direction, x_
     assert 0.0 < err < 5e-6
     assert np.max(np.abs(r.P - ref.P)) < 1e-5 * np.max(np.abs(ref.P))
     assert r.status == ref.status == "ok"
-
-
-@pytest.mark.parametrize(
-    "numerics, rows_at_most",
-    [
-        (Numerics(length=50.0), 0.45),  # measured 1129 of 2682 (0.42)
-        (Numerics(dx=0.1, f_max=2000.0, length=50.0), 1.0),  # 628 of 670
-    ],
-    ids=["paper", "draft"],
-)
-@pytest.mark.parametrize(
-    "direction, x_tc", [("soft-to-stiff", 19.0), ("stiff-to-soft", 11.0)]
-)
-def test_the_initial_conditions_along_the_path_with_their_taper(
-    numerics, rows_at_most, direction, x_tc
-):
-    """Fig. 6's w^IC along the path and its rate (`TrackResponse.w_ic1`,
-    `w_ic1_t`) with the initial conditions' taper (2 x 50 cycles, every
-    frequency kept 10 ms, on a stretched grid) within 5e-6 and 2e-5 of their
-    peaks of the untapered uniform grid's (lag_taper = 0), and not equal; at the
-    paper's resolution on at most 45 % of its frequencies. Measured 2.7e-7 to
-    2.1e-6 and 2.9e-6 to 6.3e-6."""
-    track = Track()
-    transition = Transition(p=5.0, lt=0.1, x_tc=x_tc, direction=direction)
-    v = speed(track, transition, Vehicle())
-    args = (track, transition, 0.9)
-    a = track_response(*args, numerics, x_tc, 50.0, v)
-    b = track_response(*args, replace(numerics, lag_taper=0.0), x_tc, 50.0, v)
-    for name, tol in (("w_ic1", 5e-6), ("w_ic1_t", 2e-5)):
-        x, y = getattr(a, name), getattr(b, name)
-        err = np.max(np.abs(x - y)) / np.max(np.abs(y))
-        print(direction, numerics.dx, name, err)
-        assert 0.0 < err < tol
-    n, n_plain = a.meta["n_freq_initial"], b.meta["n_freq_initial"]
-    assert n <= rows_at_most * n_plain

@@ -228,23 +228,14 @@ def test_field_progress_reports_and_stops_it(homogeneous_quick):
 
 
 def test_the_field_reuses_the_marchs_initial_conditions():
-    """Without a lag taper, a result's field takes the initial-condition spectra
-    its track stage made for the march (`track_response` keeps them under
-    `GridStage.initial_key`), and gives the field it gives when they are
-    computed again. With the taper (the default) the march's are tapered along
-    the path and the field computes its own on the uniform grid."""
-    tapered = simulate(
-        TRACK,
-        Transition(p=5.0, lt=0.1, x_tc=8.0),
-        Vehicle(),
-        Numerics(dx=0.1, f_max=2000.0, length=20.0),
-    ).track_response()
-    assert not [k for k in tapered._cache if k[0] == "ic"]
+    """A result's field takes the initial-condition spectra its track stage made
+    for the march (`track_response` keeps them under `GridStage.initial_key`),
+    and gives the field it gives when they are computed again."""
     r = simulate(
         TRACK,
         Transition(p=5.0, lt=0.1, x_tc=8.0),
         Vehicle(),
-        Numerics(dx=0.1, f_max=2000.0, length=20.0, lag_taper=0.0),
+        Numerics(dx=0.1, f_max=2000.0, length=20.0),
     )
     resp = r.track_response()
     key = resp.initial_key(resp.t[-1])
