@@ -44,7 +44,7 @@ class FrequencyGrid:
     a period of only period_factor last(f): from the first frequency f_a whose
     last(f) falls below the span, the grid's points are spaced in proportion to
     1/last(f) (`_stretched_points`: the step grows like f^2 at the paper's 50
-    cycles; Fig. 6's 1040 frequencies become 397) up to f_max [Hz]; below f_a
+    cycles; Fig. 6's 1040 frequencies become 395) up to f_max [Hz]; below f_a
     they are the uniform grid's own points, bit for bit.
     """
 

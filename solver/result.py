@@ -31,8 +31,8 @@ from .response import TrackResponse
 # (Fig. 6 at the paper's resolution moves by 9e-6 Q0, the band of A^-1 is
 # computed on 40 % of its rows). 0.5.0: the Green's function's frequency grid is
 # stretched to the taper (`inversion.FrequencyGrid.stretch`: each frequency's
-# step made for the lags that keep it; Fig. 6: 1040 -> 397 frequencies, the
-# contact force within 1.5e-6 Q0 of 0.4.0's).
+# step made for the lags that keep it; Fig. 6: 1040 -> 395 frequencies, the
+# contact force within 1.3e-6 Q0 of 0.4.0's).
 SOLVER_VERSION = "0.5.0"
 
 

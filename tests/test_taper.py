@@ -133,9 +133,9 @@ def test_the_stretched_grid_steps_each_frequency_for_the_lags_that_keep_it():
 )
 def test_fig6_on_the_stretched_grid_is_the_run_on_the_uniform_grid(direction, x_tc):
     """Fig. 6 at the paper's resolution with the default taper: on the stretched
-    grid (the default, 397 frequencies) the contact force within 5e-6 Q0 of the
+    grid (the default, 395 frequencies) the contact force within 5e-6 Q0 of the
     same run on the uniform grid (df given: 1040 frequencies), and not equal to
-    it; measured 1.5e-6 Q0 both ways."""
+    it; measured 1.3e-6 and 5.4e-7 Q0."""
     case = (Track(), Transition(p=5.0, lt=0.1, x_tc=x_tc, direction=direction))
     numerics = Numerics(length=50.0)
     r = simulate(*case, Vehicle(), numerics)
