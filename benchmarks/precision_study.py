@@ -76,15 +76,15 @@ def main(argv=None) -> None:
     q_f = np.interp(GRID, fe[-1]["res"]["x"], fe[-1]["res"]["Q"])
     q_c = np.interp(GRID, fe[-2]["res"]["x"], fe[-2]["res"]["Q"])
     ref = q_f + (q_f - q_c) / 3.0
-    print(
-        f"reference: Richardson of FE levels {fe[-2]['level']} and {fe[-1]['level']}, "
-        f"Q_max/Q0 = {ref.max() / Q0:.6f}; the finest run differs from it by "
-        f"{(fe[-1]['res']['Q'].max() - ref.max()) / Q0:+.1e} in Q_max/Q0, "
-        f"{errors(fe[-1]['res']['x'], fe[-1]['res']['Q'], ref, Q0)['rms']:.1e} RMS"
-    )
     for row in fe:
         row.update(errors(row["res"]["x"], row["res"]["Q"], ref, Q0))
         row["time"] = row["res"]["elapsed_s"]
+    floor = fe[-1]  # the finest run's distance from the reference
+    print(
+        f"reference: Richardson of FE levels {fe[-2]['level']} and {fe[-1]['level']}, "
+        f"Q_max/Q0 = {ref.max() / Q0:.6f}; the finest run differs from it by "
+        f"{floor['dqmax']:+.1e} in Q_max/Q0, {floor['rms']:.1e} RMS"
+    )
     tz = []
     for label, kw in TRANSZONE:
         # (each after a compile warm-up on a small case, not timed)
@@ -93,19 +93,13 @@ def main(argv=None) -> None:
         tz[-1].update(errors(res.x, res.Q, ref, Q0))
     head = f"{'run':34}{'dQ_max/Q0':>11}{'RMS dQ/Q0':>11}{'max|dQ|/Q0':>12}{'wall':>8}"
     print("\n" + head)
-    for row in fe:
-        name = f"FE level {row['level']} (h {row['h'] * 1e3:g} mm)"
+    names = [f"FE level {r['level']} (h {r['h'] * 1e3:g} mm)" for r in fe]
+    names += [f"transzone {r['label']}" for r in tz]
+    for name, row in zip(names, fe + tz, strict=True):
         print(
             f"{name:34}{row['dqmax']:+11.2e}{row['rms']:11.2e}{row['max']:12.2e}"
             f"{row['time']:7.2f}s"
         )
-    for row in tz:
-        name = f"transzone {row['label']}"
-        print(
-            f"{name:34}{row['dqmax']:+11.2e}{row['rms']:11.2e}{row['max']:12.2e}"
-            f"{row['time']:7.2f}s"
-        )
-    floor = errors(fe[-1]["res"]["x"], fe[-1]["res"]["Q"], ref, Q0)
     print(
         "\nat equal accuracy: the FE wall time that matches each error, a power law"
         "\nbetween the two FE levels around it (an error below the finest run's"

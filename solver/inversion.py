@@ -186,17 +186,23 @@ def _last_lag(f, taper: float) -> np.ndarray:
 DENSITY_SAMPLES = 16384
 
 
+def _uniform_points(df, f_max, taper, span) -> tuple[int, int]:
+    """(n_low, n_uniform): of the uniform grid's n_uniform points f = k df up to
+    f_max, the first n_low have last(f) >= span (the taper keeps them over the
+    whole span: the stretched grid keeps them as they are)."""
+    f = df * np.arange(1, int(np.ceil(f_max / df - 1e-9)) + 1)
+    return int(np.count_nonzero(_last_lag(f, taper) >= span)), len(f)
+
+
 @functools.lru_cache(maxsize=64)
 def _stretched_counts(df, f_max, taper, span, period_factor) -> tuple[int, int]:
     """(n_low, m): the uniform points f = k df, k = 1..n_low, kept below f_a =
-    n_low df (the last point with last(f) >= span, the taper keeping f over the
-    whole span), and the m points above it up to f_max, each step at most
-    1/(period_factor last(f))."""
-    f = df * np.arange(1, int(np.ceil(f_max / df - 1e-9)) + 1)
-    n_low = int(np.count_nonzero(_last_lag(f, taper) >= span))
+    n_low df (`_uniform_points`), and the m points above it up to f_max, each
+    step at most 1/(period_factor last(f))."""
+    n_low, n_uniform = _uniform_points(df, f_max, taper, span)
     f_a = n_low * df
     if n_low == 0 or f_a >= f_max:
-        return len(f), 0
+        return n_uniform, 0
     m = int(np.ceil(period_factor * _span_integral(f_a, f_max, taper)))
     return n_low, max(m, 1)
 
@@ -225,8 +231,7 @@ def _stretched_points(df, n, f_max, taper, span):
     their weights w_hi [Hz] are the trapezoid rule in that uniform variable (the
     share over last(f), the last halved), and f_a's weight is half df plus w_a,
     half the share over last(f_a)."""
-    f_lo = df * np.arange(1, int(np.ceil(f_max / df - 1e-9)) + 1)
-    n_low = int(np.count_nonzero(_last_lag(f_lo, taper) >= span))
+    n_low = _uniform_points(df, f_max, taper, span)[0]
     m = n - n_low
     f_a = n_low * df
     f, cum = _density_table(f_a, f_max, taper)
